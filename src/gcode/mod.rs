@@ -1,0 +1,1 @@
+//! Marlin G-code: dialects, extrusion, writer, parser, verifier.

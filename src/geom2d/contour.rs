@@ -1,0 +1,120 @@
+//! Closed chain of segments.
+
+use super::{BBox, JOIN_EPS, Point, Segment};
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Contour {
+    pub segments: Vec<Segment>,
+}
+
+impl Contour {
+    pub fn new(segments: Vec<Segment>) -> Contour {
+        Contour { segments }
+    }
+    pub fn is_empty(&self) -> bool {
+        self.segments.is_empty()
+    }
+    /// Signed area, counter-clockwise positive (exact for lines and arcs, closed form for cubics).
+    pub fn signed_area(&self) -> f64 {
+        self.segments.iter().map(|s| s.area_term()).sum()
+    }
+    pub fn area(&self) -> f64 {
+        self.signed_area().abs()
+    }
+    pub fn is_ccw(&self) -> bool {
+        self.signed_area() > 0.0
+    }
+    pub fn length(&self) -> f64 {
+        self.segments.iter().map(|s| s.length()).sum()
+    }
+    /// Largest gap between the end of a segment and the start of the next (closing gap included).
+    pub fn max_gap(&self) -> f64 {
+        let n = self.segments.len();
+        (0..n)
+            .map(|i| (self.segments[i].end() - self.segments[(i + 1) % n].start()).hypot())
+            .fold(0.0, f64::max)
+    }
+    pub fn is_closed(&self) -> bool {
+        !self.segments.is_empty() && self.max_gap() <= JOIN_EPS
+    }
+    pub fn reverse(&mut self) {
+        self.segments.reverse();
+        for s in self.segments.iter_mut() {
+            *s = s.reversed();
+        }
+    }
+    pub fn reversed(&self) -> Contour {
+        let mut c = self.clone();
+        c.reverse();
+        c
+    }
+    /// Make the segment at index `k` the first one.
+    pub fn rotate_start(&mut self, k: usize) {
+        if !self.segments.is_empty() {
+            let k = k % self.segments.len();
+            self.segments.rotate_left(k);
+        }
+    }
+    pub fn bbox(&self) -> BBox {
+        self.segments
+            .iter()
+            .fold(BBox::EMPTY, |b, s| b.union(&s.bbox()))
+    }
+    /// Polygon through points along the contour within `tol` of it (first point not repeated).
+    pub fn polygon(&self, tol: f64) -> Vec<Point> {
+        let mut pts = Vec::new();
+        for s in &self.segments {
+            if pts.is_empty() {
+                pts.push(s.start());
+            }
+            s.flatten(tol, &mut |p| pts.push(p));
+        }
+        if pts.len() > 1 {
+            pts.pop();
+        }
+        pts
+    }
+    /// Distance from `p` to the contour.
+    pub fn distance(&self, p: Point) -> f64 {
+        self.segments
+            .iter()
+            .map(|s| s.distance(p))
+            .fold(f64::INFINITY, f64::min)
+    }
+    /// Winding number of the contour around `p`, computed on a polygon within `tol`.
+    pub fn winding(&self, p: Point, tol: f64) -> i32 {
+        winding_number(&self.polygon(tol), p)
+    }
+    /// Is `p` inside (non-zero winding), judged on a polygon within `tol`?
+    pub fn contains(&self, p: Point, tol: f64) -> bool {
+        self.winding(p, tol) != 0
+    }
+    /// A point on the contour, away from segment joints (mid-parameter of the longest segment).
+    pub fn sample_point(&self) -> Point {
+        let s = self
+            .segments
+            .iter()
+            .max_by(|a, b| a.length().total_cmp(&b.length()))
+            .expect("non-empty contour");
+        s.eval(0.5)
+    }
+}
+
+/// Winding number of a closed polygon around `p`.
+pub fn winding_number(poly: &[Point], p: Point) -> i32 {
+    let n = poly.len();
+    let mut w = 0;
+    for i in 0..n {
+        let a = poly[i];
+        let b = poly[(i + 1) % n];
+        let is_left = (b.x - a.x) * (p.y - a.y) - (p.x - a.x) * (b.y - a.y);
+        if a.y <= p.y {
+            if b.y > p.y && is_left > 0.0 {
+                w += 1;
+            }
+        } else if b.y <= p.y && is_left < 0.0 {
+            w -= 1;
+        }
+    }
+    w
+}

@@ -1,0 +1,119 @@
+use super::*;
+use std::f64::consts::{PI, TAU};
+
+fn p(x: f64, y: f64) -> Point {
+    Point::new(x, y)
+}
+
+fn square(x0: f64, y0: f64, s: f64) -> Contour {
+    let c = [p(x0, y0), p(x0 + s, y0), p(x0 + s, y0 + s), p(x0, y0 + s)];
+    Contour::new(
+        (0..4)
+            .map(|i| Segment::line(c[i], c[(i + 1) % 4]))
+            .collect(),
+    )
+}
+
+fn circle(cx: f64, cy: f64, r: f64) -> Contour {
+    Contour::new(vec![Segment::Arc(Arc::circle(p(cx, cy), r, 0.3, true))])
+}
+
+#[test]
+fn areas_are_exact() {
+    assert!((square(1.0, 2.0, 3.0).signed_area() - 9.0).abs() < 1e-12);
+    assert!((circle(5.0, -3.0, 2.0).signed_area() - PI * 4.0).abs() < 1e-12);
+    assert!((circle(5.0, -3.0, 2.0).reversed().signed_area() + PI * 4.0).abs() < 1e-12);
+    // Half disc from two quarter arcs and a diameter.
+    let c = p(1.0, 1.0);
+    let a1 = Arc::new(c, 2.0, 0.0, PI / 2.0);
+    let a2 = Arc::new(c, 2.0, PI / 2.0, PI / 2.0);
+    let hd = Contour::new(vec![
+        a1.into(),
+        a2.into(),
+        Segment::line(a2.to(), a1.from()),
+    ]);
+    assert!(hd.is_closed());
+    assert!((hd.signed_area() - 2.0 * PI).abs() < 1e-12);
+}
+
+#[test]
+fn cubic_quarter_circle_length_and_area() {
+    // Standard quarter-circle cubic, k = 0.5522847498.
+    let k = 4.0 / 3.0 * (2f64.sqrt() - 1.0);
+    let c = Cubic::new(p(1.0, 0.0), p(1.0, k), p(k, 1.0), p(0.0, 1.0));
+    let l = c.length();
+    assert!((l - PI / 2.0).abs() < 1e-3, "{l}");
+    let k_ref = c.kurbo();
+    use kurbo::ParamCurveArclen;
+    assert!((l - k_ref.arclen(1e-13)).abs() < 1e-10);
+    let closed = Contour::new(vec![
+        Segment::line(p(0.0, 0.0), p(1.0, 0.0)),
+        c.into(),
+        Segment::line(p(0.0, 1.0), p(0.0, 0.0)),
+    ]);
+    assert!((closed.signed_area() - PI / 4.0).abs() < 1e-3);
+}
+
+#[test]
+fn arc_nearest_and_bbox() {
+    let a = Arc::new(p(0.0, 0.0), 1.0, 0.0, PI);
+    let (t, d) = a.nearest(p(0.0, 3.0));
+    assert!((t - 0.5).abs() < 1e-12 && (d - 2.0).abs() < 1e-12);
+    let (_, d) = a.nearest(p(0.0, -3.0));
+    assert!((d - 10f64.sqrt()).abs() < 1e-12);
+    let b = a.bbox();
+    assert!((b.max.y - 1.0).abs() < 1e-12 && (b.min.y).abs() < 1e-12);
+    let cw = Arc::new(p(0.0, 0.0), 1.0, 0.0, -PI / 2.0);
+    assert!((cw.to() - p(0.0, -1.0)).hypot() < 1e-12);
+    assert!(cw.param_of_angle(-PI / 4.0).is_some() && cw.param_of_angle(PI / 4.0).is_none());
+    let f = Arc::from_points(p(0.0, 0.0), p(1.0, 0.0), p(1.0, 0.0), true, true);
+    assert!((f.sweep - TAU).abs() < 1e-12);
+}
+
+#[test]
+fn flatten_stays_within_tolerance() {
+    let segs = [
+        Segment::Arc(Arc::new(p(0.0, 0.0), 10.0, 0.1, 4.0)),
+        Segment::Cubic(Cubic::new(
+            p(0.0, 0.0),
+            p(5.0, 10.0),
+            p(10.0, -10.0),
+            p(15.0, 0.0),
+        )),
+    ];
+    for s in segs {
+        let mut pts = vec![s.start()];
+        s.flatten(1e-3, &mut |q| pts.push(q));
+        for w in pts.windows(2) {
+            for k in 1..10 {
+                let m = w[0].lerp(w[1], k as f64 / 10.0);
+                assert!(s.distance(m) <= 1e-3 + 1e-9);
+            }
+        }
+    }
+}
+
+#[test]
+fn nesting_orients_and_groups() {
+    // Outer square with a hole and an island in the hole, plus a separate circle.
+    let outer = square(0.0, 0.0, 10.0).reversed();
+    let hole = square(2.0, 2.0, 6.0);
+    let island = circle(5.0, 5.0, 1.0).reversed();
+    let other = circle(20.0, 0.0, 1.0);
+    for rot in 0..3 {
+        let mut v = vec![island.clone(), other.clone(), hole.clone(), outer.clone()];
+        v.rotate_left(rot);
+        let regions = nest_contours(v, 1e-4);
+        assert_eq!(regions.len(), 3);
+        let big = regions
+            .iter()
+            .find(|r| (r.outer.area() - 100.0).abs() < 1e-9)
+            .unwrap();
+        assert!(big.outer.is_ccw());
+        assert_eq!(big.holes.len(), 1);
+        assert!(!big.holes[0].is_ccw());
+        assert!((big.area() - 64.0).abs() < 1e-9);
+        assert!(regions.iter().all(|r| r.outer.is_ccw()));
+        assert!(big.contains(p(1.0, 1.0), 1e-4) && !big.contains(p(3.0, 3.0), 1e-4));
+    }
+}

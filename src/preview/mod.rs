@@ -1,0 +1,1 @@
+//! SVG previews of layers: exact contours and toolpaths.

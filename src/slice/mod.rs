@@ -1,0 +1,1 @@
+//! Plane sections of B-rep solids: exact contours per layer.

@@ -1,0 +1,1 @@
+//! STEP reading: Part 21 syntax, units, product structure, geometry and topology.
