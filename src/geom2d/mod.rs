@@ -11,6 +11,7 @@
 //! emit and the exact curve it stands for (a two-sided Hausdorff bound).
 
 mod arc;
+mod biarc;
 mod contour;
 mod cubic;
 mod line;
@@ -18,6 +19,7 @@ mod region;
 mod segment;
 
 pub use arc::Arc;
+pub use biarc::{arc_from_tangent, biarc, cubic_to_arcs, to_arcs};
 pub use contour::Contour;
 pub use cubic::Cubic;
 pub use kurbo::{Point, Vec2};
