@@ -10,6 +10,7 @@
 //! program emits and the exact curve it stands for, measured both ways (Hausdorff). The default
 //! is [`DEFAULT_TOLERANCE`] = 0.001 mm. Lines and arcs are exact and do not use it.
 
+pub mod brep;
 pub mod cli;
 pub mod config;
 pub mod gcode;

@@ -1,1 +1,266 @@
 //! Plane sections of B-rep solids: exact contours per layer.
+//!
+//! For each layer height the edges of a solid are cut first ([`crossing`]); every face then
+//! contributes directed pieces between the crossings on its boundary — exact lines, arcs and
+//! profile curves where the face's section has an exact form ([`pieces`]), cubics fitted within
+//! the tolerance to a traced intersection otherwise ([`trace`]) — and the pieces are chained into
+//! closed contours at the shared crossings ([`stitch`]). Heights that hit a vertex, a horizontal
+//! face or the top of a sphere are moved off it by [`Z_EPS`] to the side with more material.
+
+pub mod crossing;
+pub mod face;
+pub mod fit;
+pub mod pieces;
+pub mod profile;
+pub mod stitch;
+pub mod trace;
+pub mod uvtest;
+
+use crate::brep::model::Model;
+use crate::brep::topology::{Face, Solid};
+use crate::geom2d::{Contour, Region, nest_contours};
+use crossing::{Crossing, ZProfile, edge_crossings};
+use face::{FaceKind, PreparedFace, critical_heights};
+use pieces::{FaceCrossing, FaceCtx, Piece};
+use std::fmt;
+use truck_base::cgmath64::Point3;
+
+/// A layer closer than this to a degenerate height (mm) is moved to 2 Z_EPS from it.
+pub const Z_EPS: f64 = 1e-6;
+
+#[derive(Clone, Copy, Debug)]
+pub struct SliceOptions {
+    /// Geometric tolerance for curves that are fitted (mm); lines and arcs are exact.
+    pub tolerance: f64,
+}
+
+impl Default for SliceOptions {
+    fn default() -> Self {
+        SliceOptions { tolerance: crate::DEFAULT_TOLERANCE }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct SliceError {
+    pub z: f64,
+    pub solid: u64,
+    pub message: String,
+}
+
+impl fmt::Display for SliceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "section at z = {:.6} of solid #{}: {}", self.z, self.solid, self.message)
+    }
+}
+impl std::error::Error for SliceError {}
+
+/// A solid prepared for slicing at many heights.
+pub struct PreparedSolid {
+    pub instance: usize,
+    pub solid: Solid,
+    faces: Vec<PreparedFace>,
+    profiles: Vec<ZProfile>,
+    critical: Vec<f64>,
+    pub zmin: f64,
+    pub zmax: f64,
+}
+
+impl PreparedSolid {
+    pub fn new(instance: usize, solid: Solid) -> PreparedSolid {
+        let profiles: Vec<ZProfile> = solid.edges.iter().map(ZProfile::new).collect();
+        let ranges: Vec<(f64, f64)> = profiles.iter().map(|p| (p.zmin, p.zmax)).collect();
+        let faces: Vec<PreparedFace> = solid.faces().enumerate().map(|(i, f)| PreparedFace::new(&solid, i, f, &ranges)).collect();
+        let zmin = faces.iter().map(|f| f.zmin).fold(f64::INFINITY, f64::min);
+        let zmax = faces.iter().map(|f| f.zmax).fold(f64::NEG_INFINITY, f64::max);
+        let critical = critical_heights(&solid);
+        // Tight z range from the vertices and surfaces that bound the solid.
+        let (zlo, zhi) = tight_z_range(&solid);
+        PreparedSolid { instance, solid, faces, profiles, critical, zmin: zlo.max(zmin), zmax: zhi.min(zmax) }
+    }
+
+    fn near_critical(&self, h: f64) -> Option<f64> {
+        let i = self.critical.partition_point(|z| *z < h - Z_EPS);
+        self.critical.get(i).copied().filter(|z| (z - h).abs() < Z_EPS)
+    }
+
+    /// Closed contours of the solid at height `z` (unnested, oriented with material on the left).
+    pub fn section(&self, z: f64, opts: &SliceOptions) -> Result<Vec<Contour>, SliceError> {
+        let err = |m: String| SliceError { z, solid: self.solid.id, message: m };
+        if z < self.zmin - Z_EPS || z > self.zmax + Z_EPS {
+            return Ok(Vec::new());
+        }
+        let run = |h: f64| -> Result<Vec<Contour>, SliceError> {
+            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.section_at(h, opts))) {
+                Ok(r) => r.map_err(err),
+                Err(p) => {
+                    let msg = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_default();
+                    Err(err(format!("internal failure ({msg})")))
+                }
+            }
+        };
+        match self.near_critical(z) {
+            None => run(z),
+            Some(zc) => {
+                // Both sides; keep the one with more material (the closure of the solid there).
+                let mut best: Option<(f64, Vec<Contour>)> = None;
+                for h in [zc - 2.0 * Z_EPS, zc + 2.0 * Z_EPS] {
+                    if let Ok(c) = run(h) {
+                        let area: f64 = c.iter().map(|c| c.signed_area()).sum();
+                        if best.as_ref().is_none_or(|b| area > b.0 + 1e-12) {
+                            best = Some((area, c));
+                        }
+                    }
+                }
+                match best {
+                    Some((_, c)) => Ok(c),
+                    None => run(zc + 2.0 * Z_EPS),
+                }
+            }
+        }
+    }
+
+    fn section_at(&self, h: f64, opts: &SliceOptions) -> Result<Vec<Contour>, String> {
+        // 1. Edge crossings, shared by the faces.
+        let mut crossings: Vec<Crossing> = Vec::new();
+        let mut first_of_edge: Vec<(usize, usize)> = vec![(0, 0); self.solid.edges.len()];
+        for (i, e) in self.solid.edges.iter().enumerate() {
+            let start = crossings.len();
+            edge_crossings(i, e, &self.profiles[i], h, &mut crossings);
+            first_of_edge[i] = (start, crossings.len());
+        }
+        // 2. Pieces per face.
+        let mut pieces: Vec<Piece> = Vec::new();
+        for (pf, face) in self.faces.iter().zip(self.solid.faces()) {
+            if h < pf.zmin || h > pf.zmax {
+                continue;
+            }
+            let fc = face_crossings(face, &crossings, &first_of_edge);
+            let cx = FaceCtx { solid: &self.solid, face, pf, h, tol: opts.tolerance };
+            match &pf.kind {
+                FaceKind::HorizontalPlane { .. } => {}
+                FaceKind::Plane => pieces::plane_pieces(&cx, &fc, &mut pieces),
+                FaceKind::VerticalRevolution { cx: x, cy: y } => pieces::revolution_pieces(&cx, crate::geom2d::Point::new(*x, *y), &fc, &mut pieces),
+                FaceKind::Sphere { c, r } => pieces::sphere_pieces(&cx, *c, *r, &fc, &mut pieces),
+                FaceKind::HorizontalCylinder => pieces::horizontal_cylinder_pieces(&cx, &fc, &mut pieces),
+                FaceKind::VerticalExtrusion { profile, forward } => pieces::extrusion_pieces(&cx, profile, *forward, &fc, &mut pieces),
+                FaceKind::Generic => trace::traced_pieces(&cx, &fc, &mut pieces)?,
+            }
+        }
+        // 3. Stitch.
+        let (contours, open) = stitch::stitch(pieces);
+        if let Some(o) = open.first() {
+            let faces: Vec<String> = o.faces.iter().take(6).map(|f| format!("#{f}")).collect();
+            return Err(format!(
+                "{} open section chain(s); the first runs through faces {} from ({:.4}, {:.4}) to ({:.4}, {:.4})",
+                open.len(),
+                faces.join(", "),
+                o.start.x,
+                o.start.y,
+                o.end.x,
+                o.end.y
+            ));
+        }
+        // Degenerate specks (a plane grazing a sphere's top) carry no material.
+        let tol = opts.tolerance;
+        Ok(contours.into_iter().filter(|c| c.area() > tol * tol || c.bbox().width().max(c.bbox().height()) > 10.0 * tol).collect())
+    }
+}
+
+/// The crossings on a face's boundary with their entering flags: a crossing enters the face
+/// where the loop runs downward (see [`pieces`]).
+fn face_crossings(face: &Face, crossings: &[Crossing], first_of_edge: &[(usize, usize)]) -> Vec<FaceCrossing> {
+    let mut out = Vec::new();
+    for l in &face.loops {
+        for oe in &l.edges {
+            let (a, b) = first_of_edge[oe.edge];
+            for (k, c) in crossings[a..b].iter().enumerate() {
+                let dz = if oe.forward { c.dir.z } else { -c.dir.z };
+                out.push(FaceCrossing { id: a + k, p: c.p, entering: dz < 0.0 });
+            }
+        }
+    }
+    out
+}
+
+/// z range of a solid from its vertices and the z extremes of its curved faces.
+fn tight_z_range(solid: &Solid) -> (f64, f64) {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for e in &solid.edges {
+        let n = 16;
+        for i in 0..=n {
+            let p: Point3 = e.at(i as f64 / n as f64);
+            lo = lo.min(p.z);
+            hi = hi.max(p.z);
+        }
+    }
+    // Curved faces may bulge past their edges (a sphere's pole): widen by a sampled look.
+    for f in solid.faces() {
+        let uvb = uvtest::UvBoundary::new(solid, f);
+        let (u0, v0, u1, v1) = uvb.bbox;
+        if !(u0.is_finite() && v0.is_finite() && u1.is_finite() && v1.is_finite()) {
+            continue;
+        }
+        let n = 12;
+        for i in 0..=n {
+            for j in 0..=n {
+                let (u, v) = (u0 + (u1 - u0) * i as f64 / n as f64, v0 + (v1 - v0) * j as f64 / n as f64);
+                if uvb.contains(u, v) == Some(true) {
+                    let p = f.surface.eval(u, v);
+                    lo = lo.min(p.z);
+                    hi = hi.max(p.z);
+                }
+            }
+        }
+        if let crate::brep::surface::Surface::Sphere { f: fr, r } = &f.surface {
+            for s in [1.0, -1.0] {
+                let pole = Point3::new(fr.o.x, fr.o.y, fr.o.z + s * r);
+                let (u, v) = f.surface.inverse(pole, None);
+                if uvb.contains(u, v) == Some(true) {
+                    lo = lo.min(pole.z);
+                    hi = hi.max(pole.z);
+                }
+            }
+        }
+    }
+    (lo, hi)
+}
+
+/// Contours of one layer, per solid.
+#[derive(Clone, Debug)]
+pub struct SolidSection {
+    pub instance: usize,
+    pub solid: u64,
+    pub contours: Vec<Contour>,
+}
+
+/// All solids of a model, placed, ready to slice.
+pub struct Slicer {
+    pub solids: Vec<PreparedSolid>,
+}
+
+impl Slicer {
+    pub fn new(model: &Model) -> Slicer {
+        Slicer { solids: model.placed_solids().into_iter().map(|(i, s)| PreparedSolid::new(i, s)).collect() }
+    }
+    pub fn z_range(&self) -> (f64, f64) {
+        self.solids.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), s| (a.min(s.zmin), b.max(s.zmax)))
+    }
+    /// The section of every solid at `z`.
+    pub fn section(&self, z: f64, opts: &SliceOptions) -> Result<Vec<SolidSection>, SliceError> {
+        let mut out = Vec::new();
+        for s in &self.solids {
+            let contours = s.section(z, opts)?;
+            if !contours.is_empty() {
+                out.push(SolidSection { instance: s.instance, solid: s.solid.id, contours });
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Nest the contours of each instance into regions (outer CCW, holes CW).
+pub fn regions_of(sections: &[SolidSection], instance: Option<usize>, tol: f64) -> Vec<Region> {
+    let contours: Vec<Contour> = sections.iter().filter(|s| instance.is_none_or(|i| i == s.instance)).flat_map(|s| s.contours.iter().cloned()).collect();
+    nest_contours(contours, tol.max(1e-4))
+}

@@ -1,1 +1,149 @@
 //! STEP reading: Part 21 syntax, units, product structure, geometry and topology.
+//!
+//! `load` turns a file into a [`Model`]: every solid of every part in millimetres, each part
+//! once, with one [`Instance`](crate::brep::topology::Instance) per placement. Every failure
+//! names the file and the entity; truck-geometry is called under `catch_unwind` so that a bad
+//! B-spline becomes an error, not a panic.
+
+pub mod access;
+pub mod assembly;
+pub mod error;
+pub mod geometry;
+pub mod part21;
+pub mod topology;
+pub mod units;
+
+use crate::brep::model::Model;
+use crate::brep::topology::{Instance, Part};
+use access::Access;
+pub use error::{LoadError, StepError};
+use geometry::GeomReader;
+use std::collections::HashSet;
+use std::path::Path;
+
+const FACE_TYPES: [&str; 2] = ["ADVANCED_FACE", "FACE_SURFACE"];
+
+/// Load a STEP file.
+pub fn load(path: &Path) -> Result<Model, LoadError> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| LoadError { path: name.clone(), error: StepError::new(None, None, format!("cannot read: {e}")) })?;
+    let text = String::from_utf8_lossy(&bytes);
+    load_str(&text, &name)
+}
+
+/// Load STEP text; `name` is used in messages.
+pub fn load_str(text: &str, name: &str) -> Result<Model, LoadError> {
+    let wrap = |error: StepError| LoadError { path: name.to_string(), error };
+    let file = part21::parse(text).map_err(|e| wrap(StepError::new(e.entity, Some(e.line), e.message)))?;
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| build(&file, name)));
+    match r {
+        Ok(res) => res.map_err(wrap),
+        Err(p) => {
+            let msg = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown".into());
+            Err(wrap(StepError::new(None, None, format!("internal failure while building the model ({msg})"))))
+        }
+    }
+}
+
+fn build(file: &part21::StepFile, name: &str) -> Result<Model, StepError> {
+    let st = assembly::read_structure(file)?;
+    let mut model = Model {
+        source: name.to_string(),
+        schema: file.schemas().join(", "),
+        originating_system: file.originating_system(),
+        file_unit: "mm".into(),
+        unit_mm: 1.0,
+        ..Default::default()
+    };
+    model.warnings.extend(st.warnings.iter().cloned());
+    for sh in &st.open_shells {
+        model.warnings.push(format!("entity #{sh}: OPEN_SHELL of a surface model is not a solid; ignored"));
+    }
+    let mut part_of_group = vec![None; st.groups.len()];
+    let mut loaded_face_ids: HashSet<u64> = HashSet::new();
+    let mut unit_set = false;
+    for (g, group) in st.groups.iter().enumerate() {
+        if group.solids.is_empty() {
+            continue;
+        }
+        let mut solids = Vec::new();
+        for item in &group.solids {
+            let units = st.units.get(&item.rep).copied().unwrap_or_default();
+            if !unit_set {
+                model.file_unit = units.length_name.to_string();
+                model.unit_mm = units.mm;
+                unit_set = true;
+            }
+            if !units.declared {
+                model.warnings.push(format!("entity #{}: no length unit declared; millimetres assumed", item.rep));
+            }
+            let reader = GeomReader::new(Access { file }, units);
+            let (solid, warnings) = topology::TopoReader::new(&reader).solid(item.id)?;
+            model.warnings.extend(warnings);
+            let bad = topology::unmatched_edges(&solid);
+            if !bad.is_empty() {
+                let list: Vec<String> = bad.iter().take(8).map(|(i, f, b)| format!("#{} ({f} forward, {b} backward)", solid.edges[*i].id)).collect();
+                model.warnings.push(format!(
+                    "entity #{}: shell is not closed: {} edges not used once in each direction: {}{}",
+                    item.id,
+                    bad.len(),
+                    list.join(", "),
+                    if bad.len() > 8 { ", ..." } else { "" }
+                ));
+            }
+            for f in solid.faces() {
+                loaded_face_ids.insert(f.id);
+            }
+            solids.push(solid);
+        }
+        let pname = if group.name.trim().is_empty() {
+            solids.first().map(|s| s.name.clone()).filter(|n| !n.trim().is_empty()).unwrap_or_else(|| format!("part#{}", group.reps[0]))
+        } else {
+            group.name.clone()
+        };
+        part_of_group[g] = Some(model.parts.len());
+        model.parts.push(Part { name: pname, rep_id: group.reps[0], solids });
+    }
+    if model.parts.is_empty() {
+        return Err(StepError::new(None, None, "no solid in the file (no MANIFOLD_SOLID_BREP, BREP_WITH_VOIDS, FACETED_BREP or closed shell)"));
+    }
+    let mut seen = vec![false; model.parts.len()];
+    for (g, t, path) in assembly::instances(&st)? {
+        if let Some(p) = part_of_group[g] {
+            seen[p] = true;
+            model.instances.push(Instance { part: p, transform: t, path });
+        }
+    }
+    for (p, s) in seen.iter().enumerate() {
+        if !s {
+            return Err(StepError::new(Some(model.parts[p].rep_id), None, format!("part '{}' is not reachable from any assembly root (cyclic structure)", model.parts[p].name)));
+        }
+    }
+    // Nothing vanishes silently: faces in the file that no solid uses.
+    let mut unused = Vec::new();
+    for id in &file.order {
+        let inst = &file.instances[id];
+        if FACE_TYPES.iter().any(|t| inst.records[0].name == *t) {
+            model.file_faces += 1;
+            if !loaded_face_ids.contains(id) {
+                unused.push(*id);
+            }
+        }
+    }
+    model.loaded_faces = loaded_face_ids.len();
+    if !unused.is_empty() {
+        let list: Vec<String> = unused.iter().take(8).map(|i| format!("#{i}")).collect();
+        model.warnings.push(format!(
+            "{} of {} faces in the file belong to no solid (surface models or unused geometry): {}{}",
+            unused.len(),
+            model.file_faces,
+            list.join(", "),
+            if unused.len() > 8 { ", ..." } else { "" }
+        ));
+    }
+    Ok(model)
+}

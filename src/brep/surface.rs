@@ -1,0 +1,341 @@
+//! Surfaces as STEP defines them, each with STEP's own (u, v) parametrisation.
+//!
+//! The surface normal is Su x Sv (for the elementary surfaces this points away from the axis or
+//! along the placement's z). A face's outward normal is that times its `same_sense`.
+
+use super::curve::{Curve3, wrap_from};
+use super::frame::{Frame, Transform};
+use super::nurbs::NurbsSurf;
+use std::f64::consts::{FRAC_PI_2, TAU};
+use std::sync::Arc;
+use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
+
+#[derive(Clone, Debug)]
+pub enum Surface {
+    /// S = o + u x + v y.
+    Plane(Frame),
+    /// S = o + r (cos u x + sin u y) + v z.
+    Cylinder { f: Frame, r: f64 },
+    /// S = o + (r + v tan a)(cos u x + sin u y) + v z; `tan` = tan of the semi-angle.
+    Cone { f: Frame, r: f64, tan: f64 },
+    /// S = o + r cos v (cos u x + sin u y) + r sin v z.
+    Sphere { f: Frame, r: f64 },
+    /// S = o + (major + minor cos v)(cos u x + sin u y) + minor sin v z.
+    Torus { f: Frame, major: f64, minor: f64 },
+    Nurbs(Arc<NurbsSurf>),
+    /// S = C(u) + v d.
+    Extrusion { curve: Arc<Curve3>, d: Vector3 },
+    /// C(v) turned by angle u about the axis through `axis.o` along `axis.z`.
+    Revolution { curve: Arc<Curve3>, axis: Frame },
+    /// S_base + distance * unit normal of the base.
+    Offset { base: Arc<Surface>, distance: f64 },
+}
+
+/// Parameter domain of a surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Domain {
+    pub u: (f64, f64),
+    pub v: (f64, f64),
+    pub u_period: Option<f64>,
+    pub v_period: Option<f64>,
+}
+
+impl Surface {
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Surface::Plane(_) => "plane",
+            Surface::Cylinder { .. } => "cylinder",
+            Surface::Cone { .. } => "cone",
+            Surface::Sphere { .. } => "sphere",
+            Surface::Torus { .. } => "torus",
+            Surface::Nurbs(n) => {
+                if n.rational {
+                    "rational b-spline"
+                } else {
+                    "b-spline"
+                }
+            }
+            Surface::Extrusion { .. } => "linear extrusion",
+            Surface::Revolution { .. } => "revolution",
+            Surface::Offset { .. } => "offset",
+        }
+    }
+
+    /// Point and first partial derivatives.
+    pub fn ders(&self, u: f64, v: f64) -> (Point3, Vector3, Vector3) {
+        match self {
+            Surface::Plane(f) => (f.o + f.x * u + f.y * v, f.x, f.y),
+            Surface::Cylinder { f, r } => {
+                let (s, c) = u.sin_cos();
+                let radial = f.x * c + f.y * s;
+                (f.o + radial * *r + f.z * v, (f.y * c - f.x * s) * *r, f.z)
+            }
+            Surface::Cone { f, r, tan } => {
+                let (s, c) = u.sin_cos();
+                let radial = f.x * c + f.y * s;
+                let rr = r + v * tan;
+                (f.o + radial * rr + f.z * v, (f.y * c - f.x * s) * rr, radial * *tan + f.z)
+            }
+            Surface::Sphere { f, r } => {
+                let (su, cu) = u.sin_cos();
+                let (sv, cv) = v.sin_cos();
+                let radial = f.x * cu + f.y * su;
+                (
+                    f.o + radial * (r * cv) + f.z * (r * sv),
+                    (f.y * cu - f.x * su) * (r * cv),
+                    radial * (-r * sv) + f.z * (r * cv),
+                )
+            }
+            Surface::Torus { f, major, minor } => {
+                let (su, cu) = u.sin_cos();
+                let (sv, cv) = v.sin_cos();
+                let radial = f.x * cu + f.y * su;
+                let rr = major + minor * cv;
+                (
+                    f.o + radial * rr + f.z * (minor * sv),
+                    (f.y * cu - f.x * su) * rr,
+                    radial * (-minor * sv) + f.z * (minor * cv),
+                )
+            }
+            Surface::Nurbs(n) => {
+                let (u0, u1) = n.udomain();
+                let (v0, v1) = n.vdomain();
+                let d = n.ders(u.clamp(u0, u1), v.clamp(v0, v1));
+                (d.p, d.su, d.sv)
+            }
+            Surface::Extrusion { curve, d } => {
+                let (p, c1, _) = curve.eval2(u);
+                (p + d * v, c1, *d)
+            }
+            Surface::Revolution { curve, axis } => {
+                let (p, c1, _) = curve.eval2(v);
+                let l = axis.local(p);
+                let dl = Vector3::new(c1.dot(axis.x), c1.dot(axis.y), c1.dot(axis.z));
+                let (s, c) = u.sin_cos();
+                let rot = |w: Vector3| axis.x * (w.x * c - w.y * s) + axis.y * (w.x * s + w.y * c) + axis.z * w.z;
+                let pt = axis.o + rot(l);
+                let su = axis.x * (-l.x * s - l.y * c) + axis.y * (l.x * c - l.y * s);
+                (pt, su, rot(dl))
+            }
+            Surface::Offset { base, distance } => {
+                let n0 = |u: f64, v: f64| base.unit_normal(u, v);
+                let (p, su, sv) = base.ders(u, v);
+                let n = n0(u, v);
+                let h = 1e-6;
+                let nu = (n0(u + h, v) - n0(u - h, v)) / (2.0 * h);
+                let nv = (n0(u, v + h) - n0(u, v - h)) / (2.0 * h);
+                (p + n * *distance, su + nu * *distance, sv + nv * *distance)
+            }
+        }
+    }
+
+    pub fn eval(&self, u: f64, v: f64) -> Point3 {
+        self.ders(u, v).0
+    }
+
+    /// Unit normal Su x Sv (zero at a singular point).
+    pub fn unit_normal(&self, u: f64, v: f64) -> Vector3 {
+        let (_, su, sv) = self.ders(u, v);
+        let n = su.cross(sv);
+        let m = n.magnitude();
+        if m > 1e-300 { n / m } else { Vector3::new(0.0, 0.0, 0.0) }
+    }
+
+    pub fn domain(&self) -> Domain {
+        let inf = (f64::NEG_INFINITY, f64::INFINITY);
+        match self {
+            Surface::Plane(_) => Domain { u: inf, v: inf, u_period: None, v_period: None },
+            Surface::Cylinder { .. } | Surface::Cone { .. } => Domain { u: (0.0, TAU), v: inf, u_period: Some(TAU), v_period: None },
+            Surface::Sphere { .. } => Domain { u: (0.0, TAU), v: (-FRAC_PI_2, FRAC_PI_2), u_period: Some(TAU), v_period: None },
+            Surface::Torus { .. } => Domain { u: (0.0, TAU), v: (0.0, TAU), u_period: Some(TAU), v_period: Some(TAU) },
+            Surface::Nurbs(n) => Domain { u: n.udomain(), v: n.vdomain(), u_period: None, v_period: None },
+            Surface::Extrusion { curve, .. } => Domain {
+                u: curve.domain(),
+                v: inf,
+                u_period: curve.period(),
+                v_period: None,
+            },
+            Surface::Revolution { curve, .. } => Domain {
+                u: (0.0, TAU),
+                v: curve.domain(),
+                u_period: Some(TAU),
+                v_period: curve.period(),
+            },
+            Surface::Offset { base, .. } => base.domain(),
+        }
+    }
+
+    /// Parameters of the surface point nearest to `p` (closed form for the elementary
+    /// surfaces; Newton from `hint` or from a coarse grid otherwise). Periodic parameters are
+    /// returned in [start, start + period) of the domain.
+    pub fn inverse(&self, p: Point3, hint: Option<(f64, f64)>) -> (f64, f64) {
+        match self {
+            Surface::Plane(f) => {
+                let l = f.local(p);
+                (l.x, l.y)
+            }
+            Surface::Cylinder { f, .. } => {
+                let l = f.local(p);
+                (wrap_from(l.y.atan2(l.x), 0.0), l.z)
+            }
+            Surface::Cone { f, r, tan } => {
+                let l = f.local(p);
+                let u = wrap_from(l.y.atan2(l.x), 0.0);
+                // Nearest point on the generator line in the (rho, z) half plane.
+                let rho = (l.x * l.x + l.y * l.y).sqrt();
+                // generator: (r + v tan, v); minimise (r + v tan - rho)^2 + (v - z)^2
+                let v = ((rho - r) * tan + l.z) / (1.0 + tan * tan);
+                (u, v)
+            }
+            Surface::Sphere { f, .. } => {
+                let l = f.local(p);
+                let rho = (l.x * l.x + l.y * l.y).sqrt();
+                let u = if rho > 1e-15 { wrap_from(l.y.atan2(l.x), 0.0) } else { hint.map(|h| h.0).unwrap_or(0.0) };
+                (u, l.z.atan2(rho))
+            }
+            Surface::Torus { f, major, .. } => {
+                let l = f.local(p);
+                let rho = (l.x * l.x + l.y * l.y).sqrt();
+                let u = if rho > 1e-15 { wrap_from(l.y.atan2(l.x), 0.0) } else { hint.map(|h| h.0).unwrap_or(0.0) };
+                (u, wrap_from(l.z.atan2(rho - major), 0.0))
+            }
+            Surface::Revolution { curve, axis } => {
+                let l = axis.local(p);
+                let u = wrap_from(l.y.atan2(l.x), 0.0);
+                // Turn the point back into the profile's half plane and project on the profile.
+                let rho = (l.x * l.x + l.y * l.y).sqrt();
+                let q = axis.global(Vector3::new(rho, 0.0, l.z));
+                let (a, b) = curve.domain();
+                let v = curve.project(q, a, b);
+                // The profile may not lie in the x half plane: refine with Newton.
+                self.newton_inverse(p, (u, v))
+            }
+            _ => {
+                let start = match hint {
+                    Some(h) => h,
+                    None => self.grid_guess(p),
+                };
+                self.newton_inverse(p, start)
+            }
+        }
+    }
+
+    fn grid_guess(&self, p: Point3) -> (f64, f64) {
+        let d = self.domain();
+        let fin = |r: (f64, f64)| if r.0.is_finite() && r.1.is_finite() { r } else { (-100.0, 100.0) };
+        let (u0, u1) = fin(d.u);
+        let (v0, v1) = fin(d.v);
+        let n = 24;
+        let mut best = ((u0, v0), f64::INFINITY);
+        for i in 0..=n {
+            for j in 0..=n {
+                let u = u0 + (u1 - u0) * i as f64 / n as f64;
+                let v = v0 + (v1 - v0) * j as f64 / n as f64;
+                let dd = (self.eval(u, v) - p).magnitude2();
+                if dd < best.1 {
+                    best = ((u, v), dd);
+                }
+            }
+        }
+        best.0
+    }
+
+    /// Newton on the two orthogonality conditions, with the Gauss-Newton (first-order) Hessian.
+    pub fn newton_inverse(&self, p: Point3, start: (f64, f64)) -> (f64, f64) {
+        let d = self.domain();
+        let (mut u, mut v) = start;
+        for _ in 0..50 {
+            let (q, su, sv) = self.ders(u, v);
+            let r = p - q;
+            let a11 = su.dot(su);
+            let a12 = su.dot(sv);
+            let a22 = sv.dot(sv);
+            let b1 = r.dot(su);
+            let b2 = r.dot(sv);
+            let det = a11 * a22 - a12 * a12;
+            if det.abs() < 1e-300 {
+                break;
+            }
+            let du = (b1 * a22 - b2 * a12) / det;
+            let dv = (a11 * b2 - a12 * b1) / det;
+            let mut nu = u + du;
+            let mut nv = v + dv;
+            if d.u_period.is_none() {
+                nu = nu.clamp(d.u.0, d.u.1);
+            }
+            if d.v_period.is_none() {
+                nv = nv.clamp(d.v.0, d.v.1);
+            }
+            let done = (nu - u).abs() < 1e-14 * (1.0 + u.abs()) && (nv - v).abs() < 1e-14 * (1.0 + v.abs());
+            u = nu;
+            v = nv;
+            if done {
+                break;
+            }
+        }
+        if let Some(pu) = d.u_period {
+            u = wrap_from(u, d.u.0).min(d.u.0 + pu);
+        }
+        if let Some(pv) = d.v_period {
+            v = wrap_from(v, d.v.0).min(d.v.0 + pv);
+        }
+        (u, v)
+    }
+
+    pub fn transformed(&self, t: &Transform) -> Surface {
+        let s = t.scale();
+        match self {
+            Surface::Plane(f) => Surface::Plane(f.transformed(t)),
+            Surface::Cylinder { f, r } => Surface::Cylinder { f: f.transformed(t), r: r * s },
+            Surface::Cone { f, r, tan } => Surface::Cone { f: f.transformed(t), r: r * s, tan: *tan },
+            Surface::Sphere { f, r } => Surface::Sphere { f: f.transformed(t), r: r * s },
+            Surface::Torus { f, major, minor } => Surface::Torus { f: f.transformed(t), major: major * s, minor: minor * s },
+            Surface::Nurbs(n) => {
+                let mut m = (**n).clone();
+                m.transform(|p| t.point(p));
+                Surface::Nurbs(Arc::new(m))
+            }
+            Surface::Extrusion { curve, d } => Surface::Extrusion { curve: Arc::new(curve.transformed(t)), d: t.vector(*d) },
+            Surface::Revolution { curve, axis } => Surface::Revolution { curve: Arc::new(curve.transformed(t)), axis: axis.transformed(t) },
+            Surface::Offset { base, distance } => Surface::Offset { base: Arc::new(base.transformed(t)), distance: distance * s },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tilted() -> Frame {
+        Frame::from_axis_ref(Point3::new(1.0, 2.0, 3.0), Some(Vector3::new(0.2, -0.3, 1.0)), Some(Vector3::new(1.0, 0.5, 0.0))).unwrap()
+    }
+
+    #[test]
+    fn derivatives_and_inverse_of_elementary_surfaces() {
+        let f = tilted();
+        let surfaces = [
+            Surface::Plane(f),
+            Surface::Cylinder { f, r: 3.0 },
+            Surface::Cone { f, r: 3.0, tan: 0.4 },
+            Surface::Sphere { f, r: 3.0 },
+            Surface::Torus { f, major: 5.0, minor: 1.5 },
+            Surface::Extrusion { curve: Arc::new(Curve3::Circle { f, r: 2.0 }), d: Vector3::new(0.0, 0.1, 1.0) },
+            Surface::Revolution {
+                curve: Arc::new(Curve3::Line { o: Point3::new(3.0, 0.0, 0.0), d: Vector3::new(0.3, 0.0, 1.0) }),
+                axis: Frame::WORLD,
+            },
+        ];
+        let h = 1e-6;
+        for s in &surfaces {
+            for &(u, v) in &[(0.3, 0.2), (2.0, -0.7), (4.5, 1.1)] {
+                let (p, su, sv) = s.ders(u, v);
+                let nu = (s.eval(u + h, v) - s.eval(u - h, v)) / (2.0 * h);
+                let nv = (s.eval(u, v + h) - s.eval(u, v - h)) / (2.0 * h);
+                assert!((nu - su).magnitude() < 1e-6, "{} su", s.kind());
+                assert!((nv - sv).magnitude() < 1e-6, "{} sv", s.kind());
+                let (iu, iv) = s.inverse(p, Some((u + 0.01, v - 0.01)));
+                assert!((s.eval(iu, iv) - p).magnitude() < 1e-9, "{} inverse", s.kind());
+            }
+        }
+    }
+}

@@ -1,0 +1,266 @@
+//! Per-face preparation: which exact form a horizontal section of the face takes, its z range,
+//! and the heights where a section of it degenerates.
+
+use super::uvtest::UvBoundary;
+use crate::brep::curve::Curve3;
+use crate::brep::surface::Surface;
+use crate::brep::topology::{Face, Solid};
+use std::sync::OnceLock;
+use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
+
+/// |axis . z| above this: the axis is vertical (sections are circles).
+pub const VERTICAL: f64 = 1.0 - 1e-12;
+/// |axis . z| below this: the axis is horizontal.
+pub const HORIZONTAL: f64 = 1e-12;
+
+/// The exact shape of the face's sections.
+#[derive(Clone, Debug)]
+pub enum FaceKind {
+    /// A horizontal plane: no section except exactly at its height (handled by perturbation).
+    HorizontalPlane { z: f64 },
+    /// A non-horizontal plane: straight lines.
+    Plane,
+    /// Revolution about a vertical axis through (x, y): circles.
+    VerticalRevolution { cx: f64, cy: f64 },
+    /// A sphere (any axis): one circle.
+    Sphere { c: Point3, r: f64 },
+    /// A cylinder with a horizontal axis: 0, 1 or 2 lines.
+    HorizontalCylinder,
+    /// A linear extrusion along z (or a B-spline surface that is one): the profile curve, run
+    /// forwards (increasing parameter) by the section when `forward`.
+    VerticalExtrusion { profile: Curve3, forward: bool },
+    /// Everything else: traced.
+    Generic,
+}
+
+pub struct PreparedFace {
+    pub index: usize,
+    pub kind: FaceKind,
+    pub zmin: f64,
+    pub zmax: f64,
+    /// +1 when the outward normal is Su x Sv.
+    pub sign: f64,
+    uv: OnceLock<UvBoundary>,
+}
+
+fn axis_dot(f: &crate::brep::frame::Frame) -> f64 {
+    f.z.z
+}
+
+/// A B-spline surface that is a vertical ruled extrusion of a curve: degree 1 with two rows in one
+/// direction, rows equal up to one vertical translation, same weights. Returns the profile curve
+/// (the first row).
+fn ruled_vertical(n: &crate::brep::nurbs::NurbsSurf) -> Option<(Curve3, bool)> {
+    use crate::brep::nurbs::Nurbs3;
+    let tol = 1e-9;
+    // v direction ruled (rows along u, two columns)
+    if n.vdeg == 1 && n.nv == 2 {
+        let dz = n.cp(0, 1)[2] / n.cp(0, 1)[3] - n.cp(0, 0)[2] / n.cp(0, 0)[3];
+        if dz.abs() > tol && (0..n.nu).all(|i| {
+            let (a, b) = (n.cp(i, 0), n.cp(i, 1));
+            (a[3] - b[3]).abs() < 1e-12
+                && (a[0] / a[3] - b[0] / b[3]).abs() < tol
+                && (a[1] / a[3] - b[1] / b[3]).abs() < tol
+                && ((b[2] / b[3] - a[2] / a[3]) - dz).abs() < tol
+        }) {
+            return Some((
+                Curve3::Nurbs(std::sync::Arc::new(Nurbs3 { degree: n.udeg, knots: n.uknots.clone(), ctrl: (0..n.nu).map(|i| *n.cp(i, 0)).collect(), rational: n.rational })),
+                true,
+            ));
+        }
+    }
+    if n.udeg == 1 && n.nu == 2 {
+        let dz = n.cp(1, 0)[2] / n.cp(1, 0)[3] - n.cp(0, 0)[2] / n.cp(0, 0)[3];
+        if dz.abs() > tol && (0..n.nv).all(|j| {
+            let (a, b) = (n.cp(0, j), n.cp(1, j));
+            (a[3] - b[3]).abs() < 1e-12
+                && (a[0] / a[3] - b[0] / b[3]).abs() < tol
+                && (a[1] / a[3] - b[1] / b[3]).abs() < tol
+                && ((b[2] / b[3] - a[2] / a[3]) - dz).abs() < tol
+        }) {
+            return Some((
+                Curve3::Nurbs(std::sync::Arc::new(Nurbs3 { degree: n.vdeg, knots: n.vknots.clone(), ctrl: (0..n.nv).map(|j| *n.cp(0, j)).collect(), rational: n.rational })),
+                false,
+            ));
+        }
+    }
+    None
+}
+
+/// `sign`: +1 when the face's outward normal is Su x Sv.
+pub fn classify(s: &Surface, sign: f64) -> FaceKind {
+    let z = Vector3::new(0.0, 0.0, 1.0);
+    match s {
+        Surface::Plane(f) => {
+            if f.z.z.abs() > VERTICAL {
+                FaceKind::HorizontalPlane { z: f.o.z }
+            } else {
+                FaceKind::Plane
+            }
+        }
+        Surface::Cylinder { f, .. } => {
+            let d = axis_dot(f).abs();
+            if d > VERTICAL {
+                FaceKind::VerticalRevolution { cx: f.o.x, cy: f.o.y }
+            } else if d < HORIZONTAL {
+                FaceKind::HorizontalCylinder
+            } else {
+                FaceKind::Generic
+            }
+        }
+        Surface::Cone { f, .. } | Surface::Torus { f, .. } => {
+            if axis_dot(f).abs() > VERTICAL {
+                FaceKind::VerticalRevolution { cx: f.o.x, cy: f.o.y }
+            } else {
+                FaceKind::Generic
+            }
+        }
+        Surface::Sphere { f, r } => FaceKind::Sphere { c: f.o, r: *r },
+        Surface::Revolution { axis, .. } => {
+            if axis.z.z.abs() > VERTICAL {
+                FaceKind::VerticalRevolution { cx: axis.o.x, cy: axis.o.y }
+            } else {
+                FaceKind::Generic
+            }
+        }
+        Surface::Extrusion { curve, d } => {
+            let dn = d.normalize();
+            if dn.z.abs() > VERTICAL {
+                let (a, b) = curve.domain();
+                let um = if a.is_finite() && b.is_finite() { 0.5 * (a + b) } else { 0.0 };
+                let t = z.cross(s.unit_normal(um, 0.0) * sign);
+                let forward = t.dot(curve.deriv(um)) > 0.0;
+                FaceKind::VerticalExtrusion { profile: (**curve).clone(), forward }
+            } else {
+                FaceKind::Generic
+            }
+        }
+        Surface::Nurbs(n) => match ruled_vertical(n) {
+            Some((profile, along_u)) => {
+                let (u0, u1) = n.udomain();
+                let (v0, v1) = n.vdomain();
+                let (u, v) = if along_u { (0.5 * (u0 + u1), v0) } else { (u0, 0.5 * (v0 + v1)) };
+                let (_, su, sv) = s.ders(u, v);
+                let t = z.cross(s.unit_normal(u, v) * sign);
+                let forward = t.dot(if along_u { su } else { sv }) > 0.0;
+                FaceKind::VerticalExtrusion { profile, forward }
+            }
+            None => FaceKind::Generic,
+        },
+        Surface::Offset { .. } => FaceKind::Generic,
+    }
+}
+
+impl PreparedFace {
+    pub fn new(solid: &Solid, index: usize, face: &Face, edge_ranges: &[(f64, f64)]) -> PreparedFace {
+        let sign = if face.same_sense { 1.0 } else { -1.0 };
+        let kind = classify(&face.surface, sign);
+        let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
+        for l in &face.loops {
+            for oe in &l.edges {
+                let (a, b) = edge_ranges[oe.edge];
+                zmin = zmin.min(a);
+                zmax = zmax.max(b);
+            }
+            if let Some(p) = l.vertex {
+                zmin = zmin.min(p.z);
+                zmax = zmax.max(p.z);
+            }
+        }
+        // Interior extremes the boundary does not show.
+        match &face.surface {
+            Surface::Sphere { f, r } => {
+                zmin = zmin.min(f.o.z - r);
+                zmax = zmax.max(f.o.z + r);
+            }
+            Surface::Torus { f, major, minor } => {
+                let h = (f.x.z.abs() + f.y.z.abs()) * (major + minor) + f.z.z.abs() * minor;
+                zmin = zmin.min(f.o.z - h);
+                zmax = zmax.max(f.o.z + h);
+            }
+            Surface::Nurbs(n) => {
+                for c in &n.ctrl {
+                    let z = c[2] / c[3];
+                    zmin = zmin.min(z);
+                    zmax = zmax.max(z);
+                }
+            }
+            Surface::Plane(_) | Surface::Cylinder { .. } | Surface::Cone { .. } => {
+                // Extremes of planes, cylinders and cones lie on the boundary, except the
+                // curved silhouettes of tilted cylinders/cones between boundary samples: pad.
+                if !matches!(kind, FaceKind::VerticalRevolution { .. } | FaceKind::Plane | FaceKind::HorizontalPlane { .. }) {
+                    let pad = (zmax - zmin).abs() * 0.05 + 1e-6;
+                    zmin -= pad;
+                    zmax += pad;
+                }
+            }
+            _ => {
+                // Extrusions, revolutions, offsets: sample the face's uv box.
+                let uvb = UvBoundary::new(solid, face);
+                let (u0, v0, u1, v1) = uvb.bbox;
+                if u0.is_finite() && v0.is_finite() {
+                    for i in 0..=16 {
+                        for j in 0..=16 {
+                            let p = face.surface.eval(u0 + (u1 - u0) * i as f64 / 16.0, v0 + (v1 - v0) * j as f64 / 16.0);
+                            zmin = zmin.min(p.z);
+                            zmax = zmax.max(p.z);
+                        }
+                    }
+                }
+                let pad = (zmax - zmin).abs() * 0.05 + 1e-6;
+                zmin -= pad;
+                zmax += pad;
+            }
+        }
+        PreparedFace { index, kind, zmin, zmax, sign, uv: OnceLock::new() }
+    }
+
+    pub fn uv<'a>(&'a self, solid: &Solid, face: &Face) -> &'a UvBoundary {
+        self.uv.get_or_init(|| UvBoundary::new(solid, face))
+    }
+
+    /// Outward unit normal of the face at (u, v).
+    pub fn normal(&self, face: &Face, u: f64, v: f64) -> Vector3 {
+        face.surface.unit_normal(u, v) * self.sign
+    }
+}
+
+/// Heights at which the faces' sections degenerate: vertices, horizontal planes, the tops and
+/// bottoms of spheres, tori and horizontal cylinders, cone apexes.
+pub fn critical_heights(solid: &Solid) -> Vec<f64> {
+    let mut z = Vec::new();
+    for e in &solid.edges {
+        z.push(e.start.z);
+        z.push(e.end.z);
+    }
+    for f in solid.faces() {
+        for l in &f.loops {
+            if let Some(p) = l.vertex {
+                z.push(p.z);
+            }
+        }
+        match &f.surface {
+            Surface::Plane(fr) if fr.z.z.abs() > VERTICAL => z.push(fr.o.z),
+            Surface::Sphere { f: fr, r } => {
+                z.push(fr.o.z + r);
+                z.push(fr.o.z - r);
+            }
+            Surface::Torus { f: fr, major, minor } if fr.z.z.abs() > VERTICAL => {
+                z.push(fr.o.z + minor);
+                z.push(fr.o.z - minor);
+                let _ = major;
+            }
+            Surface::Cylinder { f: fr, r } if fr.z.z.abs() < HORIZONTAL => {
+                z.push(fr.o.z + r);
+                z.push(fr.o.z - r);
+            }
+            Surface::Cone { f: fr, r, tan } => {
+                z.push((fr.o + fr.z * (-r / tan)).z);
+            }
+            _ => {}
+        }
+    }
+    z.sort_by(f64::total_cmp);
+    z.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+    z
+}

@@ -1,0 +1,203 @@
+//! Cubic Bezier fitting of exact curves within a tolerance.
+//!
+//! The source is any smooth parametric curve on [0, 1] that can be evaluated exactly (a traced
+//! intersection projected back onto the surfaces, an ellipse, a high-degree B-spline). Each span is
+//! fitted by one cubic with the source's end points and end tangents and least-squares handle
+//! lengths (Schneider's method with Newton reparametrisation); the deviation is measured both ways
+//! on samples refined by nearest-point search, and a span that misses the tolerance is halved.
+
+use crate::geom2d::{Cubic, Point, Segment, Vec2};
+
+/// An exactly evaluable curve: point and derivative at t in [0, 1].
+pub trait Source {
+    fn eval(&self, t: f64) -> (Point, Vec2);
+}
+
+/// Samples per fitted span used to fit and to measure.
+const SAMPLES: usize = 24;
+/// Deepest halving (2^-24 of the source).
+const MAX_DEPTH: u32 = 24;
+
+/// Fit `src` over [0, 1] with cubics within `tol` mm (two-sided). Appends to `out`.
+pub fn fit_cubics(src: &dyn Source, tol: f64, out: &mut Vec<Segment>) {
+    fit_span(src, 0.0, 1.0, tol, MAX_DEPTH, out);
+}
+
+fn fit_span(src: &dyn Source, t0: f64, t1: f64, tol: f64, depth: u32, out: &mut Vec<Segment>) {
+    let (c, err) = fit_one(src, t0, t1);
+    if err <= tol || depth == 0 {
+        if c.is_straight(tol * 1e-3) {
+            out.push(Segment::line(c.p[0], c.p[3]));
+        } else {
+            out.push(Segment::Cubic(c));
+        }
+        return;
+    }
+    let tm = 0.5 * (t0 + t1);
+    fit_span(src, t0, tm, tol, depth - 1, out);
+    fit_span(src, tm, t1, tol, depth - 1, out);
+}
+
+fn unit(v: Vec2) -> Vec2 {
+    let l = v.hypot();
+    if l > 0.0 { v / l } else { v }
+}
+
+/// One cubic for [t0, t1] and its measured deviation.
+fn fit_one(src: &dyn Source, t0: f64, t1: f64) -> (Cubic, f64) {
+    let (p0, d0) = src.eval(t0);
+    let (p3, d3) = src.eval(t1);
+    let (tan0, tan1) = (unit(d0), unit(d3));
+    let q: Vec<Point> = (0..=SAMPLES).map(|i| src.eval(t0 + (t1 - t0) * i as f64 / SAMPLES as f64).0).collect();
+    // Chord-length parameters of the samples.
+    let mut s: Vec<f64> = vec![0.0];
+    for i in 1..q.len() {
+        let l = s[i - 1] + (q[i] - q[i - 1]).hypot();
+        s.push(l);
+    }
+    let total = *s.last().unwrap();
+    if total <= 0.0 {
+        return (Cubic::new(p0, p0, p3, p3), (p3 - p0).hypot());
+    }
+    for x in s.iter_mut() {
+        *x /= total;
+    }
+    let chord = (p3 - p0).hypot();
+    let mut c = Cubic::new(p0, p0 + tan0 * (chord / 3.0), p3 - tan1 * (chord / 3.0), p3);
+    for _iter in 0..4 {
+        // Least squares for the handle lengths (a, b).
+        let (mut c11, mut c12, mut c22, mut x1, mut x2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (i, qi) in q.iter().enumerate() {
+            let u = s[i];
+            let mu = 1.0 - u;
+            let b0 = mu * mu * mu;
+            let b1 = 3.0 * mu * mu * u;
+            let b2 = 3.0 * mu * u * u;
+            let b3 = u * u * u;
+            let a1 = tan0 * b1;
+            let a2 = -tan1 * b2;
+            c11 += a1.dot(a1);
+            c12 += a1.dot(a2);
+            c22 += a2.dot(a2);
+            let base = p0.to_vec2() * (b0 + b1) + p3.to_vec2() * (b2 + b3);
+            let r = qi.to_vec2() - base;
+            x1 += a1.dot(r);
+            x2 += a2.dot(r);
+        }
+        let det = c11 * c22 - c12 * c12;
+        let (mut a, mut b) = if det.abs() > 1e-300 { ((x1 * c22 - x2 * c12) / det, (c11 * x2 - c12 * x1) / det) } else { (chord / 3.0, chord / 3.0) };
+        let eps = 1e-6 * chord;
+        if !(a > eps) || !(b > eps) || !a.is_finite() || !b.is_finite() {
+            a = chord / 3.0;
+            b = chord / 3.0;
+        }
+        c = Cubic::new(p0, p0 + tan0 * a, p3 - tan1 * b, p3);
+        // Newton reparametrisation of the samples onto the new cubic.
+        for (i, qi) in q.iter().enumerate().skip(1).take(q.len() - 2) {
+            let u = s[i];
+            let d = c.eval(u) - *qi;
+            let d1 = c.deriv(u);
+            let d2 = c.deriv2(u);
+            let den = d1.dot(d1) + d.dot(d2);
+            if den.abs() > 1e-300 {
+                s[i] = (u - d.dot(d1) / den).clamp(0.0, 1.0);
+            }
+        }
+    }
+    // Deviation: source samples (and midpoints) to the cubic, cubic samples to the source polyline
+    // refined by the sample's own parameter.
+    let mut err: f64 = 0.0;
+    for i in 0..=2 * SAMPLES {
+        let t = t0 + (t1 - t0) * i as f64 / (2 * SAMPLES) as f64;
+        let p = src.eval(t).0;
+        err = err.max(c.nearest(p).1);
+    }
+    for i in 1..SAMPLES {
+        let u = i as f64 / SAMPLES as f64;
+        let p = c.eval(u);
+        err = err.max(dist_to_source(src, p, t0, t1, &q));
+    }
+    (c, err)
+}
+
+/// Distance from `p` to the source on [t0, t1] (nearest sample, then Newton on t).
+fn dist_to_source(src: &dyn Source, p: Point, t0: f64, t1: f64, q: &[Point]) -> f64 {
+    let n = q.len() - 1;
+    let (mut k, mut best) = (0, f64::INFINITY);
+    for (i, qi) in q.iter().enumerate() {
+        let d = (*qi - p).hypot2();
+        if d < best {
+            best = d;
+            k = i;
+        }
+    }
+    let mut t = t0 + (t1 - t0) * k as f64 / n as f64;
+    let h = (t1 - t0) / n as f64;
+    let (lo, hi) = ((t - h).max(t0), (t + h).min(t1));
+    let mut d = best.sqrt();
+    for _ in 0..12 {
+        let (x, dx) = src.eval(t);
+        let r = x - p;
+        d = d.min(r.hypot());
+        let den = dx.dot(dx);
+        if den <= 1e-300 {
+            break;
+        }
+        let nt = (t - r.dot(dx) / den).clamp(lo, hi);
+        if (nt - t).abs() < 1e-15 {
+            break;
+        }
+        t = nt;
+    }
+    d.min((src.eval(t).0 - p).hypot())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Ellipse {
+        a: f64,
+        b: f64,
+        t0: f64,
+        t1: f64,
+    }
+    impl Source for Ellipse {
+        fn eval(&self, t: f64) -> (Point, Vec2) {
+            let th = self.t0 + t * (self.t1 - self.t0);
+            let k = self.t1 - self.t0;
+            (Point::new(self.a * th.cos(), self.b * th.sin()), Vec2::new(-self.a * th.sin() * k, self.b * th.cos() * k))
+        }
+    }
+
+    #[test]
+    fn ellipse_within_tolerance_both_ways() {
+        let e = Ellipse { a: 20.0, b: 7.0, t0: 0.2, t1: 5.9 };
+        for tol in [1e-2, 1e-3, 1e-4] {
+            let mut segs = Vec::new();
+            fit_cubics(&e, tol, &mut segs);
+            // chained
+            for w in segs.windows(2) {
+                assert!((w[0].end() - w[1].start()).hypot() < 1e-12);
+            }
+            // dense check against the exact ellipse
+            for i in 0..=4000 {
+                let p = e.eval(i as f64 / 4000.0).0;
+                let d = segs.iter().map(|s| s.distance(p)).fold(f64::INFINITY, f64::min);
+                assert!(d <= tol * 1.01, "tol {tol}: {d}");
+            }
+            for s in &segs {
+                for i in 0..=50 {
+                    let p = s.eval(i as f64 / 50.0);
+                    // exact distance to the ellipse by dense search + refinement
+                    let mut best = f64::INFINITY;
+                    for k in 0..=20000 {
+                        let q = e.eval(k as f64 / 20000.0).0;
+                        best = best.min((q - p).hypot());
+                    }
+                    assert!(best <= tol * 1.05, "tol {tol}: back {best}");
+                }
+            }
+        }
+    }
+}

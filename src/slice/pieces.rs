@@ -1,0 +1,337 @@
+//! Section pieces of one face at one height, for the faces whose section has an exact form:
+//! lines (planes, horizontal cylinders), circles (surfaces of revolution about a vertical axis,
+//! spheres) and profile curves (vertical extrusions).
+//!
+//! The untrimmed section (a whole circle, an infinite line, the whole profile) is split at the
+//! face's boundary crossings; a piece between two crossings lies in the face when the first one
+//! enters it. A boundary edge enters the face (in the section's direction of travel, material on
+//! the left) exactly where the loop runs downwards: with t = z x n and m = n x e, t . m = -e_z.
+//! When the crossings do not alternate (a defect of the file or a missed crossing), each piece is
+//! classified by a point-in-face test at its middle instead.
+
+use super::face::PreparedFace;
+use super::profile::{profile_segments, project_xy};
+use crate::brep::curve::Curve3;
+use crate::brep::surface::Surface;
+use crate::brep::topology::{Face, Solid};
+use crate::geom2d::{Arc, Point, Segment};
+use std::f64::consts::TAU;
+use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
+
+/// A boundary crossing as seen from one face.
+#[derive(Clone, Copy, Debug)]
+pub struct FaceCrossing {
+    /// Index into the layer's crossing list (shared with the neighbouring face).
+    pub id: usize,
+    pub p: Point3,
+    pub entering: bool,
+}
+
+/// A directed piece of section (material on its left).
+#[derive(Clone, Debug)]
+pub struct Piece {
+    pub segs: Vec<Segment>,
+    /// Crossing ids at the ends; None for a closed piece (a whole circle, a closed trace).
+    pub start: Option<usize>,
+    pub end: Option<usize>,
+    /// STEP id of the face.
+    pub face: u64,
+}
+
+pub struct FaceCtx<'a> {
+    pub solid: &'a Solid,
+    pub face: &'a Face,
+    pub pf: &'a PreparedFace,
+    pub h: f64,
+    pub tol: f64,
+}
+
+impl FaceCtx<'_> {
+    /// Point-in-face test of a point on the surface at the section height.
+    pub fn inside(&self, p: Point3, hint: Option<(f64, f64)>) -> Option<bool> {
+        let (u, v) = self.face.surface.inverse(p, hint);
+        self.pf.uv(self.solid, self.face).contains(u, v)
+    }
+    /// Outward normal at a surface point.
+    pub fn normal_at(&self, p: Point3) -> Vector3 {
+        let (u, v) = self.face.surface.inverse(p, None);
+        self.pf.normal(self.face, u, v)
+    }
+}
+
+fn xy(p: Point3) -> Point {
+    Point::new(p.x, p.y)
+}
+
+/// Crossings in travel order with their parameters; equal parameters put the exit first.
+fn sort_crossings(mut v: Vec<(f64, FaceCrossing)>, scale: f64) -> Vec<(f64, FaceCrossing)> {
+    v.sort_by(|a, b| {
+        if (a.0 - b.0).abs() <= 1e-12 * scale {
+            a.1.entering.cmp(&b.1.entering)
+        } else {
+            a.0.total_cmp(&b.0)
+        }
+    });
+    v
+}
+
+/// Which consecutive pairs (i, i+1) bound pieces inside the face.
+/// `period` is Some for a closed carrier (circle, closed profile), None for an open one.
+fn inside_pairs(list: &[(f64, FaceCrossing)], period: Option<f64>, mid_inside: &dyn Fn(f64, f64) -> Option<bool>) -> Vec<(usize, usize)> {
+    let closed = period.is_some();
+    let n = list.len();
+    let pairs: Vec<(usize, usize)> = if closed { (0..n).map(|i| (i, (i + 1) % n)).collect() } else { (0..n.saturating_sub(1)).map(|i| (i, i + 1)).collect() };
+    let alternating = n % 2 == 0
+        && pairs.iter().all(|&(i, j)| list[i].1.entering != list[j].1.entering)
+        && (closed || n == 0 || (list[0].1.entering && !list[n - 1].1.entering));
+    if alternating {
+        return pairs.into_iter().filter(|&(i, _)| list[i].1.entering).collect();
+    }
+    pairs
+        .into_iter()
+        .filter(|&(i, j)| {
+            let (a, mut b) = (list[i].0, list[j].0);
+            if let Some(p) = period {
+                if j <= i || b <= a {
+                    b += p;
+                }
+            }
+            mid_inside(a, b).unwrap_or(list[i].1.entering)
+        })
+        .collect()
+}
+
+/// Radii of the circles a surface of revolution about a vertical axis cuts at height h.
+fn revolution_radii(s: &Surface, h: f64) -> Vec<f64> {
+    match s {
+        Surface::Cylinder { r, .. } => vec![*r],
+        Surface::Cone { f, r, tan } => {
+            let v = (h - f.o.z) / f.z.z;
+            let rr = (r + v * tan).abs();
+            if rr > 1e-12 { vec![rr] } else { vec![] }
+        }
+        Surface::Torus { f, major, minor } => {
+            let w = (h - f.o.z) / f.z.z;
+            let sv = w / minor;
+            if sv.abs() >= 1.0 {
+                return vec![];
+            }
+            let cv = (1.0 - sv * sv).sqrt();
+            let mut v = vec![];
+            for rr in [major + minor * cv, major - minor * cv] {
+                if rr.abs() > 1e-12 {
+                    v.push(rr.abs());
+                }
+            }
+            v
+        }
+        Surface::Revolution { curve, axis } => {
+            // Roots of the profile's axial coordinate.
+            let target = (h - axis.o.z) / axis.z.z;
+            let (a, b) = curve.domain();
+            let (a, b) = if a.is_finite() && b.is_finite() { (a, b) } else { (-1e4, 1e4) };
+            let n = 400;
+            let f = |t: f64| axis.local(curve.eval(t)).z - target;
+            let mut out = Vec::new();
+            let mut ta = a;
+            let mut fa = f(a);
+            for i in 1..=n {
+                let tb = a + (b - a) * i as f64 / n as f64;
+                let fb = f(tb);
+                if fa == 0.0 || fa * fb < 0.0 {
+                    let (mut lo, mut hi, mut flo) = (ta, tb, fa);
+                    for _ in 0..200 {
+                        let m = 0.5 * (lo + hi);
+                        let fm = f(m);
+                        if (fm < 0.0) == (flo < 0.0) {
+                            lo = m;
+                            flo = fm;
+                        } else {
+                            hi = m;
+                        }
+                        if hi - lo < 1e-15 * (1.0 + lo.abs()) {
+                            break;
+                        }
+                    }
+                    let l = axis.local(curve.eval(0.5 * (lo + hi)));
+                    let rr = (l.x * l.x + l.y * l.y).sqrt();
+                    if rr > 1e-12 {
+                        out.push(rr);
+                    }
+                }
+                ta = tb;
+                fa = fb;
+            }
+            out
+        }
+        _ => vec![],
+    }
+}
+
+/// Circles: vertical-axis revolutions and spheres.
+pub fn circle_pieces(cx: &FaceCtx, center: Point, radii: &[f64], crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
+    // Assign each crossing to the circle with the nearest radius.
+    let mut per: Vec<Vec<(f64, FaceCrossing)>> = vec![Vec::new(); radii.len()];
+    for c in crossings {
+        let d = (xy(c.p) - center).hypot();
+        if let Some((k, _)) = radii.iter().enumerate().min_by(|a, b| (a.1 - d).abs().total_cmp(&(b.1 - d).abs())) {
+            per[k].push((0.0, *c));
+        }
+    }
+    for (k, &r) in radii.iter().enumerate() {
+        // Direction of travel: the section runs along z x n; at angle 0 that is +y when ccw.
+        let p0 = Point3::new(center.x + r, center.y, cx.h);
+        let n = cx.normal_at(p0);
+        let t = Vector3::new(0.0, 0.0, 1.0).cross(n);
+        let ccw = t.y > 0.0;
+        let sgn = if ccw { 1.0 } else { -1.0 };
+        let at = |a: f64| Point3::new(center.x + r * a.cos(), center.y + r * a.sin(), cx.h);
+        let list: Vec<(f64, FaceCrossing)> = per[k]
+            .iter()
+            .map(|(_, c)| {
+                let a = (xy(c.p) - center).atan2();
+                ((sgn * a).rem_euclid(TAU), *c)
+            })
+            .collect();
+        let list = sort_crossings(list, TAU);
+        if list.is_empty() {
+            if cx.inside(at(0.3), None).unwrap_or(false) {
+                out.push(Piece { segs: vec![Segment::Arc(Arc::circle(center, r, 0.3, ccw))], start: None, end: None, face: cx.face.id });
+            }
+            continue;
+        }
+        let mid = |a: f64, b: f64| cx.inside(at(sgn * 0.5 * (a + b)), None);
+        for (i, j) in inside_pairs(&list, Some(TAU), &mid) {
+            let (ta, ca) = list[i];
+            let (tb, cb) = list[j];
+            let mut sweep = tb - ta;
+            if sweep <= 1e-12 {
+                sweep += TAU;
+            }
+            let a0 = sgn * ta;
+            out.push(Piece { segs: vec![Segment::Arc(Arc::new(center, r, a0, sgn * sweep))], start: Some(ca.id), end: Some(cb.id), face: cx.face.id });
+        }
+    }
+}
+
+pub fn revolution_pieces(cx: &FaceCtx, cxy: Point, crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
+    let radii = revolution_radii(&cx.face.surface, cx.h);
+    circle_pieces(cx, cxy, &radii, crossings, out);
+}
+
+pub fn sphere_pieces(cx: &FaceCtx, c: Point3, r: f64, crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
+    let w = cx.h - c.z;
+    if w.abs() >= r {
+        return;
+    }
+    let rr = (r * r - w * w).sqrt();
+    if rr > 1e-12 {
+        circle_pieces(cx, xy(c), &[rr], crossings, out);
+    }
+}
+
+/// Straight lines: a point on the line and the unit direction of travel.
+pub fn line_pieces(cx: &FaceCtx, p0: Point3, dir: Vector3, crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
+    let list: Vec<(f64, FaceCrossing)> = crossings.iter().map(|c| ((c.p - p0).dot(dir), *c)).collect();
+    let scale = list.iter().map(|x| x.0.abs()).fold(1.0, f64::max);
+    let list = sort_crossings(list, scale);
+    if list.is_empty() {
+        return;
+    }
+    let mid = |a: f64, b: f64| cx.inside(p0 + dir * (0.5 * (a + b)), None);
+    for (i, j) in inside_pairs(&list, None, &mid) {
+        let (ca, cb) = (list[i].1, list[j].1);
+        if (xy(ca.p) - xy(cb.p)).hypot() > 0.0 {
+            out.push(Piece { segs: vec![Segment::line(xy(ca.p), xy(cb.p))], start: Some(ca.id), end: Some(cb.id), face: cx.face.id });
+        }
+    }
+}
+
+pub fn plane_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
+    let Surface::Plane(f) = &cx.face.surface else { return };
+    let n = f.z * cx.pf.sign;
+    let z = Vector3::new(0.0, 0.0, 1.0);
+    let g = z - f.z * f.z.z; // steepest ascent in the plane
+    let gz = g.z;
+    if gz.abs() < 1e-300 {
+        return;
+    }
+    let p0 = f.o + g * ((cx.h - f.o.z) / gz);
+    let dir = z.cross(n);
+    let dir = dir / dir.magnitude();
+    line_pieces(cx, p0, dir, crossings, out);
+}
+
+pub fn horizontal_cylinder_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
+    let Surface::Cylinder { f, r } = &cx.face.surface else { return };
+    let a = Vector3::new(f.z.x, f.z.y, 0.0).normalize();
+    let w = cx.h - f.o.z;
+    if w.abs() >= *r {
+        return;
+    }
+    let e = (r * r - w * w).sqrt();
+    let b = Vector3::new(0.0, 0.0, 1.0).cross(a);
+    // Two lines; assign crossings by side.
+    for k in [1.0, -1.0] {
+        let pk = f.o + b * (k * e) + Vector3::new(0.0, 0.0, w);
+        let nrm = (b * (k * e) + Vector3::new(0.0, 0.0, w)) / *r * cx.pf.sign;
+        let dir = Vector3::new(0.0, 0.0, 1.0).cross(nrm);
+        if dir.magnitude() < 1e-300 {
+            continue;
+        }
+        let dir = dir.normalize();
+        let mine: Vec<FaceCrossing> = crossings.iter().copied().filter(|c| (c.p - f.o).dot(b) * k > 0.0).collect();
+        line_pieces(cx, pk, dir, &mine, out);
+    }
+}
+
+/// Vertical extrusion: the profile curve's xy projection, split at the crossings.
+pub fn extrusion_pieces(cx: &FaceCtx, profile: &Curve3, forward: bool, crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
+    let (a, b) = profile.domain();
+    let (a, b) = if a.is_finite() && b.is_finite() { (a, b) } else { return };
+    let closed = profile.is_closed(1e-9);
+    let len = b - a;
+    let list: Vec<(f64, FaceCrossing)> = crossings
+        .iter()
+        .map(|c| {
+            let t = project_xy(profile, xy(c.p), a, b);
+            // travel parameter, increasing along the direction of travel
+            let s = if forward { t - a } else { b - t };
+            (s, *c)
+        })
+        .collect();
+    let list = sort_crossings(list, len.abs());
+    let from_s = |s: f64| if forward { a + s } else { b - s };
+    let point = |s: f64| {
+        let q = profile.eval(from_s(s.rem_euclid(len)));
+        Point3::new(q.x, q.y, cx.h)
+    };
+    if list.is_empty() {
+        if closed && cx.inside(point(0.37 * len), None).unwrap_or(false) {
+            let mut segs = Vec::new();
+            profile_segments(profile, from_s(0.0), from_s(len), cx.tol, &mut segs);
+            out.push(Piece { segs, start: None, end: None, face: cx.face.id });
+        }
+        return;
+    }
+    let mid = |x: f64, y: f64| cx.inside(point(0.5 * (x + y)), None);
+    let pairs = inside_pairs(&list, if closed { Some(len) } else { None }, &mid);
+    for (i, j) in pairs {
+        let (sa, ca) = list[i];
+        let (mut sb, cb) = list[j];
+        if closed && sb <= sa + 1e-12 * len {
+            sb += len;
+        }
+        let mut segs = Vec::new();
+        if closed && sb > len {
+            profile_segments(profile, from_s(sa), from_s(len), cx.tol, &mut segs);
+            profile_segments(profile, from_s(0.0), from_s(sb - len), cx.tol, &mut segs);
+        } else {
+            profile_segments(profile, from_s(sa), from_s(sb), cx.tol, &mut segs);
+        }
+        segs.retain(|s| s.length() > 0.0);
+        if !segs.is_empty() {
+            out.push(Piece { segs, start: Some(ca.id), end: Some(cb.id), face: cx.face.id });
+        }
+    }
+}

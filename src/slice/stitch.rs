@@ -1,0 +1,183 @@
+//! Chaining section pieces of all faces of a solid into closed contours.
+//!
+//! Pieces meet at boundary crossings, which neighbouring faces share by id: chaining is by id
+//! first (exact, topological), then, for ends that have no partner by id (the domain edge of a
+//! periodic spline without a seam edge, a file whose faces do not share their edges), by the
+//! nearest free start within `gap`. Small gaps left by the file's own tolerance are closed by
+//! moving line and cubic end points; arcs keep their exact circle.
+
+use super::pieces::Piece;
+use crate::geom2d::{Contour, JOIN_EPS, Point, Segment};
+use std::collections::HashMap;
+
+/// Largest gap (mm) bridged between pieces that do not share a crossing.
+pub const MAX_GAP: f64 = 0.01;
+
+#[derive(Debug)]
+pub struct OpenChain {
+    pub faces: Vec<u64>,
+    pub start: Point,
+    pub end: Point,
+}
+
+/// Chain `pieces` into closed contours; open chains are returned separately.
+pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
+    let mut contours = Vec::new();
+    let mut open_pieces: Vec<Piece> = Vec::new();
+    for p in pieces {
+        if p.segs.is_empty() {
+            continue;
+        }
+        if p.start.is_none() && p.end.is_none() {
+            let c = Contour::new(p.segs);
+            if c.max_gap() <= MAX_GAP {
+                contours.push(close_gaps(c));
+                continue;
+            }
+            open_pieces.push(Piece { segs: c.segments, ..p });
+        } else {
+            open_pieces.push(p);
+        }
+    }
+    let n = open_pieces.len();
+    let mut by_start: HashMap<usize, Vec<usize>> = HashMap::new();
+    for (i, p) in open_pieces.iter().enumerate() {
+        if let Some(s) = p.start {
+            by_start.entry(s).or_default().push(i);
+        }
+    }
+    let start_pt = |p: &Piece| p.segs.first().unwrap().start();
+    let end_pt = |p: &Piece| p.segs.last().unwrap().end();
+    // next[i] = piece following piece i
+    let mut next: Vec<Option<usize>> = vec![None; n];
+    let mut has_prev = vec![false; n];
+    for i in 0..n {
+        if let Some(e) = open_pieces[i].end {
+            if let Some(cands) = by_start.get(&e) {
+                if let Some(&j) = cands.iter().find(|&&j| !has_prev[j]) {
+                    next[i] = Some(j);
+                    has_prev[j] = true;
+                }
+            }
+        }
+    }
+    // Geometric matching for the rest, nearest first.
+    let mut cand: Vec<(f64, usize, usize)> = Vec::new();
+    for i in (0..n).filter(|&i| next[i].is_none()) {
+        let e = end_pt(&open_pieces[i]);
+        for j in (0..n).filter(|&j| !has_prev[j]) {
+            let d = (start_pt(&open_pieces[j]) - e).hypot();
+            if d <= MAX_GAP {
+                cand.push((d, i, j));
+            }
+        }
+    }
+    cand.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for (_, i, j) in cand {
+        if next[i].is_none() && !has_prev[j] {
+            next[i] = Some(j);
+            has_prev[j] = true;
+        }
+    }
+    // Walk the cycles.
+    let mut used = vec![false; n];
+    let mut open = Vec::new();
+    for s in 0..n {
+        if used[s] {
+            continue;
+        }
+        // Find a chain start: walk back is not available, so walk forward and see if it closes.
+        let mut chain = vec![s];
+        used[s] = true;
+        let mut cur = s;
+        let mut closed = false;
+        while let Some(nx) = next[cur] {
+            if nx == s {
+                closed = true;
+                break;
+            }
+            if used[nx] {
+                break;
+            }
+            used[nx] = true;
+            chain.push(nx);
+            cur = nx;
+        }
+        if closed {
+            let segs: Vec<Segment> = chain.iter().flat_map(|&k| open_pieces[k].segs.iter().copied()).collect();
+            contours.push(close_gaps(Contour::new(segs)));
+        } else {
+            open.push(OpenChain {
+                faces: chain.iter().map(|&k| open_pieces[k].face).collect(),
+                start: start_pt(&open_pieces[chain[0]]),
+                end: end_pt(&open_pieces[*chain.last().unwrap()]),
+            });
+        }
+    }
+    (contours, open)
+}
+
+/// Make consecutive segments meet exactly: lines and cubics move their end points, a gap
+/// between two arcs larger than JOIN_EPS gets a short line.
+pub fn close_gaps(c: Contour) -> Contour {
+    let segs: Vec<Segment> = c.segments.into_iter().filter(|s| s.length() > 1e-12).collect();
+    let n = segs.len();
+    if n == 0 {
+        return Contour::new(segs);
+    }
+    let mut out: Vec<Segment> = Vec::with_capacity(n + 2);
+    let mut segs = segs;
+    for i in 0..n {
+        let j = (i + 1) % n;
+        let (e, s) = (segs[i].end(), segs[j].start());
+        let gap = (e - s).hypot();
+        if gap > 0.0 {
+            if let Some(moved) = set_start(&segs[j], e) {
+                if j == 0 {
+                    // fix the first segment now; it is already in `out`
+                    if let Some(first) = out.first_mut() {
+                        *first = moved;
+                    } else {
+                        segs[0] = moved;
+                    }
+                } else {
+                    segs[j] = moved;
+                }
+            } else if let Some(moved) = set_end(&segs[i], s) {
+                segs[i] = moved;
+            } else if gap > JOIN_EPS {
+                out.push(segs[i]);
+                out.push(Segment::line(e, s));
+                continue;
+            }
+        }
+        out.push(segs[i]);
+    }
+    Contour::new(out)
+}
+
+fn set_start(s: &Segment, p: Point) -> Option<Segment> {
+    match *s {
+        Segment::Line(l) => Some(Segment::line(p, l.to)),
+        Segment::Cubic(mut c) => {
+            let d = p - c.p[0];
+            c.p[0] = p;
+            c.p[1] += d;
+            Some(Segment::Cubic(c))
+        }
+        Segment::Arc(_) => None,
+    }
+}
+
+fn set_end(s: &Segment, p: Point) -> Option<Segment> {
+    match *s {
+        Segment::Line(l) => Some(Segment::line(l.from, p)),
+        Segment::Cubic(mut c) => {
+            let d = p - c.p[3];
+            c.p[3] = p;
+            c.p[2] += d;
+            Some(Segment::Cubic(c))
+        }
+        Segment::Arc(_) => None,
+    }
+}

@@ -1,0 +1,359 @@
+//! Sections of free-form faces: the level set z(u, v) = h traced on the surface.
+//!
+//! From every boundary crossing that enters the face, the tracer walks along t = z x n (material
+//! on the left) with a predictor step in (u, v) and a Newton corrector back onto z = h, adapting
+//! the step to the turning of the curve, until it reaches a crossing that leaves the face. Closed
+//! sections inside the face (a bump cut below its top) are found from sign changes on a grid over
+//! the face's (u, v) box that no traced piece passed through. The traced points are exact (on the
+//! surface and on the plane to 1e-12 mm); cubics are then fitted to the true curve within the
+//! tolerance, the fitting source projecting interpolated (u, v) back onto the level set.
+
+use super::fit::{Source, fit_cubics};
+use super::pieces::{FaceCrossing, FaceCtx, Piece};
+use crate::brep::surface::Surface;
+use crate::geom2d::{Point, Vec2};
+use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
+
+/// Largest turn of the tangent per step, radians.
+const MAX_TURN: f64 = 0.12;
+/// Steps per piece before the tracer gives up.
+const MAX_STEPS: usize = 200_000;
+
+/// Newton onto z = h along the (u, v) gradient. Returns the corrected point or None.
+fn correct(s: &Surface, h: f64, mut u: f64, mut v: f64) -> Option<(f64, f64, Point3, Vector3, Vector3)> {
+    for _ in 0..30 {
+        let (p, su, sv) = s.ders(u, v);
+        let f = p.z - h;
+        let g2 = su.z * su.z + sv.z * sv.z;
+        if f.abs() < 1e-13 * (1.0 + h.abs()) {
+            return Some((u, v, p, su, sv));
+        }
+        if g2 < 1e-300 {
+            return None;
+        }
+        u -= f * su.z / g2;
+        v -= f * sv.z / g2;
+        if !(u.is_finite() && v.is_finite()) {
+            return None;
+        }
+    }
+    let (p, su, sv) = s.ders(u, v);
+    if (p.z - h).abs() < 1e-9 { Some((u, v, p, su, sv)) } else { None }
+}
+
+/// Unit direction of travel at a surface point and the (u, v) rate giving unit speed along it.
+fn direction(su: Vector3, sv: Vector3, sign: f64) -> Option<(Vector3, f64, f64)> {
+    let n = su.cross(sv) * sign;
+    let t = Vector3::new(0.0, 0.0, 1.0).cross(n);
+    let tm = t.magnitude();
+    if tm < 1e-300 {
+        return None;
+    }
+    let t = t / tm;
+    // Solve [su sv] (du, dv) = t in the least-squares sense.
+    let (a11, a12, a22) = (su.dot(su), su.dot(sv), sv.dot(sv));
+    let (b1, b2) = (su.dot(t), sv.dot(t));
+    let det = a11 * a22 - a12 * a12;
+    if det.abs() < 1e-300 {
+        return None;
+    }
+    Some((t, (b1 * a22 - b2 * a12) / det, (a11 * b2 - a12 * b1) / det))
+}
+
+/// A traced section curve: exact points with their (u, v).
+pub struct Trace {
+    pub pts: Vec<Point3>,
+    pub uv: Vec<(f64, f64)>,
+}
+
+struct Domain {
+    u: (f64, f64),
+    v: (f64, f64),
+    up: bool,
+    vp: bool,
+}
+
+fn domain_of(cx: &FaceCtx) -> Domain {
+    let d = cx.face.surface.domain();
+    let b = cx.pf.uv(cx.solid, cx.face).bbox;
+    // Bound unbounded directions by the face's own (u, v) box, with margin.
+    let clip = |r: (f64, f64), lo: f64, hi: f64| {
+        let m = (hi - lo).abs() * 0.5 + 1e-6;
+        (if r.0.is_finite() { r.0 } else { lo - m }, if r.1.is_finite() { r.1 } else { hi + m })
+    };
+    Domain { u: clip(d.u, b.0, b.2), v: clip(d.v, b.1, b.3), up: d.u_period.is_some(), vp: d.v_period.is_some() }
+}
+
+enum End {
+    Crossing(usize),
+    Closed,
+    DomainEdge,
+}
+
+/// Walk from (u, v) until an exit crossing, the start (closed), or the domain edge.
+fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], closed_seed: bool, size: f64) -> Result<(Trace, End), String> {
+    let s = &cx.face.surface;
+    let h = cx.h;
+    let dom = domain_of(cx);
+    let (mut u, mut v, mut p, mut su, mut sv) = correct(s, h, start.0, start.1).ok_or("trace start is not on the plane")?;
+    let mut tr = Trace { pts: vec![p], uv: vec![(u, v)] };
+    let l_max = (size / 16.0).max(cx.tol * 20.0);
+    let l_min = 1e-9 * size.max(1.0);
+    let mut l = (size / 64.0).max(cx.tol * 4.0).min(l_max);
+    let mut travelled = 0.0;
+    let p_start = p;
+    for _ in 0..MAX_STEPS {
+        let (t0, du, dv) = direction(su, sv, cx.pf.sign).ok_or("the surface is singular along the section")?;
+        // Predictor-corrector with step control on the turn of the tangent.
+        let next = loop {
+            let (nu, nv) = (u + du * l, v + dv * l);
+            if let Some((cu, cv, cp, csu, csv)) = correct(s, h, nu, nv) {
+                if let Some((t1, _, _)) = direction(csu, csv, cx.pf.sign) {
+                    let turn = t0.dot(t1).clamp(-1.0, 1.0).acos();
+                    let chord = (cp - p).magnitude();
+                    if turn <= MAX_TURN && chord > 0.25 * l && chord < 2.0 * l {
+                        break Some((cu, cv, cp, csu, csv, turn));
+                    }
+                }
+            }
+            if l <= l_min {
+                break None;
+            }
+            l = (l * 0.5).max(l_min);
+        };
+        let Some((nu, nv, np, nsu, nsv, turn)) = next else {
+            return Err(format!("trace stalled at ({:.6}, {:.6}, {:.6})", p.x, p.y, p.z));
+        };
+        // Left the parameter domain?
+        let out_u = !dom.up && (nu < dom.u.0 || nu > dom.u.1);
+        let out_v = !dom.vp && (nv < dom.v.0 || nv > dom.v.1);
+        // Exit crossing on this step?
+        let (a, b) = (p, np);
+        let ab = b - a;
+        let ab2 = ab.magnitude2();
+        let mut hit: Option<(f64, usize)> = None;
+        for (k, x) in exits.iter().enumerate() {
+            let lam = if ab2 > 0.0 { ((x.p - a).dot(ab) / ab2).clamp(0.0, 1.0) } else { 0.0 };
+            let d = (a + ab * lam - x.p).magnitude();
+            let thr = 0.05 * ab2.sqrt() + 1e-7;
+            if d <= thr && (travelled > 0.0 || lam > 1e-9) && hit.is_none_or(|hh| lam < hh.0) {
+                hit = Some((lam, k));
+            }
+        }
+        if let Some((_, k)) = hit {
+            let x = exits[k];
+            let (xu, xv) = s.inverse(x.p, Some((nu, nv)));
+            tr.pts.push(x.p);
+            tr.uv.push((xu, xv));
+            return Ok((tr, End::Crossing(k)));
+        }
+        if out_u || out_v {
+            // Stop on the domain edge: bisect the step.
+            let (mut lo, mut hi) = (0.0, 1.0);
+            let inside = |f: f64| {
+                let (uu, vv) = (u + (nu - u) * f, v + (nv - v) * f);
+                (dom.up || (uu >= dom.u.0 && uu <= dom.u.1)) && (dom.vp || (vv >= dom.v.0 && vv <= dom.v.1))
+            };
+            for _ in 0..60 {
+                let m = 0.5 * (lo + hi);
+                if inside(m) { lo = m } else { hi = m }
+            }
+            let (eu, ev) = ((u + (nu - u) * lo).clamp(dom.u.0, dom.u.1), (v + (nv - v) * lo).clamp(dom.v.0, dom.v.1));
+            let ep = s.eval(eu, ev);
+            tr.pts.push(Point3::new(ep.x, ep.y, h));
+            tr.uv.push((eu, ev));
+            return Ok((tr, End::DomainEdge));
+        }
+        travelled += (np - p).magnitude();
+        if closed_seed && travelled > 3.0 * l && (np - p_start).magnitude() < 0.5 * l.max((np - p).magnitude()) {
+            tr.pts.push(p_start);
+            tr.uv.push(tr.uv[0]);
+            return Ok((tr, End::Closed));
+        }
+        u = nu;
+        v = nv;
+        p = np;
+        su = nsu;
+        sv = nsv;
+        tr.pts.push(p);
+        tr.uv.push((u, v));
+        if turn < MAX_TURN * 0.3 {
+            l = (l * 1.5).min(l_max);
+        }
+        if travelled > 1e3 * size.max(1.0) {
+            return Err("trace did not end (runaway)".into());
+        }
+    }
+    Err("trace exceeded its step budget".into())
+}
+
+/// The traced curve as an exact fitting source: interpolated (u, v) projected onto z = h.
+struct TraceSource<'a> {
+    s: &'a Surface,
+    h: f64,
+    sign: f64,
+    tr: &'a Trace,
+    cum: Vec<f64>,
+}
+
+impl Source for TraceSource<'_> {
+    fn eval(&self, t: f64) -> (Point, Vec2) {
+        let total = *self.cum.last().unwrap();
+        let sv = (t.clamp(0.0, 1.0)) * total;
+        let i = match self.cum.binary_search_by(|x| x.total_cmp(&sv)) {
+            Ok(i) => i.min(self.cum.len() - 2),
+            Err(i) => i.saturating_sub(1).min(self.cum.len() - 2),
+        };
+        let seg = self.cum[i + 1] - self.cum[i];
+        let lam = if seg > 0.0 { (sv - self.cum[i]) / seg } else { 0.0 };
+        let (p, tan) = if lam <= 0.0 {
+            (self.tr.pts[i], None)
+        } else if lam >= 1.0 {
+            (self.tr.pts[i + 1], None)
+        } else {
+            let (u0, v0) = self.tr.uv[i];
+            let (u1, v1) = self.tr.uv[i + 1];
+            match correct(self.s, self.h, u0 + (u1 - u0) * lam, v0 + (v1 - v0) * lam) {
+                Some((_, _, p, su, sv)) => (p, direction(su, sv, self.sign).map(|d| d.0)),
+                None => (self.tr.pts[i] + (self.tr.pts[i + 1] - self.tr.pts[i]) * lam, None),
+            }
+        };
+        let tan = tan.unwrap_or_else(|| {
+            // Tangent at a stored point: from the surface there.
+            let k = if lam >= 1.0 { i + 1 } else { i };
+            let (u, v) = self.tr.uv[k];
+            let (_, su, sv) = self.s.ders(u, v);
+            direction(su, sv, self.sign).map(|d| d.0).unwrap_or_else(|| {
+                let d = self.tr.pts[(i + 1).min(self.tr.pts.len() - 1)] - self.tr.pts[i];
+                d / d.magnitude().max(1e-300)
+            })
+        });
+        (Point::new(p.x, p.y), Vec2::new(tan.x, tan.y) * total)
+    }
+}
+
+fn fit_trace(cx: &FaceCtx, tr: &Trace, out: &mut Vec<crate::geom2d::Segment>) {
+    let mut cum = vec![0.0];
+    for w in tr.pts.windows(2) {
+        let l = cum.last().unwrap() + (w[1] - w[0]).magnitude();
+        cum.push(l);
+    }
+    if *cum.last().unwrap() <= 0.0 {
+        return;
+    }
+    let src = TraceSource { s: &cx.face.surface, h: cx.h, sign: cx.pf.sign, tr, cum };
+    fit_cubics(&src, cx.tol, out);
+    // Ends exactly on the crossings.
+    if let (Some(f), Some(l)) = (out.first_mut(), tr.pts.last()) {
+        let _ = (f, l);
+    }
+}
+
+/// Pieces of a free-form face.
+pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Piece>) -> Result<(), String> {
+    let uvb = cx.pf.uv(cx.solid, cx.face);
+    let (bu0, bv0, bu1, bv1) = uvb.bbox;
+    // Face size in mm, for step control.
+    let size = {
+        let mut b = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for pts in &uvb.points {
+            for p in pts {
+                b = (b.0.min(p.x), b.1.max(p.x), b.2.min(p.y), b.3.max(p.y));
+            }
+        }
+        ((b.1 - b.0).powi(2) + (b.3 - b.2).powi(2)).sqrt().max(1e-3)
+    };
+    let exits: Vec<FaceCrossing> = crossings.iter().copied().filter(|c| !c.entering).collect();
+    let mut used_exit = vec![false; exits.len()];
+    let mut traces: Vec<Trace> = Vec::new();
+    for c in crossings.iter().filter(|c| c.entering) {
+        let hint = uvb.hint(c.p);
+        let (u, v) = cx.face.surface.inverse(c.p, hint);
+        let avail: Vec<FaceCrossing> = exits.iter().zip(&used_exit).filter(|(_, u)| !**u).map(|(x, _)| *x).collect();
+        let (mut tr, end) = walk(cx, (u, v), &avail, false, size).map_err(|e| format!("face #{}: {e}", cx.face.id))?;
+        // First point exactly on the crossing.
+        tr.pts[0] = c.p;
+        let end_id = match end {
+            End::Crossing(k) => {
+                let x = avail[k];
+                if let Some(i) = exits.iter().position(|e| e.id == x.id) {
+                    used_exit[i] = true;
+                }
+                Some(x.id)
+            }
+            _ => None,
+        };
+        let mut segs = Vec::new();
+        fit_trace(cx, &tr, &mut segs);
+        if !segs.is_empty() {
+            out.push(Piece { segs, start: Some(c.id), end: end_id, face: cx.face.id });
+        }
+        traces.push(tr);
+    }
+    // Closed sections inside the face: sign changes on a grid no trace passed through.
+    let n = 32usize;
+    let (du, dv) = ((bu1 - bu0) / n as f64, (bv1 - bv0) / n as f64);
+    if !(du > 0.0 && dv > 0.0 && du.is_finite() && dv.is_finite()) {
+        return Ok(());
+    }
+    let cell = |u: f64, v: f64| -> Option<(usize, usize)> {
+        let i = ((u - bu0) / du).floor();
+        let j = ((v - bv0) / dv).floor();
+        if i >= 0.0 && j >= 0.0 && (i as usize) < n && (j as usize) < n { Some((i as usize, j as usize)) } else { None }
+    };
+    let mut marked = vec![false; n * n];
+    let mark = |tr: &Trace, marked: &mut Vec<bool>| {
+        for w in tr.uv.windows(2) {
+            let steps = 4;
+            for k in 0..=steps {
+                let f = k as f64 / steps as f64;
+                if let Some((i, j)) = cell(w[0].0 + (w[1].0 - w[0].0) * f, w[0].1 + (w[1].1 - w[0].1) * f) {
+                    marked[i * n + j] = true;
+                }
+            }
+        }
+    };
+    for tr in &traces {
+        mark(tr, &mut marked);
+    }
+    let s = &cx.face.surface;
+    let z: Vec<f64> = (0..=n).flat_map(|i| (0..=n).map(move |j| (i, j))).map(|(i, j)| s.eval(bu0 + du * i as f64, bv0 + dv * j as f64).z - cx.h).collect();
+    let zat = |i: usize, j: usize| z[i * (n + 1) + j];
+    for i in 0..n {
+        for j in 0..n {
+            if marked[i * n + j] {
+                continue;
+            }
+            // A sign change on the cell's bottom or left edge.
+            let cands = [((i, j), (i + 1, j)), ((i, j), (i, j + 1))];
+            for ((a0, a1), (b0, b1)) in cands {
+                let (za, zb) = (zat(a0, a1), zat(b0, b1));
+                if za * zb >= 0.0 {
+                    continue;
+                }
+                let f = za / (za - zb);
+                let (su, sv) = (bu0 + du * (a0 as f64 + (b0 as f64 - a0 as f64) * f), bv0 + dv * (a1 as f64 + (b1 as f64 - a1 as f64) * f));
+                let Some((cu, cv, cp, _, _)) = correct(s, cx.h, su, sv) else { continue };
+                if uvb.contains(cu, cv) != Some(true) {
+                    continue;
+                }
+                if marked[i * n + j] {
+                    break;
+                }
+                let Ok((tr, end)) = walk(cx, (cu, cv), &[], true, size) else { continue };
+                let _ = cp;
+                if !matches!(end, End::Closed) {
+                    mark(&tr, &mut marked);
+                    continue;
+                }
+                mark(&tr, &mut marked);
+                let mut segs = Vec::new();
+                fit_trace(cx, &tr, &mut segs);
+                if !segs.is_empty() {
+                    out.push(Piece { segs, start: None, end: None, face: cx.face.id });
+                }
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,543 @@
+//! STEP geometry entities -> exact curves and surfaces (in millimetres).
+
+use super::access::{Access, Ent, as_real};
+use super::error::{Result, StepError};
+use super::part21::Param;
+use super::units::Units;
+use crate::brep::curve::{CompositePart, Curve3};
+use crate::brep::frame::Frame;
+use crate::brep::nurbs::{MAX_DEGREE, Nurbs3, NurbsSurf};
+use crate::brep::surface::Surface;
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::sync::Arc;
+use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
+
+/// Nesting of curve/surface references followed before giving up (cycles in hostile files).
+const MAX_NESTING: usize = 32;
+/// Largest B-spline control net accepted (a sanity bound against hostile sizes).
+const MAX_CONTROL_POINTS: usize = 1_000_000;
+
+pub struct GeomReader<'a> {
+    pub acc: Access<'a>,
+    pub units: Units,
+    curves: RefCell<HashMap<u64, Curve3>>,
+    surfaces: RefCell<HashMap<u64, Surface>>,
+}
+
+fn finite3(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+impl<'a> GeomReader<'a> {
+    pub fn new(acc: Access<'a>, units: Units) -> GeomReader<'a> {
+        GeomReader { acc, units, curves: RefCell::new(HashMap::new()), surfaces: RefCell::new(HashMap::new()) }
+    }
+
+    fn coords(&self, e: &Ent, idx: usize) -> Result<Vec<f64>> {
+        let c = e.reals(idx, "coordinates")?;
+        if c.is_empty() || c.len() > 3 || !finite3(&c) {
+            return Err(e.err(format!("coordinates {c:?} are not 1 to 3 finite numbers")));
+        }
+        Ok(c)
+    }
+
+    /// CARTESIAN_POINT, scaled to mm (2D points get z = 0).
+    pub fn point(&self, id: u64, from: Option<&Ent>) -> Result<Point3> {
+        let e = self.acc.ent_named(id, "CARTESIAN_POINT", from)?;
+        let c = self.coords(&e, 1)?;
+        let s = self.units.mm;
+        Ok(Point3::new(c[0] * s, c.get(1).copied().unwrap_or(0.0) * s, c.get(2).copied().unwrap_or(0.0) * s))
+    }
+
+    /// DIRECTION (not normalised here).
+    pub fn direction(&self, id: u64, from: Option<&Ent>) -> Result<Vector3> {
+        let e = self.acc.ent_named(id, "DIRECTION", from)?;
+        let c = e.reals(1, "direction ratios")?;
+        if c.is_empty() || c.len() > 3 || !finite3(&c) {
+            return Err(e.err("direction ratios are not 1 to 3 finite numbers"));
+        }
+        let v = Vector3::new(c[0], c.get(1).copied().unwrap_or(0.0), c.get(2).copied().unwrap_or(0.0));
+        if v.magnitude() < 1e-300 {
+            return Err(e.err("zero direction"));
+        }
+        Ok(v)
+    }
+
+    /// VECTOR: unit orientation times magnitude (mm).
+    pub fn vector(&self, id: u64, from: Option<&Ent>) -> Result<Vector3> {
+        let e = self.acc.ent_named(id, "VECTOR", from)?;
+        let d = self.direction(e.refr(1, "orientation")?, Some(&e))?.normalize();
+        let m = e.real(2, "magnitude")?;
+        if !m.is_finite() {
+            return Err(e.err("magnitude is not finite"));
+        }
+        Ok(d * (m * self.units.mm))
+    }
+
+    /// AXIS2_PLACEMENT_3D (or _2D) as a frame.
+    pub fn placement(&self, id: u64, from: Option<&Ent>) -> Result<Frame> {
+        let inst = self.acc.inst(id, from)?;
+        let name = inst.records[0].name.as_str();
+        let e = self.acc.ent(id, from)?;
+        match name {
+            "AXIS2_PLACEMENT_3D" => {
+                let o = self.point(e.refr(1, "location")?, Some(&e))?;
+                let axis = match e.opt_ref(2) {
+                    Some(a) => Some(self.direction(a, Some(&e))?),
+                    None => None,
+                };
+                let refd = match e.opt_ref(3) {
+                    Some(r) => Some(self.direction(r, Some(&e))?),
+                    None => None,
+                };
+                Frame::from_axis_ref(o, axis, refd).ok_or_else(|| e.err("degenerate placement axes"))
+            }
+            "AXIS2_PLACEMENT_2D" => {
+                let o = self.point(e.refr(1, "location")?, Some(&e))?;
+                let refd = match e.opt_ref(2) {
+                    Some(r) => Some(self.direction(r, Some(&e))?),
+                    None => None,
+                };
+                Frame::from_axis_ref(o, None, refd).ok_or_else(|| e.err("degenerate placement axes"))
+            }
+            _ => Err(e.err("is not an AXIS2_PLACEMENT_3D")),
+        }
+    }
+
+    fn positive(&self, e: &Ent, i: usize, what: &str) -> Result<f64> {
+        let v = e.real(i, what)?;
+        if !(v.is_finite() && v > 0.0) {
+            return Err(e.err(format!("{what} {v} must be positive")));
+        }
+        Ok(v * self.units.mm)
+    }
+
+    /// Any curve entity, as edge geometry.
+    pub fn curve(&self, id: u64, from: Option<&Ent>) -> Result<Curve3> {
+        self.curve_depth(id, from, 0)
+    }
+
+    fn curve_depth(&self, id: u64, from: Option<&Ent>, depth: usize) -> Result<Curve3> {
+        if let Some(c) = self.curves.borrow().get(&id) {
+            return Ok(c.clone());
+        }
+        if depth > MAX_NESTING {
+            return Err(StepError::new(Some(id), None, "curve references nest too deeply (a reference cycle?)"));
+        }
+        let inst = self.acc.inst(id, from)?;
+        let c = if inst.has("B_SPLINE_CURVE") || inst.has("B_SPLINE_CURVE_WITH_KNOTS") || inst.has("BEZIER_CURVE") || inst.has("UNIFORM_CURVE") || inst.has("QUASI_UNIFORM_CURVE") {
+            Curve3::Nurbs(Arc::new(self.bspline_curve(id, from)?))
+        } else {
+            let e = self.acc.ent(id, from)?;
+            match e.name() {
+                "LINE" => {
+                    let o = self.point(e.refr(1, "point")?, Some(&e))?;
+                    let d = self.vector(e.refr(2, "direction")?, Some(&e))?;
+                    if d.magnitude() < 1e-300 {
+                        return Err(e.err("zero direction vector"));
+                    }
+                    Curve3::Line { o, d }
+                }
+                "CIRCLE" => Curve3::Circle { f: self.placement(e.refr(1, "position")?, Some(&e))?, r: self.positive(&e, 2, "radius")? },
+                "ELLIPSE" => Curve3::Ellipse {
+                    f: self.placement(e.refr(1, "position")?, Some(&e))?,
+                    a: self.positive(&e, 2, "semi-axis 1")?,
+                    b: self.positive(&e, 3, "semi-axis 2")?,
+                },
+                "HYPERBOLA" => Curve3::Hyperbola {
+                    f: self.placement(e.refr(1, "position")?, Some(&e))?,
+                    a: self.positive(&e, 2, "semi-axis")?,
+                    b: self.positive(&e, 3, "semi imaginary axis")?,
+                },
+                "PARABOLA" => Curve3::Parabola { f: self.placement(e.refr(1, "position")?, Some(&e))?, focal: self.positive(&e, 2, "focal distance")? },
+                "POLYLINE" => {
+                    let pts = e.refs(1, "points")?.into_iter().map(|p| self.point(p, Some(&e))).collect::<Result<Vec<_>>>()?;
+                    if pts.len() < 2 {
+                        return Err(e.err("a polyline needs at least 2 points"));
+                    }
+                    Curve3::Polyline(Arc::new(pts))
+                }
+                "SURFACE_CURVE" | "SEAM_CURVE" | "INTERSECTION_CURVE" | "BOUNDED_SURFACE_CURVE" => {
+                    // Prefer the 3D curve always (OCCT marks some as PCURVE_S1 masters whose
+                    // pcurves are untrimmed periodic splines).
+                    self.curve_depth(e.refr(1, "curve_3d")?, Some(&e), depth + 1)?
+                }
+                "TRIMMED_CURVE" => {
+                    let basis = self.curve_depth(e.refr(1, "basis curve")?, Some(&e), depth + 1)?;
+                    let t1 = self.trim_param(&e, 2, &basis)?;
+                    let t2 = self.trim_param(&e, 3, &basis)?;
+                    let sense = e.boolean(4, "sense agreement")?;
+                    let (t0, t1) = trimmed_range(&basis, t1, t2, sense);
+                    Curve3::Composite(Arc::new(vec![CompositePart { curve: basis, t0, t1 }]))
+                }
+                "COMPOSITE_CURVE" => {
+                    let mut parts = Vec::new();
+                    for seg in e.refs(1, "segments")? {
+                        let se = self.acc.ent_named(seg, "COMPOSITE_CURVE_SEGMENT", Some(&e))?;
+                        let same = se.boolean(1, "same sense")?;
+                        let c = self.curve_depth(se.refr(2, "parent curve")?, Some(&se), depth + 1)?;
+                        let (a, b) = c.domain();
+                        if !(a.is_finite() && b.is_finite()) {
+                            return Err(se.err("composite curve segment is unbounded"));
+                        }
+                        let (t0, t1) = if same { (a, b) } else { (b, a) };
+                        parts.push(CompositePart { curve: c, t0, t1 });
+                    }
+                    if parts.is_empty() {
+                        return Err(e.err("composite curve without segments"));
+                    }
+                    Curve3::Composite(Arc::new(parts))
+                }
+                other => return Err(e.err(format!("curve type {other} is not supported"))),
+            }
+        };
+        self.curves.borrow_mut().insert(id, c.clone());
+        Ok(c)
+    }
+
+    /// A TRIMMED_CURVE trim: a parameter (in angle units for conics) or a point.
+    fn trim_param(&self, e: &Ent, i: usize, basis: &Curve3) -> Result<f64> {
+        let list = e.list(i, "trim")?;
+        // Prefer the parameter value when both are given (STEP's master representation default).
+        for p in list {
+            if let Param::Typed(name, inner) = p {
+                if name == "PARAMETER_VALUE" {
+                    if let Some(v) = as_real(inner) {
+                        let v = match basis {
+                            Curve3::Circle { .. } | Curve3::Ellipse { .. } => v * self.units.rad,
+                            Curve3::Line { .. } => v, // parameter along the VECTOR, already in length units of t
+                            _ => v,
+                        };
+                        return Ok(v);
+                    }
+                }
+            }
+        }
+        for p in list {
+            if let Param::Ref(r) = p {
+                let q = self.point(*r, Some(e))?;
+                let (a, b) = basis.domain();
+                return Ok(basis.project(q, a, b));
+            }
+        }
+        Err(e.err("trim has neither a parameter nor a point"))
+    }
+
+    /// The part of a B-spline record set (simple or complex instance).
+    fn bspline_curve(&self, id: u64, from: Option<&Ent>) -> Result<Nurbs3> {
+        let inst = self.acc.inst(id, from)?;
+        // Simple: B_SPLINE_CURVE_WITH_KNOTS(name, degree, pts, form, closed, self, mults, knots, spec)
+        // Complex: B_SPLINE_CURVE(degree, pts, form, closed, self) B_SPLINE_CURVE_WITH_KNOTS(mults, knots, spec)
+        let (base, off) = if inst.complex {
+            let rec = inst.record("B_SPLINE_CURVE").ok_or_else(|| StepError::new(Some(id), Some(inst.line), "complex B-spline curve without B_SPLINE_CURVE"))?;
+            (Ent { inst, rec }, 0)
+        } else {
+            (Ent { inst, rec: &inst.records[0] }, 1)
+        };
+        let degree = base.int(off, "degree")?;
+        if degree < 1 || degree as usize > MAX_DEGREE {
+            return Err(base.err(format!("degree {degree} out of range 1..={MAX_DEGREE}")));
+        }
+        let degree = degree as usize;
+        let pts = base.refs(off + 1, "control points")?;
+        if pts.len() < degree + 1 || pts.len() > MAX_CONTROL_POINTS {
+            return Err(base.err(format!("{} control points for degree {degree}", pts.len())));
+        }
+        let pts: Vec<Point3> = pts.into_iter().map(|p| self.point(p, Some(&base))).collect::<Result<_>>()?;
+        let n = pts.len();
+        let knots: Vec<f64> = if let Some(rec) = inst.record("B_SPLINE_CURVE_WITH_KNOTS") {
+            let ke = Ent { inst, rec };
+            let ko = if inst.complex { 0 } else { 6 };
+            let mults = ke.ints(ko, "knot multiplicities")?;
+            let ks = ke.reals(ko + 1, "knots")?;
+            expand_knots(&ke, &mults, &ks, n + degree + 1)?
+        } else if inst.has("BEZIER_CURVE") {
+            bezier_knots(n, degree).ok_or_else(|| base.err("Bezier curve: control points do not fit the degree"))?
+        } else if inst.has("QUASI_UNIFORM_CURVE") {
+            quasi_uniform_knots(n, degree)
+        } else {
+            uniform_knots(n, degree)
+        };
+        let weights = match inst.record("RATIONAL_B_SPLINE_CURVE") {
+            Some(rec) => {
+                let we = Ent { inst, rec };
+                let wo = if inst.complex { 0 } else { 9 };
+                let w = we.reals(wo, "weights")?;
+                if w.len() != n || w.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+                    return Err(we.err(format!("{} weights for {n} control points, or a weight not positive", w.len())));
+                }
+                Some(w)
+            }
+            None => None,
+        };
+        let ctrl: Vec<[f64; 4]> = pts
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let w = weights.as_ref().map(|w| w[i]).unwrap_or(1.0);
+                [p.x * w, p.y * w, p.z * w, w]
+            })
+            .collect();
+        let curve = Nurbs3 { degree, knots, ctrl, rational: weights.is_some() };
+        let (a, b) = curve.domain();
+        if !(b > a) {
+            return Err(base.err(format!("empty parameter domain [{a}, {b}]")));
+        }
+        // truck validates the knot vector and control points too.
+        truck_geometry::prelude::BSplineCurve::try_new(
+            truck_geometry::prelude::KnotVec::from(curve.knots.clone()),
+            curve.ctrl.iter().map(|c| truck_base::cgmath64::Vector4::new(c[0], c[1], c[2], c[3])).collect(),
+        )
+        .map_err(|err| base.err(format!("invalid B-spline: {err}")))?;
+        Ok(curve)
+    }
+
+    /// Any surface entity.
+    pub fn surface(&self, id: u64, from: Option<&Ent>) -> Result<Surface> {
+        self.surface_depth(id, from, 0)
+    }
+
+    fn surface_depth(&self, id: u64, from: Option<&Ent>, depth: usize) -> Result<Surface> {
+        if let Some(s) = self.surfaces.borrow().get(&id) {
+            return Ok(s.clone());
+        }
+        if depth > MAX_NESTING {
+            return Err(StepError::new(Some(id), None, "surface references nest too deeply (a reference cycle?)"));
+        }
+        let inst = self.acc.inst(id, from)?;
+        let s = if inst.has("B_SPLINE_SURFACE") || inst.has("B_SPLINE_SURFACE_WITH_KNOTS") || inst.has("BEZIER_SURFACE") || inst.has("UNIFORM_SURFACE") || inst.has("QUASI_UNIFORM_SURFACE") {
+            Surface::Nurbs(Arc::new(self.bspline_surface(id, from)?))
+        } else {
+            let e = self.acc.ent(id, from)?;
+            match e.name() {
+                "PLANE" => Surface::Plane(self.placement(e.refr(1, "position")?, Some(&e))?),
+                "CYLINDRICAL_SURFACE" => Surface::Cylinder { f: self.placement(e.refr(1, "position")?, Some(&e))?, r: self.positive(&e, 2, "radius")? },
+                "CONICAL_SURFACE" => {
+                    let f = self.placement(e.refr(1, "position")?, Some(&e))?;
+                    let r = e.real(2, "radius")? * self.units.mm;
+                    let a = e.real(3, "semi-angle")? * self.units.rad;
+                    if !(r.is_finite() && r >= 0.0) || !(a.is_finite() && a > 0.0 && a < std::f64::consts::FRAC_PI_2) {
+                        return Err(e.err(format!("cone radius {r} / semi-angle {a} rad out of range")));
+                    }
+                    Surface::Cone { f, r, tan: a.tan() }
+                }
+                "SPHERICAL_SURFACE" => Surface::Sphere { f: self.placement(e.refr(1, "position")?, Some(&e))?, r: self.positive(&e, 2, "radius")? },
+                "TOROIDAL_SURFACE" | "DEGENERATE_TOROIDAL_SURFACE" => {
+                    let f = self.placement(e.refr(1, "position")?, Some(&e))?;
+                    let major = e.real(2, "major radius")? * self.units.mm;
+                    let minor = self.positive(&e, 3, "minor radius")?;
+                    if !(major.is_finite() && major >= 0.0) {
+                        return Err(e.err(format!("major radius {major} must not be negative")));
+                    }
+                    Surface::Torus { f, major, minor }
+                }
+                "SURFACE_OF_LINEAR_EXTRUSION" => {
+                    let c = self.curve(e.refr(1, "swept curve")?, Some(&e))?;
+                    let d = self.vector(e.refr(2, "extrusion axis")?, Some(&e))?;
+                    if d.magnitude() < 1e-300 {
+                        return Err(e.err("zero extrusion vector"));
+                    }
+                    Surface::Extrusion { curve: Arc::new(c), d }
+                }
+                "SURFACE_OF_REVOLUTION" => {
+                    let c = self.curve(e.refr(1, "swept curve")?, Some(&e))?;
+                    let ax = self.acc.ent_named(e.refr(2, "axis position")?, "AXIS1_PLACEMENT", Some(&e))?;
+                    let o = self.point(ax.refr(1, "location")?, Some(&ax))?;
+                    let dir = match ax.opt_ref(2) {
+                        Some(d) => self.direction(d, Some(&ax))?,
+                        None => Vector3::new(0.0, 0.0, 1.0),
+                    };
+                    let axis = Frame::from_axis_ref(o, Some(dir), None).ok_or_else(|| ax.err("degenerate axis"))?;
+                    Surface::Revolution { curve: Arc::new(c), axis }
+                }
+                "OFFSET_SURFACE" => {
+                    let base = self.surface_depth(e.refr(1, "basis surface")?, Some(&e), depth + 1)?;
+                    let d = e.real(2, "distance")? * self.units.mm;
+                    if !d.is_finite() {
+                        return Err(e.err("offset distance is not finite"));
+                    }
+                    Surface::Offset { base: Arc::new(base), distance: d }
+                }
+                "RECTANGULAR_TRIMMED_SURFACE" | "CURVE_BOUNDED_SURFACE" => self.surface_depth(e.refr(1, "basis surface")?, Some(&e), depth + 1)?,
+                other => return Err(e.err(format!("surface type {other} is not supported"))),
+            }
+        };
+        self.surfaces.borrow_mut().insert(id, s.clone());
+        Ok(s)
+    }
+
+    fn bspline_surface(&self, id: u64, from: Option<&Ent>) -> Result<NurbsSurf> {
+        let inst = self.acc.inst(id, from)?;
+        let (base, off) = if inst.complex {
+            let rec = inst.record("B_SPLINE_SURFACE").ok_or_else(|| StepError::new(Some(id), Some(inst.line), "complex B-spline surface without B_SPLINE_SURFACE"))?;
+            (Ent { inst, rec }, 0)
+        } else {
+            (Ent { inst, rec: &inst.records[0] }, 1)
+        };
+        let ud = base.int(off, "u degree")?;
+        let vd = base.int(off + 1, "v degree")?;
+        if ud < 1 || vd < 1 || ud as usize > MAX_DEGREE || vd as usize > MAX_DEGREE {
+            return Err(base.err(format!("degrees ({ud}, {vd}) out of range 1..={MAX_DEGREE}")));
+        }
+        let (ud, vd) = (ud as usize, vd as usize);
+        let rows = base.list(off + 2, "control points")?;
+        let nu = rows.len();
+        let mut pts: Vec<Point3> = Vec::new();
+        let mut nv = 0;
+        for (i, row) in rows.iter().enumerate() {
+            let Param::List(row) = row else {
+                return Err(base.err("control points must be a list of lists"));
+            };
+            if i == 0 {
+                nv = row.len();
+            } else if row.len() != nv {
+                return Err(base.err(format!("control point row {} has {} points, row 1 has {nv}", i + 1, row.len())));
+            }
+            for p in row {
+                let Param::Ref(r) = p else {
+                    return Err(base.err("control points must be references"));
+                };
+                pts.push(self.point(*r, Some(&base))?);
+            }
+        }
+        if nu < ud + 1 || nv < vd + 1 || nu * nv > MAX_CONTROL_POINTS {
+            return Err(base.err(format!("{nu} x {nv} control points for degrees ({ud}, {vd})")));
+        }
+        let (uk, vk) = if let Some(rec) = inst.record("B_SPLINE_SURFACE_WITH_KNOTS") {
+            let ke = Ent { inst, rec };
+            let ko = if inst.complex { 0 } else { 8 };
+            let um = ke.ints(ko, "u multiplicities")?;
+            let vm = ke.ints(ko + 1, "v multiplicities")?;
+            let uks = ke.reals(ko + 2, "u knots")?;
+            let vks = ke.reals(ko + 3, "v knots")?;
+            (expand_knots(&ke, &um, &uks, nu + ud + 1)?, expand_knots(&ke, &vm, &vks, nv + vd + 1)?)
+        } else if inst.has("BEZIER_SURFACE") {
+            (
+                bezier_knots(nu, ud).ok_or_else(|| base.err("Bezier surface: control points do not fit the degree"))?,
+                bezier_knots(nv, vd).ok_or_else(|| base.err("Bezier surface: control points do not fit the degree"))?,
+            )
+        } else if inst.has("QUASI_UNIFORM_SURFACE") {
+            (quasi_uniform_knots(nu, ud), quasi_uniform_knots(nv, vd))
+        } else {
+            (uniform_knots(nu, ud), uniform_knots(nv, vd))
+        };
+        let weights: Option<Vec<f64>> = match inst.record("RATIONAL_B_SPLINE_SURFACE") {
+            Some(rec) => {
+                let we = Ent { inst, rec };
+                let wo = if inst.complex { 0 } else { 13 };
+                let wrows = we.list(wo, "weights")?;
+                let mut w = Vec::new();
+                for row in wrows {
+                    let Param::List(row) = row else {
+                        return Err(we.err("weights must be a list of lists"));
+                    };
+                    for x in row {
+                        w.push(as_real(x).ok_or_else(|| we.err("weights must be numbers"))?);
+                    }
+                }
+                if w.len() != nu * nv || w.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+                    return Err(we.err(format!("{} weights for {nu} x {nv} control points, or a weight not positive", w.len())));
+                }
+                Some(w)
+            }
+            None => None,
+        };
+        let ctrl: Vec<[f64; 4]> = pts
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let w = weights.as_ref().map(|w| w[i]).unwrap_or(1.0);
+                [p.x * w, p.y * w, p.z * w, w]
+            })
+            .collect();
+        let s = NurbsSurf { udeg: ud, vdeg: vd, uknots: uk, vknots: vk, nu, nv, ctrl, rational: weights.is_some() };
+        let (u0, u1) = s.udomain();
+        let (v0, v1) = s.vdomain();
+        if !(u1 > u0 && v1 > v0) {
+            return Err(base.err(format!("empty parameter domain [{u0}, {u1}] x [{v0}, {v1}]")));
+        }
+        Ok(s)
+    }
+}
+
+/// (t0, t1) of a trimmed curve in its direction of travel.
+fn trimmed_range(basis: &Curve3, a: f64, b: f64, sense: bool) -> (f64, f64) {
+    match basis.period() {
+        Some(p) => {
+            if sense {
+                let mut b2 = b;
+                while b2 <= a {
+                    b2 += p;
+                }
+                while b2 - a > p {
+                    b2 -= p;
+                }
+                (a, b2)
+            } else {
+                let mut b2 = b;
+                while b2 >= a {
+                    b2 -= p;
+                }
+                while a - b2 > p {
+                    b2 += p;
+                }
+                (a, b2)
+            }
+        }
+        None => (a, b),
+    }
+}
+
+/// Knot vector from STEP's distinct knots and multiplicities, checked.
+fn expand_knots(e: &Ent, mults: &[i64], knots: &[f64], expected: usize) -> Result<Vec<f64>> {
+    if mults.len() != knots.len() || knots.is_empty() {
+        return Err(e.err(format!("{} knot multiplicities for {} knots", mults.len(), knots.len())));
+    }
+    let mut out = Vec::new();
+    for (m, k) in mults.iter().zip(knots) {
+        if *m < 1 || *m as usize > expected || !k.is_finite() {
+            return Err(e.err(format!("knot {k} with multiplicity {m}")));
+        }
+        if let Some(last) = out.last() {
+            if k < last {
+                return Err(e.err("knots are not increasing"));
+            }
+        }
+        for _ in 0..*m {
+            out.push(*k);
+        }
+    }
+    if out.len() != expected {
+        return Err(e.err(format!("knot vector has {} entries, expected {expected} (control points + degree + 1)", out.len())));
+    }
+    Ok(out)
+}
+
+fn bezier_knots(n: usize, d: usize) -> Option<Vec<f64>> {
+    // Piecewise Bezier: (n - 1) / d segments.
+    if (n - 1) % d != 0 {
+        return None;
+    }
+    let segs = (n - 1) / d;
+    let mut k = vec![0.0; d + 1];
+    for s in 1..segs {
+        k.extend(std::iter::repeat_n(s as f64, d));
+    }
+    k.extend(std::iter::repeat_n(segs as f64, d + 1));
+    Some(k)
+}
+
+fn uniform_knots(n: usize, d: usize) -> Vec<f64> {
+    (0..n + d + 1).map(|i| i as f64 - d as f64).collect()
+}
+
+fn quasi_uniform_knots(n: usize, d: usize) -> Vec<f64> {
+    let inner = n - d; // number of spans
+    let mut k = vec![0.0; d + 1];
+    for i in 1..inner {
+        k.push(i as f64);
+    }
+    k.extend(std::iter::repeat_n(inner as f64, d + 1));
+    k
+}

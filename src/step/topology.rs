@@ -1,0 +1,287 @@
+//! STEP topology entities -> solids with shared edges.
+
+use super::access::Ent;
+use super::error::{Result, StepError};
+use super::geometry::GeomReader;
+use crate::brep::curve::{CompositePart, Curve3};
+use crate::brep::topology::{Edge, Face, Loop, OrientedEdge, Shell, Solid};
+use std::collections::HashMap;
+use std::sync::Arc;
+use truck_base::cgmath64::{InnerSpace, Point3};
+
+/// Reads the shells of one solid; edges are shared through the EDGE_CURVE ids.
+pub struct TopoReader<'g, 'a> {
+    pub g: &'g GeomReader<'a>,
+    edges: Vec<Edge>,
+    edge_of: HashMap<u64, usize>,
+    poly_edge_of: HashMap<(u64, u64), usize>,
+    /// Problems that do not stop the load, entity-named.
+    pub warnings: Vec<String>,
+    /// EDGE_CURVEs whose vertices lie off their curve: (id, gap mm).
+    off_curve: Vec<(u64, f64)>,
+}
+
+impl<'g, 'a> TopoReader<'g, 'a> {
+    pub fn new(g: &'g GeomReader<'a>) -> Self {
+        TopoReader { g, edges: Vec::new(), edge_of: HashMap::new(), poly_edge_of: HashMap::new(), warnings: Vec::new(), off_curve: Vec::new() }
+    }
+
+    /// A MANIFOLD_SOLID_BREP, BREP_WITH_VOIDS, FACETED_BREP or a bare (ORIENTED_)CLOSED_SHELL.
+    pub fn solid(mut self, id: u64) -> Result<(Solid, Vec<String>)> {
+        let e = self.g.acc.ent(id, None)?;
+        let name = e.string(0);
+        let mut shells = Vec::new();
+        match e.name() {
+            "MANIFOLD_SOLID_BREP" | "FACETED_BREP" => {
+                shells.push(self.shell(e.refr(1, "outer shell")?, Some(&e), false, false)?);
+            }
+            "BREP_WITH_VOIDS" | "FACETED_BREP_AND_BREP_WITH_VOIDS" => {
+                shells.push(self.shell(e.refr(1, "outer shell")?, Some(&e), false, false)?);
+                for v in e.refs(2, "voids")? {
+                    shells.push(self.shell(v, Some(&e), false, true)?);
+                }
+            }
+            "CLOSED_SHELL" | "ORIENTED_CLOSED_SHELL" | "OPEN_SHELL" => {
+                shells.push(self.shell(id, None, false, false)?);
+            }
+            other => return Err(e.err(format!("{other} is not a solid"))),
+        }
+        if !self.off_curve.is_empty() {
+            let worst = self.off_curve.iter().map(|x| x.1).fold(0.0, f64::max);
+            let list: Vec<String> = self.off_curve.iter().take(6).map(|(i, g)| format!("#{i} ({g:.1e})")).collect();
+            self.warnings.push(format!(
+                "entity #{id}: {} EDGE_CURVEs have vertices up to {worst:.1e} mm off their curve (the curve is used): {}{}",
+                self.off_curve.len(),
+                list.join(", "),
+                if self.off_curve.len() > 6 { ", ..." } else { "" }
+            ));
+        }
+        let solid = Solid { id, name, shells, edges: self.edges };
+        Ok((solid, self.warnings))
+    }
+
+    fn shell(&mut self, id: u64, from: Option<&Ent>, flip: bool, void: bool) -> Result<Shell> {
+        let e = self.g.acc.ent(id, from)?;
+        match e.name() {
+            "ORIENTED_CLOSED_SHELL" | "ORIENTED_OPEN_SHELL" => {
+                let inner = e.refr(2, "shell element")?;
+                let orient = e.boolean(3, "orientation")?;
+                let mut s = self.shell(inner, Some(&e), flip ^ !orient, void)?;
+                s.id = id;
+                Ok(s)
+            }
+            "CLOSED_SHELL" | "OPEN_SHELL" => {
+                let mut faces = Vec::new();
+                for f in e.refs(1, "faces")? {
+                    faces.push(self.face(f, &e, flip)?);
+                }
+                if faces.is_empty() {
+                    return Err(e.err("shell without faces"));
+                }
+                Ok(Shell { id, faces, void })
+            }
+            other => Err(e.err(format!("{other} is not a shell"))),
+        }
+    }
+
+    fn face(&mut self, id: u64, shell: &Ent, flip: bool) -> Result<Face> {
+        let e = self.g.acc.ent(id, Some(shell))?;
+        match e.name() {
+            "ADVANCED_FACE" | "FACE_SURFACE" => {}
+            "ORIENTED_FACE" => {
+                let inner = e.refr(2, "face element")?;
+                let orient = e.boolean(3, "orientation")?;
+                let mut f = self.face(inner, &e, flip ^ !orient)?;
+                f.id = id;
+                return Ok(f);
+            }
+            "FACE" => return Err(e.err("a FACE without surface geometry cannot be sliced")),
+            other => return Err(e.err(format!("{other} is not a face"))),
+        }
+        let surface = self.g.surface(e.refr(2, "face geometry")?, Some(&e))?;
+        let same_sense = e.boolean(3, "same sense")?;
+        let mut loops = Vec::new();
+        for b in e.refs(1, "bounds")? {
+            let be = self.g.acc.ent(b, Some(&e))?;
+            if be.name() != "FACE_BOUND" && be.name() != "FACE_OUTER_BOUND" {
+                return Err(be.err("is not a FACE_BOUND"));
+            }
+            let orient = be.boolean(2, "orientation")?;
+            let mut l = self.loop_(be.refr(1, "bound")?, &be)?;
+            if !orient {
+                reverse_loop(&mut l);
+            }
+            loops.push(l);
+        }
+        if flip {
+            for l in loops.iter_mut() {
+                reverse_loop(l);
+            }
+        }
+        Ok(Face { id, surface, same_sense: same_sense ^ flip, loops })
+    }
+
+    fn loop_(&mut self, id: u64, bound: &Ent) -> Result<Loop> {
+        let e = self.g.acc.ent(id, Some(bound))?;
+        match e.name() {
+            "EDGE_LOOP" => {
+                let mut edges = Vec::new();
+                for oe in e.refs(1, "edge list")? {
+                    let oee = self.g.acc.ent_named(oe, "ORIENTED_EDGE", Some(&e))?;
+                    let orient = oee.boolean(4, "orientation")?;
+                    let ec = oee.refr(3, "edge element")?;
+                    let idx = self.edge(ec, &oee)?;
+                    edges.push(OrientedEdge { edge: idx, forward: orient });
+                }
+                if edges.is_empty() {
+                    return Err(e.err("edge loop without edges"));
+                }
+                Ok(Loop { id, edges, vertex: None })
+            }
+            "VERTEX_LOOP" => {
+                let v = self.vertex(e.refr(1, "loop vertex")?, &e)?;
+                Ok(Loop { id, edges: Vec::new(), vertex: Some(v) })
+            }
+            "POLY_LOOP" => {
+                let pids = e.refs(1, "polygon")?;
+                if pids.len() < 3 {
+                    return Err(e.err("a polygon loop needs at least 3 points"));
+                }
+                let mut edges = Vec::new();
+                for i in 0..pids.len() {
+                    let (a, b) = (pids[i], pids[(i + 1) % pids.len()]);
+                    let key = (a.min(b), a.max(b));
+                    let idx = match self.poly_edge_of.get(&key) {
+                        Some(&k) => k,
+                        None => {
+                            let pa = self.g.point(key.0, Some(&e))?;
+                            let pb = self.g.point(key.1, Some(&e))?;
+                            if (pb - pa).magnitude() < 1e-12 {
+                                continue;
+                            }
+                            self.edges.push(Edge { id: 0, curve: Curve3::Line { o: pa, d: pb - pa }, t0: 0.0, t1: 1.0, start: pa, end: pb });
+                            self.poly_edge_of.insert(key, self.edges.len() - 1);
+                            self.edges.len() - 1
+                        }
+                    };
+                    edges.push(OrientedEdge { edge: idx, forward: a == key.0 });
+                }
+                Ok(Loop { id, edges, vertex: None })
+            }
+            other => Err(e.err(format!("{other} is not a loop"))),
+        }
+    }
+
+    fn vertex(&self, id: u64, from: &Ent) -> Result<Point3> {
+        let e = self.g.acc.ent_named(id, "VERTEX_POINT", Some(from))?;
+        self.g.point(e.refr(1, "vertex geometry")?, Some(&e))
+    }
+
+    fn edge(&mut self, id: u64, from: &Ent) -> Result<usize> {
+        if let Some(&i) = self.edge_of.get(&id) {
+            return Ok(i);
+        }
+        let e = self.g.acc.ent_named(id, "EDGE_CURVE", Some(from))?;
+        let vs = self.vertex(e.refr(1, "edge start")?, &e)?;
+        let ve = self.vertex(e.refr(2, "edge end")?, &e)?;
+        let curve = self.g.curve(e.refr(3, "edge geometry")?, Some(&e))?;
+        let same_sense = e.boolean(4, "same sense")?;
+        let (curve, t0, t1) = edge_range(curve, vs, ve, same_sense);
+        // Vertices far from the curve: the file is inconsistent; the curve wins, say so.
+        let (ps, pe) = (curve.eval(t0), curve.eval(t1));
+        let gap = (ps - vs).magnitude().max((pe - ve).magnitude());
+        if gap > 1e-3 {
+            self.off_curve.push((id, gap));
+        }
+        if !(t0.is_finite() && t1.is_finite()) {
+            return Err(e.err("edge parameters could not be found on its curve"));
+        }
+        self.edges.push(Edge { id, curve, t0, t1, start: ps, end: pe });
+        self.edge_of.insert(id, self.edges.len() - 1);
+        Ok(self.edges.len() - 1)
+    }
+}
+
+fn reverse_loop(l: &mut Loop) {
+    l.edges.reverse();
+    for oe in l.edges.iter_mut() {
+        oe.forward = !oe.forward;
+    }
+}
+
+/// Parameter range of an edge from its vertices: (curve, t at start vertex, t at end vertex).
+fn edge_range(curve: Curve3, vs: Point3, ve: Point3, same_sense: bool) -> (Curve3, f64, f64) {
+    let closed_edge = (vs - ve).magnitude() < 1e-7 * (1.0 + vs.to_vec_len());
+    match curve.period() {
+        Some(p) => {
+            let ts = curve.project(vs, 0.0, p);
+            let mut te = curve.project(ve, ts, ts + p);
+            if same_sense {
+                while te <= ts + 1e-12 {
+                    te += p;
+                }
+                if closed_edge {
+                    te = ts + p;
+                }
+            } else {
+                while te >= ts - 1e-12 {
+                    te -= p;
+                }
+                if closed_edge {
+                    te = ts - p;
+                }
+            }
+            (curve, ts, te)
+        }
+        None => {
+            let (a, b) = curve.domain();
+            if closed_edge && curve.is_closed(1e-7) && a.is_finite() && b.is_finite() {
+                return if same_sense { (curve, a, b) } else { (curve, b, a) };
+            }
+            let ts = curve.project(vs, a, b);
+            let te = curve.project(ve, a, b);
+            let backwards = te < ts;
+            if backwards == same_sense && curve.is_closed(1e-7) && a.is_finite() && b.is_finite() {
+                // The edge runs across the seam of a closed curve: two pieces.
+                let parts = if same_sense {
+                    vec![CompositePart { curve: curve.clone(), t0: ts, t1: b }, CompositePart { curve: curve.clone(), t0: a, t1: te }]
+                } else {
+                    vec![CompositePart { curve: curve.clone(), t0: ts, t1: a }, CompositePart { curve: curve.clone(), t0: b, t1: te }]
+                };
+                return (Curve3::Composite(Arc::new(parts)), 0.0, 2.0);
+            }
+            (curve, ts, te)
+        }
+    }
+}
+
+trait Len {
+    fn to_vec_len(&self) -> f64;
+}
+impl Len for Point3 {
+    fn to_vec_len(&self) -> f64 {
+        (self.x * self.x + self.y * self.y + self.z * self.z).sqrt()
+    }
+}
+
+/// Edges used other than once forward and once backward within `solid`: (edge index, uses).
+pub fn unmatched_edges(solid: &Solid) -> Vec<(usize, i32, i32)> {
+    let mut fw = vec![0i32; solid.edges.len()];
+    let mut bw = vec![0i32; solid.edges.len()];
+    for f in solid.faces() {
+        for l in &f.loops {
+            for oe in &l.edges {
+                if oe.forward {
+                    fw[oe.edge] += 1;
+                } else {
+                    bw[oe.edge] += 1;
+                }
+            }
+        }
+    }
+    (0..solid.edges.len()).filter(|&i| !(fw[i] == 1 && bw[i] == 1)).map(|i| (i, fw[i], bw[i])).collect()
+}
+
+pub fn err_at(id: u64, msg: impl Into<String>) -> StepError {
+    StepError::new(Some(id), None, msg)
+}
