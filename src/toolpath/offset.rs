@@ -1,0 +1,427 @@
+//! Exact inward offsets of regions, on cavalier_contours' line+arc polylines.
+//!
+//! A region is turned into closed bulge polylines: lines stay lines, arcs become bulge arcs
+//! (bulge = tan(sweep / 4), split to at most a quarter turn each), cubics become tangent
+//! biarcs within `tol / 8` ([`BIARC_FRACTION`]). cavalier_contours offsets the loops together
+//! (self-intersections trimmed, collapsed loops dropped, round joins at convex corners).
+//!
+//! Every output segment is then traced back to the input piece it is an offset of: a line to
+//! the parallel line at distance d, an arc to the concentric arc with radius r -+ d, a join to
+//! the input vertex it is centred on. Arcs are then rebuilt from the exact input centre and
+//! radius (so a circle's wall is a concentric circle to the last bit), split pieces of one
+//! input arc or line are merged again, and runs of arcs that came from one input cubic are
+//! fitted back to cubics within `tol / 2` ([`refit_run`]): walls along free-form curves are
+//! cubics, lines and arcs stay exact.
+
+use super::grid::Grid;
+use super::refit::refit_run;
+use crate::geom2d::{Arc, BBox, Contour, Point, Region, Segment, Vec2, cross, cubic_to_arcs};
+use cavalier_contours::polyline::{PlineCreation, PlineSource, PlineSourceMut, Polyline};
+use cavalier_contours::shape_algorithms::{Shape, ShapeOffsetOptions};
+use std::f64::consts::{FRAC_PI_2, TAU};
+
+/// Cubics become biarcs within this fraction of the tolerance before offsetting.
+pub const BIARC_FRACTION: f64 = 0.125;
+/// Offset arc runs from cubics are fitted back to cubics within this fraction of the tolerance.
+pub const REFIT_FRACTION: f64 = 0.5;
+/// Input pieces shorter than this (mm) are dropped before offsetting.
+const MIN_PIECE: f64 = 1e-7;
+/// How far (mm) an output segment may be from its input piece's exact offset to be traced.
+const TRACE_EPS: f64 = 2e-5;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Origin {
+    /// Piece of input segment `seg` of contour `contour` (a line or an arc).
+    Exact { contour: usize, seg: usize },
+    /// Biarc piece of input cubic `seg` of contour `contour`.
+    Cubic { contour: usize, seg: usize },
+}
+
+struct Piece {
+    seg: Segment,
+    origin: Origin,
+}
+
+/// A region prepared for repeated offsetting: its bulge polylines and the pieces they are
+/// made of (for tracing results back).
+pub(crate) struct Source {
+    contours: Vec<Contour>,
+    pieces: Vec<Piece>,
+    plines: Vec<Polyline<f64>>,
+    /// The polylines as one cavalier shape (built once, offset many times).
+    shape: Option<Shape<f64>>,
+    /// Piece index of vertex 0 of each polyline.
+    first_piece: Vec<usize>,
+    tol: f64,
+}
+
+/// What went wrong offsetting a region.
+#[derive(Debug)]
+pub(crate) struct OffsetFailure {
+    /// Contour of the region (0 = outer) that makes the offset fail, when one alone does.
+    pub contour: Option<usize>,
+    pub message: String,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum OutOrigin {
+    Exact { contour: usize, seg: usize },
+    Cubic { contour: usize, seg: usize },
+    /// Round join around an input vertex.
+    Join,
+    Unknown,
+}
+
+impl Source {
+    /// Prepare `region` (orientation is normalised: outer counter-clockwise, holes clockwise).
+    /// `tol` is the geometric tolerance (mm).
+    pub fn new(region: &Region, tol: f64) -> Source {
+        let mut contours: Vec<Contour> = region.contours().cloned().collect();
+        for (i, c) in contours.iter_mut().enumerate() {
+            let want_ccw = i == 0;
+            if c.is_ccw() != want_ccw {
+                c.reverse();
+            }
+        }
+        let mut pieces = Vec::new();
+        let mut plines = Vec::new();
+        let mut first_piece = Vec::new();
+        let mut tmp = Vec::new();
+        for (ci, c) in contours.iter().enumerate() {
+            let p0 = pieces.len();
+            for (si, s) in c.segments.iter().enumerate() {
+                match s {
+                    Segment::Line(l) => {
+                        if l.length() > MIN_PIECE {
+                            pieces.push(Piece {
+                                seg: *s,
+                                origin: Origin::Exact { contour: ci, seg: si },
+                            });
+                        }
+                    }
+                    Segment::Arc(a) => {
+                        if a.length() <= MIN_PIECE {
+                            continue;
+                        }
+                        let n = (a.sweep.abs() / (FRAC_PI_2 + 1e-9)).ceil().max(1.0) as usize;
+                        for k in 0..n {
+                            let sub = a.subsegment(k as f64 / n as f64, (k + 1) as f64 / n as f64);
+                            pieces.push(Piece {
+                                seg: Segment::Arc(sub),
+                                origin: Origin::Exact { contour: ci, seg: si },
+                            });
+                        }
+                    }
+                    Segment::Cubic(q) => {
+                        tmp.clear();
+                        cubic_to_arcs(q, tol * BIARC_FRACTION, &mut tmp);
+                        for g in tmp.drain(..) {
+                            if g.length() > MIN_PIECE {
+                                pieces.push(Piece {
+                                    seg: g,
+                                    origin: Origin::Cubic { contour: ci, seg: si },
+                                });
+                            }
+                        }
+                    }
+                }
+            }
+            if pieces.len() - p0 < 1 {
+                pieces.truncate(p0);
+                continue;
+            }
+            let mut pl = Polyline::with_capacity(pieces.len() - p0, true);
+            for pc in &pieces[p0..] {
+                let p = pc.seg.start();
+                let bulge = match pc.seg {
+                    Segment::Arc(a) => (a.sweep / 4.0).tan(),
+                    _ => 0.0,
+                };
+                pl.add(p.x, p.y, bulge);
+            }
+            if pl.vertex_count() < 2 && !matches!(pieces[p0].seg, Segment::Arc(_)) {
+                pieces.truncate(p0);
+                continue;
+            }
+            plines.push(pl);
+            first_piece.push(p0);
+        }
+        let shape = if plines.is_empty() {
+            None
+        } else {
+            let pl = plines.clone();
+            std::panic::catch_unwind(move || Shape::from_plines(pl)).ok()
+        };
+        Source {
+            contours,
+            pieces,
+            plines,
+            shape,
+            first_piece,
+            tol,
+        }
+    }
+
+    /// The normalised input contours (outer first).
+    pub fn contours(&self) -> &[Contour] {
+        &self.contours
+    }
+
+    /// Closed loops of the inward offset by `d` (mm): counter-clockwise outers, clockwise holes.
+    /// With `refit`, arc runs from cubics are fitted back to cubics.
+    pub fn offset(&self, d: f64, refit: bool) -> Result<Vec<Contour>, OffsetFailure> {
+        if self.plines.is_empty() {
+            return Ok(Vec::new());
+        }
+        let shape = match run_offset(self.shape.as_ref(), &self.plines, d) {
+            Ok(s) => s,
+            Err(message) => {
+                // Find a contour that fails alone, to name it.
+                let contour = (0..self.plines.len()).find(|&i| {
+                    run_offset(None, std::slice::from_ref(&self.plines[i]), d).is_err()
+                });
+                let contour = contour.map(|i| self.contour_of_pline(i));
+                return Err(OffsetFailure { contour, message });
+            }
+        };
+        let boxes: Vec<BBox> = self.pieces.iter().map(|p| p.seg.bbox()).collect();
+        let grid = Grid::new(&boxes, d.abs() + 1e-3, (d.abs() * 2.0).max(0.25));
+        let mut out = Vec::new();
+        for pl in shape.ccw_plines.iter().chain(shape.cw_plines.iter()) {
+            let segs = self.trace(&pl.polyline, d, &grid);
+            let segs = self.rebuild(segs, d, refit);
+            if !segs.is_empty() {
+                out.push(Contour::new(segs));
+            }
+        }
+        Ok(out)
+    }
+
+    fn contour_of_pline(&self, i: usize) -> usize {
+        match self.pieces[self.first_piece[i]].origin {
+            Origin::Exact { contour, .. } | Origin::Cubic { contour, .. } => contour,
+        }
+    }
+
+    /// Output polyline to segments, each with the input piece it came from.
+    fn trace(&self, pl: &Polyline<f64>, d: f64, grid: &Grid) -> Vec<(Segment, OutOrigin)> {
+        let n = pl.vertex_count();
+        let mut out = Vec::with_capacity(n);
+        for i in 0..n {
+            let v = pl.at(i);
+            let w = pl.at((i + 1) % n);
+            let a = Point::new(v.x, v.y);
+            let b = Point::new(w.x, w.y);
+            let seg = match bulge_segment(a, b, v.bulge) {
+                Some(s) => s,
+                None => continue,
+            };
+            let origin = self.origin_of(&seg, d, grid);
+            out.push((seg, origin));
+        }
+        out
+    }
+
+    fn origin_of(&self, seg: &Segment, d: f64, grid: &Grid) -> OutOrigin {
+        let m = seg.eval(0.5);
+        let ad = d.abs();
+        for &pi in grid.at(m) {
+            let pc = &self.pieces[pi as usize];
+            let hit = match (seg, &pc.seg) {
+                (Segment::Line(o), Segment::Line(p)) => {
+                    let uo = (o.to - o.from).normalize();
+                    let lp = p.length();
+                    let up = (p.to - p.from) / lp;
+                    let along = (m - p.from).dot(up) / lp;
+                    cross(uo, up).abs() < 1e-7
+                        && uo.dot(up) > 0.0
+                        && (cross(up, m - p.from).abs() - ad).abs() < TRACE_EPS
+                        && (-1e-6..=1.0 + 1e-6).contains(&along)
+                }
+                (Segment::Arc(o), Segment::Arc(p)) => {
+                    (o.center - p.center).hypot() < TRACE_EPS
+                        && ((o.radius - p.radius).abs() - ad).abs() < TRACE_EPS
+                        && o.sweep.signum() == p.sweep.signum()
+                }
+                _ => false,
+            };
+            if hit {
+                return match pc.origin {
+                    Origin::Exact { contour, seg } => OutOrigin::Exact { contour, seg },
+                    Origin::Cubic { contour, seg } => OutOrigin::Cubic { contour, seg },
+                };
+            }
+        }
+        // A round join centred on an input vertex?
+        if let Segment::Arc(o) = seg {
+            if (o.radius - ad).abs() < TRACE_EPS {
+                for &pi in grid.at(o.center) {
+                    let pc = &self.pieces[pi as usize];
+                    if (pc.seg.start() - o.center).hypot() < TRACE_EPS {
+                        // Between two biarc pieces of one cubic it is part of that cubic's run.
+                        let prev = self.prev_piece(pi as usize);
+                        if let (Origin::Cubic { contour, seg }, Some(q)) = (pc.origin, prev) {
+                            if q.origin == pc.origin {
+                                return OutOrigin::Cubic { contour, seg };
+                            }
+                        }
+                        return OutOrigin::Join;
+                    }
+                }
+            }
+        }
+        OutOrigin::Unknown
+    }
+
+    fn prev_piece(&self, pi: usize) -> Option<&Piece> {
+        // Piece before `pi` in its own polyline (cyclic).
+        let k = self.first_piece.partition_point(|&f| f <= pi).checked_sub(1)?;
+        let start = self.first_piece[k];
+        let end = self.first_piece.get(k + 1).copied().unwrap_or(self.pieces.len());
+        let prev = if pi == start { end - 1 } else { pi - 1 };
+        self.pieces.get(prev)
+    }
+
+    /// Exact arcs from their input centres and radii, split pieces merged, cubic runs refitted.
+    fn rebuild(&self, segs: Vec<(Segment, OutOrigin)>, d: f64, refit: bool) -> Vec<Segment> {
+        let mut v: Vec<(Segment, OutOrigin)> = Vec::with_capacity(segs.len());
+        for (s, o) in segs {
+            let s = match (s, o) {
+                (Segment::Arc(a), OutOrigin::Exact { contour, seg }) => {
+                    match self.contours[contour].segments[seg] {
+                        Segment::Arc(src) => Segment::Arc(snap_arc(&a, src.center, {
+                            let r1 = src.radius - d;
+                            let r2 = src.radius + d;
+                            if (r1 - a.radius).abs() <= (r2 - a.radius).abs() { r1 } else { r2 }
+                        })),
+                        _ => Segment::Arc(a),
+                    }
+                }
+                (Segment::Arc(a), OutOrigin::Join) => Segment::Arc(a),
+                (s, _) => s,
+            };
+            // Merge with the previous piece of the same exact input segment.
+            if let (Some((prev, po)), OutOrigin::Exact { .. }) = (v.last_mut(), o) {
+                if *po == o {
+                    if let Some(m) = merge(prev, &s) {
+                        *prev = m;
+                        continue;
+                    }
+                }
+            }
+            v.push((s, o));
+        }
+        // Wrap-around merge of the last and first pieces.
+        if v.len() > 1 {
+            let (first, fo) = v[0];
+            let (last, lo) = v[v.len() - 1];
+            if fo == lo && matches!(fo, OutOrigin::Exact { .. }) {
+                if let Some(m) = merge(&last, &first) {
+                    v[0] = (m, fo);
+                    v.pop();
+                }
+            }
+        }
+        if !refit || !v.iter().any(|(_, o)| matches!(o, OutOrigin::Cubic { .. })) {
+            return v.into_iter().map(|(s, _)| s).collect();
+        }
+        // Start the loop at a run boundary (when there is one).
+        let n = v.len();
+        let run_key = |i: usize| match v[i].1 {
+            OutOrigin::Cubic { contour, seg } => Some((contour, seg)),
+            _ => None,
+        };
+        let same_run = |i: usize, j: usize| {
+            run_key(i).is_some()
+                && run_key(i) == run_key(j)
+                && (v[i].0.tangent(1.0) - v[j].0.tangent(0.0)).hypot() < 1e-3
+        };
+        let start = (0..n).find(|&i| !same_run((i + n - 1) % n, i)).unwrap_or(0);
+        v.rotate_left(start);
+        let acc = self.tol * REFIT_FRACTION;
+        let mut out = Vec::with_capacity(n);
+        let mut i = 0;
+        let segs_only: Vec<Segment> = v.iter().map(|(s, _)| *s).collect();
+        let key = |i: usize| match v[i].1 {
+            OutOrigin::Cubic { contour, seg } => Some((contour, seg)),
+            _ => None,
+        };
+        while i < n {
+            if key(i).is_none() {
+                out.push(segs_only[i]);
+                i += 1;
+                continue;
+            }
+            let mut j = i + 1;
+            while j < n
+                && key(j) == key(i)
+                && (segs_only[j - 1].tangent(1.0) - segs_only[j].tangent(0.0)).hypot() < 1e-3
+            {
+                j += 1;
+            }
+            refit_run(&segs_only[i..j], acc, &mut out);
+            i = j;
+        }
+        out
+    }
+}
+
+/// Run cavalier_contours' shape offset, turning a panic into an error.
+fn run_offset(
+    shape: Option<&Shape<f64>>,
+    plines: &[Polyline<f64>],
+    d: f64,
+) -> Result<Shape<f64>, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match shape {
+        Some(s) => s.parallel_offset(d, &ShapeOffsetOptions::default()),
+        None => Shape::from_plines(plines.to_vec()).parallel_offset(d, &ShapeOffsetOptions::default()),
+    }))
+    .map_err(|e| {
+        e.downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| e.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "offset panicked".into())
+    })
+}
+
+/// Segment from `a` to `b` with bulge `bulge` (None when degenerate).
+fn bulge_segment(a: Point, b: Point, bulge: f64) -> Option<Segment> {
+    let chord = b - a;
+    let c = chord.hypot();
+    if !(c > 1e-12) {
+        return None;
+    }
+    if bulge.abs() < 1e-12 {
+        return Some(Segment::line(a, b));
+    }
+    let sweep = 4.0 * bulge.atan();
+    let half = 0.5 * sweep;
+    let r = c / (2.0 * half.sin().abs());
+    let n = Vec2::new(-chord.y, chord.x) / c;
+    let mid = a.midpoint(b);
+    let center = mid + n * (r * half.cos() * sweep.signum());
+    Some(Segment::Arc(Arc::new(center, r, (a - center).atan2(), sweep)))
+}
+
+/// The arc `a` rebuilt around the exact `center` with the exact `radius`, same end angles.
+fn snap_arc(a: &Arc, center: Point, radius: f64) -> Arc {
+    let a0 = (a.from() - center).atan2();
+    Arc::new(center, radius, a0, a.sweep)
+}
+
+/// Two consecutive pieces of one input line or arc as one segment.
+fn merge(a: &Segment, b: &Segment) -> Option<Segment> {
+    match (a, b) {
+        (Segment::Line(x), Segment::Line(y)) => Some(Segment::line(x.from, y.to)),
+        (Segment::Arc(x), Segment::Arc(y))
+            if x.center == y.center && x.radius == y.radius && x.sweep.signum() == y.sweep.signum() =>
+        {
+            let sweep = x.sweep + y.sweep;
+            if sweep.abs() > TAU + 1e-9 {
+                return None;
+            }
+            Some(Segment::Arc(Arc::new(x.center, x.radius, x.start_angle, sweep.clamp(-TAU, TAU))))
+        }
+        _ => None,
+    }
+}
