@@ -12,20 +12,33 @@ const LAYERS: usize = 30;
 const REPEATS: usize = 3;
 
 fn stack(regions: &[Region]) -> Vec<LayerInput> {
-    (0..LAYERS).map(|i| LayerInput { index: i, z: 0.15 * (i + 1) as f64, height: 0.15, regions: regions.to_vec() }).collect()
+    (0..LAYERS)
+        .map(|i| LayerInput {
+            index: i,
+            z: 0.15 * (i + 1) as f64,
+            height: 0.15,
+            regions: regions.to_vec(),
+        })
+        .collect()
 }
 
 fn main() {
     let s = Settings::default();
     let cases: Vec<(&str, Vec<Region>)> = vec![
         ("disc r20", fixtures::disc(20.0)),
-        ("plate 100x80, 48 holes", fixtures::plate_with_holes(100.0, 80.0, 8, 6, 3.0)),
+        (
+            "plate 100x80, 48 holes",
+            fixtures::plate_with_holes(100.0, 80.0, 8, 6, 3.0),
+        ),
         ("comb 40 teeth", fixtures::comb(40, 120.0, 1.2)),
         ("islands 8x8", fixtures::islands(8)),
         ("ellipse (cubics)", fixtures::ellipse_cubics(40.0, 25.0)),
         ("b-spline blob + holes", fixtures::blob_with_holes()),
     ];
-    println!("{:<26} {:>10} {:>14} {:>14} {:>10}", "fixture", "paths/lyr", "ms/layer 1thr", "ms/layer par", "threads");
+    println!(
+        "{:<26} {:>10} {:>14} {:>14} {:>10}",
+        "fixture", "paths/lyr", "ms/layer 1thr", "ms/layer par", "threads"
+    );
     for (name, regs) in cases {
         let layers = stack(&regs);
         let mut best_seq = f64::INFINITY;

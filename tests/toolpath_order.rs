@@ -5,7 +5,14 @@ use nurbslice::geom2d::{Contour, Point, Region, Segment};
 use nurbslice::toolpath::{LayerInput, LayerPaths, Role, fixtures, plan_layer};
 
 fn stack(regions: &[Region], n: usize) -> Vec<LayerInput> {
-    (0..n).map(|i| LayerInput { index: i, z: 0.15 * (i + 1) as f64, height: 0.15, regions: regions.to_vec() }).collect()
+    (0..n)
+        .map(|i| LayerInput {
+            index: i,
+            z: 0.15 * (i + 1) as f64,
+            height: 0.15,
+            regions: regions.to_vec(),
+        })
+        .collect()
 }
 
 fn plan(regs: &[Region], i: usize, s: &Settings) -> LayerPaths {
@@ -36,7 +43,10 @@ fn travels_join_extrusions_and_retract_when_leaving_the_part() {
     let mut retracts = 0;
     for w in lp.paths.windows(2) {
         if w[0].role.is_extrusion() && w[1].role.is_extrusion() {
-            assert!((w[0].end().unwrap() - w[1].start().unwrap()).hypot() < 1e-9, "no gap without a travel");
+            assert!(
+                (w[0].end().unwrap() - w[1].start().unwrap()).hypot() < 1e-9,
+                "no gap without a travel"
+            );
         }
         if w[1].role == Role::Travel {
             assert!((w[0].end().unwrap() - w[1].start().unwrap()).hypot() < 1e-9);
@@ -55,7 +65,10 @@ fn travels_join_extrusions_and_retract_when_leaving_the_part() {
             assert!(long, "short travel retracts");
         }
         if leaves && long {
-            assert!(p.retract, "travel {a:?} -> {b:?} leaves the part without retracting");
+            assert!(
+                p.retract,
+                "travel {a:?} -> {b:?} leaves the part without retracting"
+            );
         }
         if !p.retract && long {
             assert!(!leaves, "travel {a:?} -> {b:?}");
@@ -71,7 +84,12 @@ fn walls_inner_first_then_outer_then_fill_per_island() {
     let s = Settings::default();
     let regs = fixtures::islands(3);
     let lp = plan(&regs, 5, &s);
-    let roles: Vec<Role> = lp.paths.iter().map(|p| p.role).filter(|r| r.is_extrusion()).collect();
+    let roles: Vec<Role> = lp
+        .paths
+        .iter()
+        .map(|p| p.role)
+        .filter(|r| r.is_extrusion())
+        .collect();
     // Per island: inner wall, outer wall, then fill; 9 islands.
     let mut islands = 0;
     let mut i = 0;
@@ -80,7 +98,10 @@ fn walls_inner_first_then_outer_then_fill_per_island() {
         assert_eq!(roles[i + 1], Role::OuterWall);
         i += 2;
         while i < roles.len() && roles[i] != Role::InnerWall {
-            assert!(matches!(roles[i], Role::SparseInfill | Role::SolidSkin | Role::GapFill));
+            assert!(matches!(
+                roles[i],
+                Role::SparseInfill | Role::SolidSkin | Role::GapFill
+            ));
             i += 1;
         }
         islands += 1;
@@ -108,40 +129,85 @@ fn speeds_by_role_and_first_layer() {
         };
         assert_eq!(p.speed, want, "{:?}", p.role);
         if p.role.is_extrusion() {
-            assert_eq!(p.width, if p.role == Role::GapFill { p.width } else { s.extrusion_width });
+            assert_eq!(
+                p.width,
+                if p.role == Role::GapFill {
+                    p.width
+                } else {
+                    s.extrusion_width
+                }
+            );
         }
     }
 }
 
 fn loop_points(segs: &[Segment]) -> Vec<Point> {
-    segs.iter().flat_map(|g| (0..200).map(move |i| g.eval(i as f64 / 200.0))).collect()
+    segs.iter()
+        .flat_map(|g| (0..200).map(move |i| g.eval(i as f64 / 200.0)))
+        .collect()
 }
 
 #[test]
 fn seams_rear_aligned_nearest() {
     let regs = fixtures::blob_with_holes();
-    let s = Settings { seam: Seam::Rear, ..Settings::default() };
+    let s = Settings {
+        seam: Seam::Rear,
+        ..Settings::default()
+    };
     let lp = plan(&regs, 5, &s);
     for p in lp.paths.iter().filter(|p| p.closed) {
         let start = p.start().unwrap();
-        let top = loop_points(&p.segments).iter().map(|q| q.y).fold(f64::NEG_INFINITY, f64::max);
-        assert!(start.y >= top - 1e-6, "rear seam at y {} below the loop top {top}", start.y);
+        let top = loop_points(&p.segments)
+            .iter()
+            .map(|q| q.y)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            start.y >= top - 1e-6,
+            "rear seam at y {} below the loop top {top}",
+            start.y
+        );
         assert!((p.end().unwrap() - start).hypot() < 1e-6, "closed loop");
     }
     // Aligned on a rectangle: a corner, the same on every layer.
-    let rect = vec![Region { outer: fixtures::rect(0.0, 0.0, 20.0, 10.0), holes: vec![] }];
-    let s = Settings { seam: Seam::Aligned, ..Settings::default() };
+    let rect = vec![Region {
+        outer: fixtures::rect(0.0, 0.0, 20.0, 10.0),
+        holes: vec![],
+    }];
+    let s = Settings {
+        seam: Seam::Aligned,
+        ..Settings::default()
+    };
     let layers = stack(&rect, 10);
     let seams: Vec<Point> = (0..10)
-        .map(|i| plan_layer(&layers, i, &s).unwrap().paths.iter().find(|p| p.role == Role::OuterWall).unwrap().start().unwrap())
+        .map(|i| {
+            plan_layer(&layers, i, &s)
+                .unwrap()
+                .paths
+                .iter()
+                .find(|p| p.role == Role::OuterWall)
+                .unwrap()
+                .start()
+                .unwrap()
+        })
         .collect();
     for q in &seams {
-        assert!((*q - seams[0]).hypot() < 1e-9, "aligned seams differ: {q:?} vs {:?}", seams[0]);
+        assert!(
+            (*q - seams[0]).hypot() < 1e-9,
+            "aligned seams differ: {q:?} vs {:?}",
+            seams[0]
+        );
     }
     // The rear-most corner of the outer wall (rear = largest y, then smallest x).
-    assert!((seams[0] - Point::new(0.225, 9.775)).hypot() < 1e-9, "{:?}", seams[0]);
+    assert!(
+        (seams[0] - Point::new(0.225, 9.775)).hypot() < 1e-9,
+        "{:?}",
+        seams[0]
+    );
     // Nearest: each loop starts at its point nearest to where the nozzle was.
-    let s = Settings { seam: Seam::Nearest, ..Settings::default() };
+    let s = Settings {
+        seam: Seam::Nearest,
+        ..Settings::default()
+    };
     let lp = plan(&fixtures::washer(10.0, 4.0), 5, &s);
     let mut pos: Option<Point> = None;
     for p in &lp.paths {
@@ -149,7 +215,10 @@ fn seams_rear_aligned_nearest() {
             if let Some(q) = pos {
                 let c = Contour::new(p.segments.clone());
                 let d = c.distance(q);
-                assert!(((p.start().unwrap() - q).hypot() - d).abs() < 1e-6, "nearest seam");
+                assert!(
+                    ((p.start().unwrap() - q).hypot() - d).abs() < 1e-6,
+                    "nearest seam"
+                );
             }
         }
         pos = p.end();
@@ -165,7 +234,11 @@ fn gap_fill_centred_in_narrow_teeth() {
     let n = 8;
     let regs = fixtures::comb(n, 40.0, 1.2);
     let lp = plan(&regs, 5, &s);
-    let gaps: Vec<_> = lp.paths.iter().filter(|p| p.role == Role::GapFill).collect();
+    let gaps: Vec<_> = lp
+        .paths
+        .iter()
+        .filter(|p| p.role == Role::GapFill)
+        .collect();
     let pitch = 40.0 / n as f64;
     let mut teeth = vec![0usize; n];
     for g in &gaps {
@@ -176,20 +249,38 @@ fn gap_fill_centred_in_narrow_teeth() {
                 if p.y > 4.0 && p.y < 12.0 {
                     let i = (p.x / pitch).floor() as usize;
                     let cx = pitch * (i as f64 + 0.5);
-                    assert!((p.x - cx).abs() < 0.01, "gap fill at x {} off the tooth centre {cx}", p.x);
+                    assert!(
+                        (p.x - cx).abs() < 0.01,
+                        "gap fill at x {} off the tooth centre {cx}",
+                        p.x
+                    );
                     teeth[i] += 1;
                 }
             }
         }
         assert!((g.width - 0.3).abs() < 0.01, "gap width {}", g.width);
     }
-    assert!(teeth.iter().all(|&t| t > 0), "every tooth gets gap fill: {teeth:?}");
+    assert!(
+        teeth.iter().all(|&t| t > 0),
+        "every tooth gets gap fill: {teeth:?}"
+    );
     // A rib too narrow for any wall (0.8 w) still gets its centre line.
-    let rib = vec![Region { outer: fixtures::rect(0.0, 0.0, 10.0, 0.36), holes: vec![] }];
+    let rib = vec![Region {
+        outer: fixtures::rect(0.0, 0.0, 10.0, 0.36),
+        holes: vec![],
+    }];
     let lp = plan(&rib, 5, &s);
-    let g: Vec<_> = lp.paths.iter().filter(|p| p.role == Role::GapFill).collect();
+    let g: Vec<_> = lp
+        .paths
+        .iter()
+        .filter(|p| p.role == Role::GapFill)
+        .collect();
     assert_eq!(g.len(), 1);
     assert!(g[0].length() > 8.0);
-    assert!(g[0].segments.iter().all(|seg| (seg.start().y - 0.18).abs() < 1e-9 && (seg.end().y - 0.18).abs() < 1e-9));
+    assert!(
+        g[0].segments
+            .iter()
+            .all(|seg| (seg.start().y - 0.18).abs() < 1e-9 && (seg.end().y - 0.18).abs() < 1e-9)
+    );
     assert!(lp.paths.iter().all(|p| p.role != Role::OuterWall));
 }

@@ -8,18 +8,25 @@ use nurbslice::toolpath::{fixtures, walls};
 const SAMPLES: usize = 48;
 
 fn dist(cs: &[Contour], p: Point) -> f64 {
-    cs.iter().map(|c| c.distance(p)).fold(f64::INFINITY, f64::min)
+    cs.iter()
+        .map(|c| c.distance(p))
+        .fold(f64::INFINITY, f64::min)
 }
 
 fn samples(c: &Contour) -> impl Iterator<Item = Point> + '_ {
-    c.segments.iter().flat_map(|s| (0..SAMPLES).map(move |i| s.eval(i as f64 / SAMPLES as f64)))
+    c.segments
+        .iter()
+        .flat_map(|s| (0..SAMPLES).map(move |i| s.eval(i as f64 / SAMPLES as f64)))
 }
 
 fn variants(regs: &[Region]) -> Vec<(String, Vec<Region>)> {
     let mut v = Vec::new();
     for reverse in [false, true] {
         for k in [0usize, 1, 3] {
-            v.push((format!("reverse={reverse} rotate={k}"), fixtures::rotated_and_reversed(regs, k, reverse)));
+            v.push((
+                format!("reverse={reverse} rotate={k}"),
+                fixtures::rotated_and_reversed(regs, k, reverse),
+            ));
         }
     }
     v
@@ -29,18 +36,32 @@ fn variants(regs: &[Region]) -> Vec<(String, Vec<Region>)> {
 fn check(name: &str, regs: &[Region], s: &Settings) -> (f64, f64) {
     let w = s.extrusion_width;
     let mut worst = (0.0f64, 0.0f64);
-    let base: Vec<usize> = regs.iter().map(|r| walls(r, s).unwrap().iter().map(|l| l.len()).sum()).collect();
+    let base: Vec<usize> = regs
+        .iter()
+        .map(|r| walls(r, s).unwrap().iter().map(|l| l.len()).sum())
+        .collect();
     for (vname, vregs) in variants(regs) {
         for (ri, r) in vregs.iter().enumerate() {
             let cs: Vec<Contour> = r.contours().cloned().collect();
             let wl = walls(r, s).unwrap();
-            assert_eq!(wl.iter().map(|l| l.len()).sum::<usize>(), base[ri], "{name} {vname}: loop count changed");
+            assert_eq!(
+                wl.iter().map(|l| l.len()).sum::<usize>(),
+                base[ri],
+                "{name} {vname}: loop count changed"
+            );
             for lp in &wl[0] {
-                assert!(lp.is_closed(), "{name} {vname}: outer wall loop not closed (gap {})", lp.max_gap());
+                assert!(
+                    lp.is_closed(),
+                    "{name} {vname}: outer wall loop not closed (gap {})",
+                    lp.max_gap()
+                );
                 for p in samples(lp) {
                     let e = (dist(&cs, p) - w / 2.0).abs();
                     worst.0 = worst.0.max(e);
-                    assert!(e <= 1e-3, "{name} {vname}: outer wall point {p:?} off by {e}");
+                    assert!(
+                        e <= 1e-3,
+                        "{name} {vname}: outer wall point {p:?} off by {e}"
+                    );
                 }
             }
             for k in 1..wl.len() {
@@ -49,20 +70,35 @@ fn check(name: &str, regs: &[Region], s: &Settings) -> (f64, f64) {
                     for p in samples(lp) {
                         let e = (dist(&wl[k - 1], p) - w).abs();
                         worst.1 = worst.1.max(e);
-                        assert!(e <= 1e-3, "{name} {vname}: wall {} point {p:?} is {e} off w from wall {k}", k + 1);
+                        assert!(
+                            e <= 1e-3,
+                            "{name} {vname}: wall {} point {p:?} is {e} off w from wall {k}",
+                            k + 1
+                        );
                         let e2 = (dist(&cs, p) - (k as f64 + 0.5) * w).abs();
-                        assert!(e2 <= 1e-3, "{name} {vname}: wall {} point off the exact offset by {e2}", k + 1);
+                        assert!(
+                            e2 <= 1e-3,
+                            "{name} {vname}: wall {} point off the exact offset by {e2}",
+                            k + 1
+                        );
                     }
                 }
             }
         }
     }
-    println!("{name}: outer wall max deviation {:.3} um, neighbour walls {:.3} um", worst.0 * 1e3, worst.1 * 1e3);
+    println!(
+        "{name}: outer wall max deviation {:.3} um, neighbour walls {:.3} um",
+        worst.0 * 1e3,
+        worst.1 * 1e3
+    );
     worst
 }
 
 fn settings(perimeters: usize) -> Settings {
-    Settings { perimeters, ..Settings::default() }
+    Settings {
+        perimeters,
+        ..Settings::default()
+    }
 }
 
 #[test]
@@ -71,10 +107,31 @@ fn analytic_fixtures_walls_at_exact_distances() {
     let cases: Vec<(&str, Vec<Region>)> = vec![
         ("disc", fixtures::disc(10.0)),
         ("washer", fixtures::washer(10.0, 4.0)),
-        ("rect", vec![Region { outer: fixtures::rect(0.0, 0.0, 20.0, 10.0), holes: vec![] }]),
-        ("rounded rect", vec![Region { outer: fixtures::rounded_rect(0.0, 0.0, 30.0, 12.0, 2.0), holes: vec![] }]),
-        ("slot", vec![Region { outer: fixtures::slot(0.0, 0.0, 20.0, 3.0), holes: vec![] }]),
-        ("plate with holes", fixtures::plate_with_holes(60.0, 40.0, 5, 4, 2.5)),
+        (
+            "rect",
+            vec![Region {
+                outer: fixtures::rect(0.0, 0.0, 20.0, 10.0),
+                holes: vec![],
+            }],
+        ),
+        (
+            "rounded rect",
+            vec![Region {
+                outer: fixtures::rounded_rect(0.0, 0.0, 30.0, 12.0, 2.0),
+                holes: vec![],
+            }],
+        ),
+        (
+            "slot",
+            vec![Region {
+                outer: fixtures::slot(0.0, 0.0, 20.0, 3.0),
+                holes: vec![],
+            }],
+        ),
+        (
+            "plate with holes",
+            fixtures::plate_with_holes(60.0, 40.0, 5, 4, 2.5),
+        ),
         ("comb", fixtures::comb(12, 48.0, 1.2)),
         ("islands", fixtures::islands(4)),
         ("near touching 0.05", fixtures::near_touching(0.05)),
@@ -82,7 +139,10 @@ fn analytic_fixtures_walls_at_exact_distances() {
     ];
     for (name, regs) in cases {
         let (a, b) = check(name, &regs, &s);
-        assert!(a < 1e-9 && b < 1e-9, "{name}: lines and arcs must be exact ({a}, {b})");
+        assert!(
+            a < 1e-9 && b < 1e-9,
+            "{name}: lines and arcs must be exact ({a}, {b})"
+        );
     }
 }
 
@@ -91,13 +151,23 @@ fn free_form_fixtures_walls_within_tolerance_as_cubics() {
     let s = settings(3);
     for (name, regs) in [
         ("ellipse", fixtures::ellipse_cubics(20.0, 9.0)),
-        ("b-spline blob", vec![Region { outer: fixtures::bspline_blob(11, 15.0), holes: vec![] }]),
+        (
+            "b-spline blob",
+            vec![Region {
+                outer: fixtures::bspline_blob(11, 15.0),
+                holes: vec![],
+            }],
+        ),
         ("blob with holes", fixtures::blob_with_holes()),
     ] {
         check(name, &regs, &s);
         for r in &regs {
             let wl = walls(r, &s).unwrap();
-            let cubics = wl[0].iter().flat_map(|c| &c.segments).filter(|g| matches!(g, Segment::Cubic(_))).count();
+            let cubics = wl[0]
+                .iter()
+                .flat_map(|c| &c.segments)
+                .filter(|g| matches!(g, Segment::Cubic(_)))
+                .count();
             assert!(cubics > 0, "{name}: free-form walls are cubics");
         }
     }
@@ -105,8 +175,19 @@ fn free_form_fixtures_walls_within_tolerance_as_cubics() {
     let wl = walls(&fixtures::ellipse_cubics(20.0, 9.0)[0], &s).unwrap();
     for lp in &wl {
         assert_eq!(lp.len(), 1);
-        assert!(lp[0].segments.iter().all(|g| matches!(g, Segment::Cubic(_))), "{:?}", lp[0].segments.iter().map(|g| g.kind()).collect::<Vec<_>>());
-        assert!(lp[0].segments.len() <= 40, "{} cubics", lp[0].segments.len());
+        assert!(
+            lp[0]
+                .segments
+                .iter()
+                .all(|g| matches!(g, Segment::Cubic(_))),
+            "{:?}",
+            lp[0].segments.iter().map(|g| g.kind()).collect::<Vec<_>>()
+        );
+        assert!(
+            lp[0].segments.len() <= 40,
+            "{} cubics",
+            lp[0].segments.len()
+        );
     }
 }
 
@@ -124,7 +205,9 @@ fn circles_give_concentric_arcs() {
                 .iter()
                 .map(|c| {
                     assert_eq!(c.segments.len(), 1, "a circle's wall is one full arc");
-                    let Segment::Arc(a) = c.segments[0] else { panic!("not an arc") };
+                    let Segment::Arc(a) = c.segments[0] else {
+                        panic!("not an arc")
+                    };
                     assert!(a.center.to_vec2().hypot() < 1e-9, "centre {:?}", a.center);
                     assert!(a.is_full_circle());
                     a.radius
@@ -142,12 +225,20 @@ fn circles_give_concentric_arcs() {
         let arcs = loops.iter().filter(|c| c.segments.len() == 1).count();
         assert_eq!(arcs, 20);
         for c in loops.iter().filter(|c| c.segments.len() == 1) {
-            let Segment::Arc(a) = c.segments[0] else { panic!() };
+            let Segment::Arc(a) = c.segments[0] else {
+                panic!()
+            };
             let hole = regs[0].holes.iter().find(|h| {
-                let Segment::Arc(b) = h.segments[0] else { return false };
+                let Segment::Arc(b) = h.segments[0] else {
+                    return false;
+                };
                 (b.center - a.center).hypot() < 1e-9
             });
-            assert!(hole.is_some(), "hole wall centre {:?} is a hole centre", a.center);
+            assert!(
+                hole.is_some(),
+                "hole wall centre {:?} is a hole centre",
+                a.center
+            );
         }
     }
 }
@@ -165,7 +256,17 @@ fn convex_corners_of_holes_get_round_joins() {
     for (k, loops) in wl.iter().enumerate() {
         let d = (k as f64 + 0.5) * w;
         let hole_wall = loops.iter().find(|c| !c.is_ccw()).unwrap();
-        let arcs: Vec<_> = hole_wall.segments.iter().filter_map(|g| if let Segment::Arc(a) = g { Some(*a) } else { None }).collect();
+        let arcs: Vec<_> = hole_wall
+            .segments
+            .iter()
+            .filter_map(|g| {
+                if let Segment::Arc(a) = g {
+                    Some(*a)
+                } else {
+                    None
+                }
+            })
+            .collect();
         assert_eq!(arcs.len(), 4);
         for a in arcs {
             assert!((a.radius - d).abs() < 1e-9);
@@ -173,7 +274,12 @@ fn convex_corners_of_holes_get_round_joins() {
         }
         // The outer's inward offset keeps sharp corners: lines only.
         let outer_wall = loops.iter().find(|c| c.is_ccw()).unwrap();
-        assert!(outer_wall.segments.iter().all(|g| matches!(g, Segment::Line(_))));
+        assert!(
+            outer_wall
+                .segments
+                .iter()
+                .all(|g| matches!(g, Segment::Line(_)))
+        );
         assert_eq!(outer_wall.segments.len(), 4);
     }
 }
@@ -183,7 +289,10 @@ fn collapsing_and_nearly_touching_loops() {
     let s = settings(3);
     // A disc of radius 0.8: wall 1 at 0.225 and wall 2 at 0.675 exist, wall 3 (1.125) collapses.
     let wl = walls(&fixtures::disc(0.8)[0], &s).unwrap();
-    assert_eq!(wl.iter().map(|l| l.len()).collect::<Vec<_>>(), vec![1, 1, 0]);
+    assert_eq!(
+        wl.iter().map(|l| l.len()).collect::<Vec<_>>(),
+        vec![1, 1, 0]
+    );
     // Round hole 0.05 mm from all four sides of a square: the first wall cannot pass the
     // necks, so the material splits into four corner pockets, one loop each.
     let regs = fixtures::near_touching(0.05);
@@ -197,5 +306,8 @@ fn collapsing_and_nearly_touching_loops() {
     assert_eq!(wl[1].len(), 4);
     // The island beside it, 1.0 mm away, keeps its own single loops.
     let wl = walls(&regs[1], &s).unwrap();
-    assert_eq!(wl.iter().map(|l| l.len()).collect::<Vec<_>>(), vec![1, 1, 1]);
+    assert_eq!(
+        wl.iter().map(|l| l.len()).collect::<Vec<_>>(),
+        vec![1, 1, 1]
+    );
 }

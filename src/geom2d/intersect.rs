@@ -36,7 +36,10 @@ pub fn line_hits(a: Point, b: Point, seg: &Segment, out: &mut Vec<LineHit>) {
             let t = cross(w, d) / den;
             if (-PARAM_EPS..=1.0 + PARAM_EPS).contains(&t) {
                 let t = t.clamp(0.0, 1.0);
-                out.push(LineHit { t, s: s_of(l.eval(t)) });
+                out.push(LineHit {
+                    t,
+                    s: s_of(l.eval(t)),
+                });
             }
         }
         Segment::Arc(arc) => {
@@ -89,7 +92,10 @@ pub fn line_hits(a: Point, b: Point, seg: &Segment, out: &mut Vec<LineHit>) {
                 if out.iter().any(|h| (h.t - t).abs() < 1e-12) {
                     continue;
                 }
-                out.push(LineHit { t, s: s_of(c.eval(t)) });
+                out.push(LineHit {
+                    t,
+                    s: s_of(c.eval(t)),
+                });
             }
         }
     }
@@ -99,7 +105,8 @@ pub fn line_hits(a: Point, b: Point, seg: &Segment, out: &mut Vec<LineHit>) {
 pub fn segment_meets(a: Point, b: Point, seg: &Segment) -> bool {
     let mut hits = Vec::new();
     line_hits(a, b, seg, &mut hits);
-    hits.iter().any(|h| (-PARAM_EPS..=1.0 + PARAM_EPS).contains(&h.s))
+    hits.iter()
+        .any(|h| (-PARAM_EPS..=1.0 + PARAM_EPS).contains(&h.s))
 }
 
 #[cfg(test)]

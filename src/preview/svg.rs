@@ -45,9 +45,14 @@ pub fn path_data(segs: &[Segment]) -> String {
                 let _ = write!(d, "L{} {} ", num(l.to.x), num(l.to.y));
             }
             Segment::Arc(arc) => {
-                let halves = if arc.sweep.abs() > std::f64::consts::PI * 1.999 { 2 } else { 1 };
+                let halves = if arc.sweep.abs() > std::f64::consts::PI * 1.999 {
+                    2
+                } else {
+                    1
+                };
                 for k in 0..halves {
-                    let part = arc.subsegment(k as f64 / halves as f64, (k + 1) as f64 / halves as f64);
+                    let part =
+                        arc.subsegment(k as f64 / halves as f64, (k + 1) as f64 / halves as f64);
                     let e = part.to();
                     let large = (part.sweep.abs() > std::f64::consts::PI) as u8;
                     let sweep = (part.sweep > 0.0) as u8;
@@ -57,7 +62,16 @@ pub fn path_data(segs: &[Segment]) -> String {
             }
             Segment::Cubic(c) => {
                 let [_, p1, p2, p3] = c.p;
-                let _ = write!(d, "C{} {} {} {} {} {} ", num(p1.x), num(p1.y), num(p2.x), num(p2.y), num(p3.x), num(p3.y));
+                let _ = write!(
+                    d,
+                    "C{} {} {} {} {} {} ",
+                    num(p1.x),
+                    num(p1.y),
+                    num(p2.x),
+                    num(p2.y),
+                    num(p3.x),
+                    num(p3.y)
+                );
             }
         }
         at = Some(s.end());
@@ -81,7 +95,10 @@ pub fn layer_svg(regions: &[Region], paths: Option<&LayerPaths>, title: &str) ->
         }
     }
     if bb.is_empty() {
-        bb = BBox { min: kurbo::Point::new(0.0, 0.0), max: kurbo::Point::new(1.0, 1.0) };
+        bb = BBox {
+            min: kurbo::Point::new(0.0, 0.0),
+            max: kurbo::Point::new(1.0, 1.0),
+        };
     }
     let bb = bb.inflate(0.05 * bb.width().max(bb.height()).max(1.0));
     let scale = WIDTH_PX / bb.width();
@@ -108,7 +125,10 @@ pub fn layer_svg(regions: &[Region], paths: Option<&LayerPaths>, title: &str) ->
     let thin = 1.0 / scale;
     // Regions: filled, exact outlines.
     for r in regions {
-        let d: Vec<String> = r.contours().map(|c| path_data(&c.segments) + " Z").collect();
+        let d: Vec<String> = r
+            .contours()
+            .map(|c| path_data(&c.segments) + " Z")
+            .collect();
         let _ = writeln!(
             o,
             r##"<path class="contour" d="{}" fill="#eeeeee" fill-rule="evenodd" stroke="black" stroke-width="{}"/>"##,
@@ -127,7 +147,11 @@ pub fn layer_svg(regions: &[Region], paths: Option<&LayerPaths>, title: &str) ->
                 d.push_str(" Z");
             }
             if p.role == Role::Travel {
-                let col = if p.retract { "#333333" } else { colour(Role::Travel) };
+                let col = if p.retract {
+                    "#333333"
+                } else {
+                    colour(Role::Travel)
+                };
                 let _ = writeln!(
                     o,
                     r#"<path class="travel" d="{d}" stroke="{col}" stroke-width="{}" stroke-dasharray="{} {}"/>"#,
@@ -144,7 +168,11 @@ pub fn layer_svg(regions: &[Region], paths: Option<&LayerPaths>, title: &str) ->
                     num(p.width.max(thin))
                 );
                 // Centre line on top, so that joins and curve kinds stay visible.
-                let _ = writeln!(o, r#"<path d="{d}" stroke="black" stroke-opacity="0.35" stroke-width="{}"/>"#, num(0.5 * thin));
+                let _ = writeln!(
+                    o,
+                    r#"<path d="{d}" stroke="black" stroke-opacity="0.35" stroke-width="{}"/>"#,
+                    num(0.5 * thin)
+                );
             }
             let key = (p.role, p.role == Role::Travel && p.retract);
             if !used.contains(&key) {
@@ -157,17 +185,35 @@ pub fn layer_svg(regions: &[Region], paths: Option<&LayerPaths>, title: &str) ->
     used.sort();
     let y0 = h_px + 10.0;
     let _ = writeln!(o, r#"<g font-family="sans-serif" font-size="14">"#);
-    let _ = writeln!(o, r#"<text x="10" y="{}" font-weight="bold">{}</text>"#, num(y0 + 12.0), escape(title));
+    let _ = writeln!(
+        o,
+        r#"<text x="10" y="{}" font-weight="bold">{}</text>"#,
+        num(y0 + 12.0),
+        escape(title)
+    );
     let mut x = 10.0;
-    let entries: Vec<(String, String, bool)> = std::iter::once(("contour".to_string(), "black".to_string(), false))
-        .chain(used.iter().map(|(r, ret)| {
-            let name = if *ret { "travel (retract)".to_string() } else { r.name().to_string() };
-            let col = if *ret { "#333333".to_string() } else { colour(*r).to_string() };
-            (name, col, *r == Role::Travel)
-        }))
-        .collect();
+    let entries: Vec<(String, String, bool)> =
+        std::iter::once(("contour".to_string(), "black".to_string(), false))
+            .chain(used.iter().map(|(r, ret)| {
+                let name = if *ret {
+                    "travel (retract)".to_string()
+                } else {
+                    r.name().to_string()
+                };
+                let col = if *ret {
+                    "#333333".to_string()
+                } else {
+                    colour(*r).to_string()
+                };
+                (name, col, *r == Role::Travel)
+            }))
+            .collect();
     for (name, col, dashed) in entries {
-        let dash = if dashed { r#" stroke-dasharray="6 4""# } else { "" };
+        let dash = if dashed {
+            r#" stroke-dasharray="6 4""#
+        } else {
+            ""
+        };
         let _ = writeln!(
             o,
             r#"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{col}" stroke-width="{}"{dash}/>"#,
@@ -177,7 +223,13 @@ pub fn layer_svg(regions: &[Region], paths: Option<&LayerPaths>, title: &str) ->
             num(y0 + 38.0),
             if dashed { 2 } else { 6 }
         );
-        let _ = writeln!(o, r#"<text x="{}" y="{}">{}</text>"#, num(x + 36.0), num(y0 + 43.0), escape(&name));
+        let _ = writeln!(
+            o,
+            r#"<text x="{}" y="{}">{}</text>"#,
+            num(x + 36.0),
+            num(y0 + 43.0),
+            escape(&name)
+        );
         x += 46.0 + 8.0 * name.len() as f64;
     }
     let _ = writeln!(o, "</g>\n</svg>");
@@ -185,5 +237,8 @@ pub fn layer_svg(regions: &[Region], paths: Option<&LayerPaths>, title: &str) ->
 }
 
 fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }

@@ -13,7 +13,11 @@ fn p(x: f64, y: f64) -> Point {
 /// Closed polygon through `pts` (in order).
 pub fn polygon(pts: &[Point]) -> Contour {
     let n = pts.len();
-    Contour::new((0..n).map(|i| Segment::line(pts[i], pts[(i + 1) % n])).collect())
+    Contour::new(
+        (0..n)
+            .map(|i| Segment::line(pts[i], pts[(i + 1) % n]))
+            .collect(),
+    )
 }
 
 /// Circle as one full arc, counter-clockwise, starting at angle `start`.
@@ -31,11 +35,21 @@ pub fn rounded_rect(x0: f64, y0: f64, w: f64, h: f64, r: f64) -> Contour {
     let (x1, y1) = (x0 + w, y0 + h);
     let mut s = Vec::new();
     s.push(Segment::line(p(x0 + r, y0), p(x1 - r, y0)));
-    s.push(Segment::Arc(Arc::new(p(x1 - r, y0 + r), r, -FRAC_PI_2, FRAC_PI_2)));
+    s.push(Segment::Arc(Arc::new(
+        p(x1 - r, y0 + r),
+        r,
+        -FRAC_PI_2,
+        FRAC_PI_2,
+    )));
     s.push(Segment::line(p(x1, y0 + r), p(x1, y1 - r)));
     s.push(Segment::Arc(Arc::new(p(x1 - r, y1 - r), r, 0.0, FRAC_PI_2)));
     s.push(Segment::line(p(x1 - r, y1), p(x0 + r, y1)));
-    s.push(Segment::Arc(Arc::new(p(x0 + r, y1 - r), r, FRAC_PI_2, FRAC_PI_2)));
+    s.push(Segment::Arc(Arc::new(
+        p(x0 + r, y1 - r),
+        r,
+        FRAC_PI_2,
+        FRAC_PI_2,
+    )));
     s.push(Segment::line(p(x0, y1 - r), p(x0, y0 + r)));
     s.push(Segment::Arc(Arc::new(p(x0 + r, y0 + r), r, PI, FRAC_PI_2)));
     Contour::new(s)
@@ -54,7 +68,10 @@ pub fn slot(cx: f64, cy: f64, len: f64, r: f64) -> Contour {
 
 /// Disc of radius `r`.
 pub fn disc(r: f64) -> Vec<Region> {
-    vec![Region { outer: circle(0.0, 0.0, r, 0.3), holes: vec![] }]
+    vec![Region {
+        outer: circle(0.0, 0.0, r, 0.3),
+        holes: vec![],
+    }]
 }
 
 /// Washer: disc with a concentric hole.
@@ -75,7 +92,10 @@ pub fn plate_with_holes(w: f64, h: f64, nx: usize, ny: usize, r: f64) -> Vec<Reg
             holes.push(circle(cx, cy, r, 0.0).reversed());
         }
     }
-    vec![Region { outer: rounded_rect(0.0, 0.0, w, h, 3.0), holes }]
+    vec![Region {
+        outer: rounded_rect(0.0, 0.0, w, h, 3.0),
+        holes,
+    }]
 }
 
 /// Comb: a spine `len` long, 3 mm deep, with `n` teeth `tooth_w` wide and 10 mm long.
@@ -91,7 +111,10 @@ pub fn comb(n: usize, len: f64, tooth_w: f64) -> Vec<Region> {
         pts.push(p(x0, 3.0));
     }
     pts.push(p(0.0, 3.0));
-    vec![Region { outer: polygon(&pts), holes: vec![] }]
+    vec![Region {
+        outer: polygon(&pts),
+        holes: vec![],
+    }]
 }
 
 /// Ellipse with semi-axes `a`, `b` made of four cubic quarters.
@@ -99,7 +122,12 @@ pub fn ellipse_cubics(a: f64, b: f64) -> Vec<Region> {
     let k = 4.0 / 3.0 * (2f64.sqrt() - 1.0);
     let q = |sx: f64, sy: f64, swap: bool| {
         // Quarter from the x axis to the y axis, mirrored by sx, sy.
-        let c = Cubic::new(p(a * sx, 0.0), p(a * sx, k * b * sy), p(k * a * sx, b * sy), p(0.0, b * sy));
+        let c = Cubic::new(
+            p(a * sx, 0.0),
+            p(a * sx, k * b * sy),
+            p(k * a * sx, b * sy),
+            p(0.0, b * sy),
+        );
         if swap { c.reversed() } else { c }
     };
     let segs = vec![
@@ -108,7 +136,10 @@ pub fn ellipse_cubics(a: f64, b: f64) -> Vec<Region> {
         Segment::Cubic(q(-1.0, -1.0, false)),
         Segment::Cubic(q(1.0, -1.0, true)),
     ];
-    vec![Region { outer: Contour::new(segs), holes: vec![] }]
+    vec![Region {
+        outer: Contour::new(segs),
+        holes: vec![],
+    }]
 }
 
 /// Closed uniform cubic B-spline through a wobbly circle of `n` control points (radius `r`),
@@ -154,8 +185,15 @@ pub fn islands(n: usize) -> Vec<Region> {
     for i in 0..n {
         for j in 0..n {
             let (x, y) = (i as f64 * 8.0, j as f64 * 8.0);
-            let outer = if (i + j) % 2 == 0 { circle(x, y, 3.0, 0.0) } else { rect(x - 3.0, y - 3.0, 6.0, 6.0) };
-            v.push(Region { outer, holes: vec![] });
+            let outer = if (i + j) % 2 == 0 {
+                circle(x, y, 3.0, 0.0)
+            } else {
+                rect(x - 3.0, y - 3.0, 6.0, 6.0)
+            };
+            v.push(Region {
+                outer,
+                holes: vec![],
+            });
         }
     }
     v
@@ -164,8 +202,14 @@ pub fn islands(n: usize) -> Vec<Region> {
 /// Two nearly touching islands (gap `gap` mm) and a hole nearly touching its outer.
 pub fn near_touching(gap: f64) -> Vec<Region> {
     vec![
-        Region { outer: rect(0.0, 0.0, 10.0, 10.0), holes: vec![circle(5.0, 5.0, 5.0 - gap, 0.0).reversed()] },
-        Region { outer: circle(15.0 + gap, 5.0, 5.0, 0.0), holes: vec![] },
+        Region {
+            outer: rect(0.0, 0.0, 10.0, 10.0),
+            holes: vec![circle(5.0, 5.0, 5.0 - gap, 0.0).reversed()],
+        },
+        Region {
+            outer: circle(15.0 + gap, 5.0, 5.0, 0.0),
+            holes: vec![],
+        },
     ]
 }
 
@@ -180,7 +224,10 @@ pub fn rotated_and_reversed(regions: &[Region], k: usize, reverse: bool) -> Vec<
                 c.rotate_start(k);
                 c
             };
-            Region { outer: f(&r.outer), holes: r.holes.iter().map(f).collect() }
+            Region {
+                outer: f(&r.outer),
+                holes: r.holes.iter().map(f).collect(),
+            }
         })
         .collect()
 }

@@ -29,18 +29,32 @@ struct Sample {
 
 /// Gap-fill lines (segments, width) inside `area` where the next wall (`next_wall`, centre
 /// lines) does not reach. `w` is the line width; strips narrower than `min_w` mm are left.
-pub(crate) fn gap_fill(area: &[Contour], next_wall: &[Contour], w: f64, min_w: f64) -> Vec<(Vec<Segment>, f64)> {
+pub(crate) fn gap_fill(
+    area: &[Contour],
+    next_wall: &[Contour],
+    w: f64,
+    min_w: f64,
+) -> Vec<(Vec<Segment>, f64)> {
     let flat: Vec<(usize, usize, &Segment)> = area
         .iter()
         .enumerate()
-        .flat_map(|(ci, c)| c.segments.iter().enumerate().map(move |(si, s)| (ci, si, s)))
+        .flat_map(|(ci, c)| {
+            c.segments
+                .iter()
+                .enumerate()
+                .map(move |(si, s)| (ci, si, s))
+        })
         .collect();
     if flat.is_empty() {
         return Vec::new();
     }
     let grid = Grid::new(&flat.iter().map(|f| f.2.bbox()).collect::<Vec<_>>(), 0.0, w);
     let wall_segs: Vec<&Segment> = next_wall.iter().flat_map(|c| c.segments.iter()).collect();
-    let wall_grid = Grid::new(&wall_segs.iter().map(|s| s.bbox()).collect::<Vec<_>>(), 0.0, w);
+    let wall_grid = Grid::new(
+        &wall_segs.iter().map(|s| s.bbox()).collect::<Vec<_>>(),
+        0.0,
+        w,
+    );
     let step = w * SAMPLE_FRACTION;
     let mut cand = Vec::new();
     let mut hits = Vec::new();
@@ -71,7 +85,11 @@ pub(crate) fn gap_fill(area: &[Contour], next_wall: &[Contour], w: f64, min_w: f
                         }
                     }
                 }
-                let mut smp = Sample { m: p, h: 0.0, ok: false };
+                let mut smp = Sample {
+                    m: p,
+                    h: 0.0,
+                    ok: false,
+                };
                 if let Some((sh, fi, th)) = best {
                     let h = sh * w;
                     let (cj, sj, g) = flat[fi];
@@ -80,10 +98,16 @@ pub(crate) fn gap_fill(area: &[Contour], next_wall: &[Contour], w: f64, min_w: f
                     let owner = (ci, si as f64 + t) < (cj, sj as f64 + th);
                     if h >= min_w && h < w && facing && owner {
                         let m = p + nin * (0.5 * h);
-                        let centred = nearest_dist(&flat, &grid, m, 0.5 * h, &mut cand) >= CENTRED * h;
+                        let centred =
+                            nearest_dist(&flat, &grid, m, 0.5 * h, &mut cand) >= CENTRED * h;
                         let covered = !wall_segs.is_empty()
-                            && nearest_dist_segs(&wall_segs, &wall_grid, m, 0.5 * w, &mut cand) < 0.5 * w;
-                        smp = Sample { m, h, ok: centred && !covered };
+                            && nearest_dist_segs(&wall_segs, &wall_grid, m, 0.5 * w, &mut cand)
+                                < 0.5 * w;
+                        smp = Sample {
+                            m,
+                            h,
+                            ok: centred && !covered,
+                        };
                     }
                 }
                 samples.push(smp);
@@ -94,16 +118,26 @@ pub(crate) fn gap_fill(area: &[Contour], next_wall: &[Contour], w: f64, min_w: f
     out
 }
 
-fn nearest_dist(flat: &[(usize, usize, &Segment)], grid: &Grid, p: Point, r: f64, cand: &mut Vec<u32>) -> f64 {
+fn nearest_dist(
+    flat: &[(usize, usize, &Segment)],
+    grid: &Grid,
+    p: Point,
+    r: f64,
+    cand: &mut Vec<u32>,
+) -> f64 {
     cand.clear();
     grid.query(&BBox { min: p, max: p }.inflate(r), cand);
-    cand.iter().map(|&i| flat[i as usize].2.distance(p)).fold(f64::INFINITY, f64::min)
+    cand.iter()
+        .map(|&i| flat[i as usize].2.distance(p))
+        .fold(f64::INFINITY, f64::min)
 }
 
 fn nearest_dist_segs(segs: &[&Segment], grid: &Grid, p: Point, r: f64, cand: &mut Vec<u32>) -> f64 {
     cand.clear();
     grid.query(&BBox { min: p, max: p }.inflate(r), cand);
-    cand.iter().map(|&i| segs[i as usize].distance(p)).fold(f64::INFINITY, f64::min)
+    cand.iter()
+        .map(|&i| segs[i as usize].distance(p))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Runs of kept samples as simplified polylines with their median width.
@@ -112,7 +146,9 @@ fn chains(samples: &[Sample], step: f64, w: f64, out: &mut Vec<(Vec<Segment>, f6
     if n == 0 {
         return;
     }
-    let linked = |i: usize, j: usize| samples[i].ok && samples[j].ok && (samples[i].m - samples[j].m).hypot() < 3.0 * step;
+    let linked = |i: usize, j: usize| {
+        samples[i].ok && samples[j].ok && (samples[i].m - samples[j].m).hypot() < 3.0 * step
+    };
     let all = (0..n).all(|i| linked(i, (i + 1) % n));
     let mut runs: Vec<(Vec<usize>, bool)> = Vec::new();
     if all {
@@ -189,5 +225,9 @@ fn simplify(pts: &[Point], tol: f64) -> Vec<Point> {
             stack.push((wi, b));
         }
     }
-    pts.iter().zip(keep).filter(|(_, k)| *k).map(|(p, _)| *p).collect()
+    pts.iter()
+        .zip(keep)
+        .filter(|(_, k)| *k)
+        .map(|(p, _)| *p)
+        .collect()
 }

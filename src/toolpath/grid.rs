@@ -45,7 +45,11 @@ impl Grid {
             items: Vec::new(),
         };
         for pass in 0..2 {
-            let mut fill = if pass == 1 { g.start.clone() } else { Vec::new() };
+            let mut fill = if pass == 1 {
+                g.start.clone()
+            } else {
+                Vec::new()
+            };
             if pass == 1 {
                 g.items = vec![0; g.start[nx * ny] as usize];
             }
@@ -73,7 +77,9 @@ impl Grid {
     }
 
     fn span(&self, b: &BBox) -> (usize, usize, usize, usize) {
-        let f = |v: f64, lo: f64, n: usize| (((v - lo) / self.cell).floor().max(0.0) as usize).min(n - 1);
+        let f = |v: f64, lo: f64, n: usize| {
+            (((v - lo) / self.cell).floor().max(0.0) as usize).min(n - 1)
+        };
         (
             f(b.min.x, self.min.x, self.nx),
             f(b.min.y, self.min.y, self.ny),
@@ -97,7 +103,9 @@ impl Grid {
         for y in y0..=y1 {
             for x in x0..=x1 {
                 let c = y * self.nx + x;
-                out.extend_from_slice(&self.items[self.start[c] as usize..self.start[c + 1] as usize]);
+                out.extend_from_slice(
+                    &self.items[self.start[c] as usize..self.start[c + 1] as usize],
+                );
             }
         }
         out[n0..].sort_unstable();

@@ -139,7 +139,10 @@ pub(crate) fn intervals(line: &[Crossing]) -> Vec<(usize, usize)> {
 
 /// Inside intervals of one line as x ranges.
 pub(crate) fn interval_xs(line: &[Crossing]) -> Vec<(f64, f64)> {
-    intervals(line).into_iter().map(|(a, b)| (line[a].x, line[b].x)).collect()
+    intervals(line)
+        .into_iter()
+        .map(|(a, b)| (line[a].x, line[b].x))
+        .collect()
 }
 
 /// Parameters splitting `s` into pieces monotone in y.
@@ -185,7 +188,11 @@ fn solve_x(s: &Segment, ta: f64, tb: f64, ya: f64, yb: f64, y: f64) -> (f64, f64
             let t = a
                 .param_of_angle(ang)
                 .filter(|t| *t >= ta - 1e-9 && *t <= tb + 1e-9)
-                .unwrap_or(if (y - ya).abs() < (y - yb).abs() { ta } else { tb })
+                .unwrap_or(if (y - ya).abs() < (y - yb).abs() {
+                    ta
+                } else {
+                    tb
+                })
                 .clamp(ta, tb);
             (x, t)
         }
@@ -205,7 +212,11 @@ fn solve_x(s: &Segment, ta: f64, tb: f64, ya: f64, yb: f64, y: f64) -> (f64, f64
                 }
                 let d = c.deriv(t).y;
                 let nt = if d != 0.0 { t - f / d } else { f64::NAN };
-                t = if nt > lo && nt < hi { nt } else { 0.5 * (lo + hi) };
+                t = if nt > lo && nt < hi {
+                    nt
+                } else {
+                    0.5 * (lo + hi)
+                };
                 if hi - lo < 1e-15 {
                     break;
                 }
@@ -252,15 +263,27 @@ mod tests {
     /// Sum over lines of inside length x spacing approximates the area (Cavalieri).
     #[test]
     fn scan_area_matches_exact_area() {
-        for regs in [fixtures::disc(10.0), fixtures::plate_with_holes(60.0, 40.0, 4, 3, 3.0), fixtures::blob_with_holes()] {
+        for regs in [
+            fixtures::disc(10.0),
+            fixtures::plate_with_holes(60.0, 40.0, 4, 3, 3.0),
+            fixtures::blob_with_holes(),
+        ] {
             let cs: Vec<Contour> = regs.iter().flat_map(|r| r.contours().cloned()).collect();
             let area: f64 = regs.iter().map(|r| r.area()).sum();
             for angle in [0.0, 0.785, -1.1] {
-                let f = Frame { angle, spacing: 0.01, phase: 0.005 };
+                let f = Frame {
+                    angle,
+                    spacing: 0.01,
+                    phase: 0.005,
+                };
                 let rot = rotate_in(&cs, angle);
                 let (j0, j1) = f.line_range(&rot).unwrap();
                 let lines = scan(&rot, &f, j0, j1);
-                let a: f64 = lines.iter().map(|l| interval_xs(l).iter().map(|(x0, x1)| x1 - x0).sum::<f64>()).sum::<f64>() * 0.01;
+                let a: f64 = lines
+                    .iter()
+                    .map(|l| interval_xs(l).iter().map(|(x0, x1)| x1 - x0).sum::<f64>())
+                    .sum::<f64>()
+                    * 0.01;
                 assert!((a - area).abs() / area < 1e-4, "{a} vs {area}");
             }
         }

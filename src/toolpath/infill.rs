@@ -35,7 +35,11 @@ pub(crate) fn fill(
     spec: &FillSpec,
     keep: &dyn Fn(i64) -> Option<Vec<(f64, f64)>>,
 ) -> Vec<Vec<Segment>> {
-    let frame = Frame { angle: spec.angle, spacing: spec.spacing, phase: 0.5 * spec.spacing };
+    let frame = Frame {
+        angle: spec.angle,
+        spacing: spec.spacing,
+        phase: 0.5 * spec.spacing,
+    };
     let rot = hatch::rotate_in(area, spec.angle);
     let Some((j0, j1)) = frame.line_range(&rot) else {
         return Vec::new();
@@ -62,8 +66,12 @@ pub(crate) fn fill(
                 }
                 let e0 = (x0 == xa).then_some(ea);
                 let e1 = (x1 == xb).then_some(eb);
-                let a = e0.map(|e| model_pt(&line[e])).unwrap_or_else(|| frame.to_model(x0, y));
-                let b = e1.map(|e| model_pt(&line[e])).unwrap_or_else(|| frame.to_model(x1, y));
+                let a = e0
+                    .map(|e| model_pt(&line[e]))
+                    .unwrap_or_else(|| frame.to_model(x0, y));
+                let b = e1
+                    .map(|e| model_pt(&line[e]))
+                    .unwrap_or_else(|| frame.to_model(x1, y));
                 let id = pieces.len();
                 if let Some(e) = e0 {
                     port.insert((j, e), (id, 0));
@@ -112,7 +120,14 @@ pub(crate) fn fill(
             };
             let len = stretch_len(&area[ci], (e1.3, e1.4), (e2.3, e2.4), spec.max_connect);
             if len <= spec.max_connect {
-                cands.push(Cand { len, from: p1, to: p2, contour: ci, a: (e1.3, e1.4), b: (e2.3, e2.4) });
+                cands.push(Cand {
+                    len,
+                    from: p1,
+                    to: p2,
+                    contour: ci,
+                    a: (e1.3, e1.4),
+                    b: (e2.3, e2.4),
+                });
             }
         }
     }
@@ -160,7 +175,11 @@ pub(crate) fn fill(
         loop {
             used[p] = true;
             let pc = &pieces[p];
-            let (from, to) = if enter == 0 { (pc.a, pc.b) } else { (pc.b, pc.a) };
+            let (from, to) = if enter == 0 {
+                (pc.a, pc.b)
+            } else {
+                (pc.b, pc.a)
+            };
             path.push(Segment::line(from, to));
             let exit = 1 - enter;
             match link[p][exit] {

@@ -52,10 +52,23 @@ pub struct LayerInput {
 #[derive(Debug, thiserror::Error)]
 pub enum PlanError {
     #[error("layer {layer} (z = {z} mm), region {region}, contour {contour}: {reason}")]
-    BadContour { layer: usize, z: f64, region: usize, contour: usize, reason: String },
+    BadContour {
+        layer: usize,
+        z: f64,
+        region: usize,
+        contour: usize,
+        reason: String,
+    },
     #[error("layer {layer} (z = {z} mm), region {region}{}: offset by {distance} mm failed: {message}",
         contour.map(|c| format!(", contour {c}")).unwrap_or_default())]
-    Offset { layer: usize, z: f64, region: usize, contour: Option<usize>, distance: f64, message: String },
+    Offset {
+        layer: usize,
+        z: f64,
+        region: usize,
+        contour: Option<usize>,
+        distance: f64,
+        message: String,
+    },
     #[error("settings: {0}")]
     Settings(String),
 }
@@ -69,9 +82,15 @@ pub const MAX_CONNECT_SPACINGS: f64 = 4.0;
 
 /// Plan every layer (in parallel). Layer `i` of the result is `layers[i]`; neighbouring layers
 /// (by position in the slice) decide the solid skins.
-pub fn plan_layers(layers: &[LayerInput], settings: &Settings) -> Result<Vec<LayerPaths>, PlanError> {
+pub fn plan_layers(
+    layers: &[LayerInput],
+    settings: &Settings,
+) -> Result<Vec<LayerPaths>, PlanError> {
     check_settings(settings)?;
-    (0..layers.len()).into_par_iter().map(|i| plan_layer(layers, i, settings)).collect()
+    (0..layers.len())
+        .into_par_iter()
+        .map(|i| plan_layer(layers, i, settings))
+        .collect()
 }
 
 fn check_settings(s: &Settings) -> Result<(), PlanError> {
@@ -100,7 +119,12 @@ fn check_settings(s: &Settings) -> Result<(), PlanError> {
 /// Exact wall centre lines of one region: `result[k]` are the loops of wall k + 1 (0 = outer).
 pub fn walls(region: &Region, settings: &Settings) -> Result<Vec<Vec<Contour>>, PlanError> {
     check_settings(settings)?;
-    let lay = LayerInput { index: 0, z: 0.0, height: 0.0, regions: vec![region.clone()] };
+    let lay = LayerInput {
+        index: 0,
+        z: 0.0,
+        height: 0.0,
+        regions: vec![region.clone()],
+    };
     check_region(&lay, 0, region)?;
     let src = Source::new(region, settings.tolerance);
     wall_loops(&src, &lay, 0, settings)
@@ -110,7 +134,12 @@ pub fn walls(region: &Region, settings: &Settings) -> Result<Vec<Vec<Contour>>, 
 /// (perimeters - infill_overlap) * w.
 pub fn infill_area(region: &Region, settings: &Settings) -> Result<Vec<Contour>, PlanError> {
     check_settings(settings)?;
-    let lay = LayerInput { index: 0, z: 0.0, height: 0.0, regions: vec![region.clone()] };
+    let lay = LayerInput {
+        index: 0,
+        z: 0.0,
+        height: 0.0,
+        regions: vec![region.clone()],
+    };
     check_region(&lay, 0, region)?;
     let src = Source::new(region, settings.tolerance);
     let d = infill_distance(settings);
@@ -122,10 +151,22 @@ fn infill_distance(s: &Settings) -> f64 {
 }
 
 fn off_err(l: &LayerInput, region: usize, distance: f64, e: offset::OffsetFailure) -> PlanError {
-    PlanError::Offset { layer: l.index, z: l.z, region, contour: e.contour, distance, message: e.message }
+    PlanError::Offset {
+        layer: l.index,
+        z: l.z,
+        region,
+        contour: e.contour,
+        distance,
+        message: e.message,
+    }
 }
 
-fn wall_loops(src: &Source, l: &LayerInput, ri: usize, s: &Settings) -> Result<Vec<Vec<Contour>>, PlanError> {
+fn wall_loops(
+    src: &Source,
+    l: &LayerInput,
+    ri: usize,
+    s: &Settings,
+) -> Result<Vec<Vec<Contour>>, PlanError> {
     let w = s.extrusion_width;
     (1..=s.perimeters)
         .map(|k| {
@@ -137,7 +178,13 @@ fn wall_loops(src: &Source, l: &LayerInput, ri: usize, s: &Settings) -> Result<V
 
 fn check_region(l: &LayerInput, ri: usize, r: &Region) -> Result<(), PlanError> {
     for (ci, c) in r.contours().enumerate() {
-        let err = |reason: String| PlanError::BadContour { layer: l.index, z: l.z, region: ri, contour: ci, reason };
+        let err = |reason: String| PlanError::BadContour {
+            layer: l.index,
+            z: l.z,
+            region: ri,
+            contour: ci,
+            reason,
+        };
         if c.is_empty() {
             return Err(err("empty contour".into()));
         }
@@ -145,25 +192,37 @@ fn check_region(l: &LayerInput, ri: usize, r: &Region) -> Result<(), PlanError> 
             let finite = match s {
                 Segment::Line(g) => g.from.is_finite() && g.to.is_finite(),
                 Segment::Arc(a) => {
-                    a.center.is_finite() && a.radius.is_finite() && a.radius >= 0.0 && a.start_angle.is_finite()
+                    a.center.is_finite()
+                        && a.radius.is_finite()
+                        && a.radius >= 0.0
+                        && a.start_angle.is_finite()
                         && a.sweep.is_finite()
                 }
                 Segment::Cubic(q) => q.p.iter().all(|p| p.is_finite()),
             };
             if !finite {
-                return Err(err(format!("segment {si} ({}) has a non-finite coordinate", s.kind())));
+                return Err(err(format!(
+                    "segment {si} ({}) has a non-finite coordinate",
+                    s.kind()
+                )));
             }
         }
         let gap = c.max_gap();
         if gap > MAX_CLOSING_GAP {
-            return Err(err(format!("not closed: gap of {gap:.6} mm between segments")));
+            return Err(err(format!(
+                "not closed: gap of {gap:.6} mm between segments"
+            )));
         }
     }
     Ok(())
 }
 
 /// Plan layer `i` of `layers` (its neighbours decide the solid skins).
-pub fn plan_layer(layers: &[LayerInput], i: usize, settings: &Settings) -> Result<LayerPaths, PlanError> {
+pub fn plan_layer(
+    layers: &[LayerInput],
+    i: usize,
+    settings: &Settings,
+) -> Result<LayerPaths, PlanError> {
     check_settings(settings)?;
     let l = &layers[i];
     let s = settings;
@@ -188,7 +247,12 @@ pub fn plan_layer(layers: &[LayerInput], i: usize, settings: &Settings) -> Resul
                 break;
             }
             for (segs, width) in gapfill::gap_fill(&left, &walls[k], w, s.gap_fill_min_width * w) {
-                gaps.push(order::Item { role: Role::GapFill, width, segments: segs, closed: false });
+                gaps.push(order::Item {
+                    role: Role::GapFill,
+                    width,
+                    segments: segs,
+                    closed: false,
+                });
             }
         }
         let d = infill_distance(s);
@@ -199,11 +263,20 @@ pub fn plan_layer(layers: &[LayerInput], i: usize, settings: &Settings) -> Resul
         };
         let mut groups: Vec<Vec<order::Item>> = Vec::new();
         for (k, loops) in walls.into_iter().enumerate().rev() {
-            let role = if k == 0 { Role::OuterWall } else { Role::InnerWall };
+            let role = if k == 0 {
+                Role::OuterWall
+            } else {
+                Role::InnerWall
+            };
             groups.push(
                 loops
                     .into_iter()
-                    .map(|c| order::Item { role, width: w, segments: c.segments, closed: true })
+                    .map(|c| order::Item {
+                        role,
+                        width: w,
+                        segments: c.segments,
+                        closed: true,
+                    })
                     .collect(),
             );
         }
@@ -212,7 +285,12 @@ pub fn plan_layer(layers: &[LayerInput], i: usize, settings: &Settings) -> Resul
         areas.push(area);
     }
     // Infill and skins.
-    let angle = if l.index % 2 == 0 { s.fill_angle } else { -s.fill_angle }.to_radians();
+    let angle = if l.index % 2 == 0 {
+        s.fill_angle
+    } else {
+        -s.fill_angle
+    }
+    .to_radians();
     let all_solid = i < s.bottom_solid_layers || i + s.top_solid_layers >= layers.len();
     let neighbours: Vec<usize> = (i.saturating_sub(s.bottom_solid_layers)..i)
         .chain(i + 1..(i + 1 + s.top_solid_layers).min(layers.len()))
@@ -221,13 +299,26 @@ pub fn plan_layer(layers: &[LayerInput], i: usize, settings: &Settings) -> Resul
         if all_solid {
             return None;
         }
-        Some(CoverMask::new(&areas, &neighbours.iter().map(|&k| &layers[k]).collect::<Vec<_>>(), angle, spacing))
+        Some(CoverMask::new(
+            &areas,
+            &neighbours.iter().map(|&k| &layers[k]).collect::<Vec<_>>(),
+            angle,
+            spacing,
+        ))
     };
     let solid_spacing = w;
     let solid_cover = covered(solid_spacing);
     let sparse = s.fill_density > 0.0 && !all_solid;
-    let sparse_spacing = if s.fill_density > 0.0 { w / s.fill_density } else { f64::INFINITY };
-    let sparse_cover = if sparse { covered(sparse_spacing) } else { None };
+    let sparse_spacing = if s.fill_density > 0.0 {
+        w / s.fill_density
+    } else {
+        f64::INFINITY
+    };
+    let sparse_cover = if sparse {
+        covered(sparse_spacing)
+    } else {
+        None
+    };
     for (isl, area) in islands.iter_mut().zip(&areas) {
         if area.is_empty() {
             continue;
@@ -243,7 +334,12 @@ pub fn plan_layer(layers: &[LayerInput], i: usize, settings: &Settings) -> Resul
             None => infill::fill(area, &spec, &|_| None),
             Some(m) => infill::fill(area, &spec, &|j| Some(hatch::complement(m.at(j)))),
         };
-        items.extend(solid_paths.into_iter().map(|p| order::Item { role: Role::SolidSkin, width: w, segments: p, closed: false }));
+        items.extend(solid_paths.into_iter().map(|p| order::Item {
+            role: Role::SolidSkin,
+            width: w,
+            segments: p,
+            closed: false,
+        }));
         if let Some(m) = &sparse_cover {
             let spec = infill::FillSpec {
                 angle,
@@ -252,14 +348,32 @@ pub fn plan_layer(layers: &[LayerInput], i: usize, settings: &Settings) -> Resul
                 max_connect: MAX_CONNECT_SPACINGS * sparse_spacing,
             };
             let paths = infill::fill(area, &spec, &|j| Some(m.at(j).to_vec()));
-            items.extend(paths.into_iter().map(|p| order::Item { role: Role::SparseInfill, width: w, segments: p, closed: false }));
+            items.extend(paths.into_iter().map(|p| order::Item {
+                role: Role::SparseInfill,
+                width: w,
+                segments: p,
+                closed: false,
+            }));
         }
         isl.groups.push(items);
     }
-    let contours: Vec<Contour> = l.regions.iter().flat_map(|r| r.contours().cloned()).collect();
-    let ctx = order::OrderCtx { settings: s, first_layer: l.index == 0, contours: &contours };
+    let contours: Vec<Contour> = l
+        .regions
+        .iter()
+        .flat_map(|r| r.contours().cloned())
+        .collect();
+    let ctx = order::OrderCtx {
+        settings: s,
+        first_layer: l.index == 0,
+        contours: &contours,
+    };
     let paths = order::order(islands, &ctx);
-    Ok(LayerPaths { index: l.index, z: l.z, height: l.height, paths })
+    Ok(LayerPaths {
+        index: l.index,
+        z: l.z,
+        height: l.height,
+        paths,
+    })
 }
 
 /// Per hatch line: where every neighbouring layer covers this layer (1D intervals).
@@ -269,12 +383,24 @@ struct CoverMask {
 }
 
 impl CoverMask {
-    fn new(areas: &[Vec<Contour>], neighbours: &[&LayerInput], angle: f64, spacing: f64) -> CoverMask {
-        let frame = hatch::Frame { angle, spacing, phase: 0.5 * spacing };
+    fn new(
+        areas: &[Vec<Contour>],
+        neighbours: &[&LayerInput],
+        angle: f64,
+        spacing: f64,
+    ) -> CoverMask {
+        let frame = hatch::Frame {
+            angle,
+            spacing,
+            phase: 0.5 * spacing,
+        };
         let all: Vec<Contour> = areas.iter().flatten().cloned().collect();
         let rot = hatch::rotate_in(&all, angle);
         let Some((j0, j1)) = frame.line_range(&rot) else {
-            return CoverMask { j0: 0, lines: Vec::new() };
+            return CoverMask {
+                j0: 0,
+                lines: Vec::new(),
+            };
         };
         let n = (j1 - j0 + 1) as usize;
         let mut lines: Vec<Vec<(f64, f64)>> = vec![vec![(f64::NEG_INFINITY, f64::INFINITY)]; n];
@@ -302,6 +428,10 @@ impl CoverMask {
     }
     fn at(&self, j: i64) -> &[(f64, f64)] {
         let k = j - self.j0;
-        if k < 0 || k as usize >= self.lines.len() { &[] } else { &self.lines[k as usize] }
+        if k < 0 || k as usize >= self.lines.len() {
+            &[]
+        } else {
+            &self.lines[k as usize]
+        }
     }
 }

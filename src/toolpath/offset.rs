@@ -65,8 +65,14 @@ pub(crate) struct OffsetFailure {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum OutOrigin {
-    Exact { contour: usize, seg: usize },
-    Cubic { contour: usize, seg: usize },
+    Exact {
+        contour: usize,
+        seg: usize,
+    },
+    Cubic {
+        contour: usize,
+        seg: usize,
+    },
     /// Round join around an input vertex.
     Join,
     Unknown,
@@ -95,7 +101,10 @@ impl Source {
                         if l.length() > MIN_PIECE {
                             pieces.push(Piece {
                                 seg: *s,
-                                origin: Origin::Exact { contour: ci, seg: si },
+                                origin: Origin::Exact {
+                                    contour: ci,
+                                    seg: si,
+                                },
                             });
                         }
                     }
@@ -108,7 +117,10 @@ impl Source {
                             let sub = a.subsegment(k as f64 / n as f64, (k + 1) as f64 / n as f64);
                             pieces.push(Piece {
                                 seg: Segment::Arc(sub),
-                                origin: Origin::Exact { contour: ci, seg: si },
+                                origin: Origin::Exact {
+                                    contour: ci,
+                                    seg: si,
+                                },
                             });
                         }
                     }
@@ -119,7 +131,10 @@ impl Source {
                             if g.length() > MIN_PIECE {
                                 pieces.push(Piece {
                                     seg: g,
-                                    origin: Origin::Cubic { contour: ci, seg: si },
+                                    origin: Origin::Cubic {
+                                        contour: ci,
+                                        seg: si,
+                                    },
                                 });
                             }
                         }
@@ -177,9 +192,8 @@ impl Source {
             Ok(s) => s,
             Err(message) => {
                 // Find a contour that fails alone, to name it.
-                let contour = (0..self.plines.len()).find(|&i| {
-                    run_offset(None, std::slice::from_ref(&self.plines[i]), d).is_err()
-                });
+                let contour = (0..self.plines.len())
+                    .find(|&i| run_offset(None, std::slice::from_ref(&self.plines[i]), d).is_err());
                 let contour = contour.map(|i| self.contour_of_pline(i));
                 return Err(OffsetFailure { contour, message });
             }
@@ -275,9 +289,16 @@ impl Source {
 
     fn prev_piece(&self, pi: usize) -> Option<&Piece> {
         // Piece before `pi` in its own polyline (cyclic).
-        let k = self.first_piece.partition_point(|&f| f <= pi).checked_sub(1)?;
+        let k = self
+            .first_piece
+            .partition_point(|&f| f <= pi)
+            .checked_sub(1)?;
         let start = self.first_piece[k];
-        let end = self.first_piece.get(k + 1).copied().unwrap_or(self.pieces.len());
+        let end = self
+            .first_piece
+            .get(k + 1)
+            .copied()
+            .unwrap_or(self.pieces.len());
         let prev = if pi == start { end - 1 } else { pi - 1 };
         self.pieces.get(prev)
     }
@@ -292,7 +313,11 @@ impl Source {
                         Segment::Arc(src) => Segment::Arc(snap_arc(&a, src.center, {
                             let r1 = src.radius - d;
                             let r2 = src.radius + d;
-                            if (r1 - a.radius).abs() <= (r2 - a.radius).abs() { r1 } else { r2 }
+                            if (r1 - a.radius).abs() <= (r2 - a.radius).abs() {
+                                r1
+                            } else {
+                                r2
+                            }
                         })),
                         _ => Segment::Arc(a),
                     }
@@ -374,7 +399,9 @@ fn run_offset(
 ) -> Result<Shape<f64>, String> {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match shape {
         Some(s) => s.parallel_offset(d, &ShapeOffsetOptions::default()),
-        None => Shape::from_plines(plines.to_vec()).parallel_offset(d, &ShapeOffsetOptions::default()),
+        None => {
+            Shape::from_plines(plines.to_vec()).parallel_offset(d, &ShapeOffsetOptions::default())
+        }
     }))
     .map_err(|e| {
         e.downcast_ref::<&str>()
@@ -400,7 +427,12 @@ fn bulge_segment(a: Point, b: Point, bulge: f64) -> Option<Segment> {
     let n = Vec2::new(-chord.y, chord.x) / c;
     let mid = a.midpoint(b);
     let center = mid + n * (r * half.cos() * sweep.signum());
-    Some(Segment::Arc(Arc::new(center, r, (a - center).atan2(), sweep)))
+    Some(Segment::Arc(Arc::new(
+        center,
+        r,
+        (a - center).atan2(),
+        sweep,
+    )))
 }
 
 /// The arc `a` rebuilt around the exact `center` with the exact `radius`, same end angles.
@@ -414,13 +446,20 @@ fn merge(a: &Segment, b: &Segment) -> Option<Segment> {
     match (a, b) {
         (Segment::Line(x), Segment::Line(y)) => Some(Segment::line(x.from, y.to)),
         (Segment::Arc(x), Segment::Arc(y))
-            if x.center == y.center && x.radius == y.radius && x.sweep.signum() == y.sweep.signum() =>
+            if x.center == y.center
+                && x.radius == y.radius
+                && x.sweep.signum() == y.sweep.signum() =>
         {
             let sweep = x.sweep + y.sweep;
             if sweep.abs() > TAU + 1e-9 {
                 return None;
             }
-            Some(Segment::Arc(Arc::new(x.center, x.radius, x.start_angle, sweep.clamp(-TAU, TAU))))
+            Some(Segment::Arc(Arc::new(
+                x.center,
+                x.radius,
+                x.start_angle,
+                sweep.clamp(-TAU, TAU),
+            )))
         }
         _ => None,
     }

@@ -55,15 +55,27 @@ fn entry(it: &Item, pos: Point, seam: Seam) -> (Point, bool, (usize, f64)) {
     } else {
         let a = it.segments[0].start();
         let b = it.segments[it.segments.len() - 1].end();
-        if (b - pos).hypot() < (a - pos).hypot() { (b, true, (0, 0.0)) } else { (a, false, (0, 0.0)) }
+        if (b - pos).hypot() < (a - pos).hypot() {
+            (b, true, (0, 0.0))
+        } else {
+            (a, false, (0, 0.0))
+        }
     }
 }
 
 /// Order the islands' extrusions into one path list with travels.
 pub(crate) fn order(mut islands: Vec<Island>, ctx: &OrderCtx) -> Vec<Path> {
     let s = ctx.settings;
-    let boxes: Vec<BBox> = ctx.contours.iter().flat_map(|c| c.segments.iter().map(|g| g.bbox())).collect();
-    let flat: Vec<&Segment> = ctx.contours.iter().flat_map(|c| c.segments.iter()).collect();
+    let boxes: Vec<BBox> = ctx
+        .contours
+        .iter()
+        .flat_map(|c| c.segments.iter().map(|g| g.bbox()))
+        .collect();
+    let flat: Vec<&Segment> = ctx
+        .contours
+        .iter()
+        .flat_map(|c| c.segments.iter())
+        .collect();
     let grid = Grid::new(&boxes, 1e-6, 1.0);
     let mut out: Vec<Path> = Vec::new();
     let mut pos = Point::ORIGIN;
@@ -77,7 +89,10 @@ pub(crate) fn order(mut islands: Vec<Island>, ctx: &OrderCtx) -> Vec<Path> {
             .enumerate()
             .map(|(k, isl)| {
                 let g = isl.groups.iter().find(|g| !g.is_empty()).unwrap();
-                let d = g.iter().map(|it| (entry(it, pos, s.seam).0 - pos).hypot()).fold(f64::INFINITY, f64::min);
+                let d = g
+                    .iter()
+                    .map(|it| (entry(it, pos, s.seam).0 - pos).hypot())
+                    .fold(f64::INFINITY, f64::min);
                 (k, d)
             })
             .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
@@ -106,7 +121,8 @@ pub(crate) fn order(mut islands: Vec<Island>, ctx: &OrderCtx) -> Vec<Path> {
                         b.add(pos);
                         b.add(start);
                         grid.query(&b, &mut cand);
-                        cand.iter().any(|&i| segment_meets(pos, start, flat[i as usize]))
+                        cand.iter()
+                            .any(|&i| segment_meets(pos, start, flat[i as usize]))
                     };
                     out.push(Path {
                         role: Role::Travel,

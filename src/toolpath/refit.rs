@@ -33,7 +33,11 @@ impl ArcRun<'_> {
         }
         .min(self.segs.len() - 1);
         let len = self.cum[i + 1] - self.cum[i];
-        let u = if len > 0.0 { ((s - self.cum[i]) / len).clamp(0.0, 1.0) } else { 0.0 };
+        let u = if len > 0.0 {
+            ((s - self.cum[i]) / len).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         (i, u)
     }
 }
@@ -104,7 +108,10 @@ fn fit_one(run: &ArcRun, i0: usize, i1: usize, t0: f64, t1: f64, acc: f64) -> Op
     let part = &run.segs[i0..i1];
     for k in 0..CHECK_SAMPLES {
         let p = q.eval((k as f64 + 0.5) / CHECK_SAMPLES as f64);
-        let d = part.iter().map(|s| s.distance(p)).fold(f64::INFINITY, f64::min);
+        let d = part
+            .iter()
+            .map(|s| s.distance(p))
+            .fold(f64::INFINITY, f64::min);
         if !(d <= acc) {
             return None;
         }

@@ -91,7 +91,11 @@ fn nearest(segs: &[Segment], p: Point) -> (usize, f64) {
 
 /// A seam at the very end of a segment is the start of the next one.
 fn normalize(segs: &[Segment], (i, t): (usize, f64)) -> (usize, f64) {
-    if t >= 1.0 - 1e-12 { ((i + 1) % segs.len(), 0.0) } else { (i, t.max(0.0)) }
+    if t >= 1.0 - 1e-12 {
+        ((i + 1) % segs.len(), 0.0)
+    } else {
+        (i, t.max(0.0))
+    }
 }
 
 /// The closed loop `segs` re-started at (segment `i`, parameter `t`).
