@@ -1,5 +1,7 @@
 //! Infill and skins: inside the innermost wall, solid layers covered, skins where layers end.
 
+#![allow(clippy::needless_range_loop)]
+
 use nurbslice::config::Settings;
 use nurbslice::geom2d::{Contour, Point, Region};
 use nurbslice::toolpath::{LayerInput, LayerPaths, Role, fixtures, plan_layer, plan_layers};

@@ -211,15 +211,15 @@ fn seams_rear_aligned_nearest() {
     let lp = plan(&fixtures::washer(10.0, 4.0), 5, &s);
     let mut pos: Option<Point> = None;
     for p in &lp.paths {
-        if p.closed {
-            if let Some(q) = pos {
-                let c = Contour::new(p.segments.clone());
-                let d = c.distance(q);
-                assert!(
-                    ((p.start().unwrap() - q).hypot() - d).abs() < 1e-6,
-                    "nearest seam"
-                );
-            }
+        if p.closed
+            && let Some(q) = pos
+        {
+            let c = Contour::new(p.segments.clone());
+            let d = c.distance(q);
+            assert!(
+                ((p.start().unwrap() - q).hypot() - d).abs() < 1e-6,
+                "nearest seam"
+            );
         }
         pos = p.end();
     }

@@ -20,7 +20,7 @@ const PARAM_EPS: f64 = 1e-12;
 pub fn line_hits(a: Point, b: Point, seg: &Segment, out: &mut Vec<LineHit>) {
     let d = b - a;
     let l2 = d.hypot2();
-    if !(l2 > 0.0) {
+    if l2.is_nan() || l2 <= 0.0 {
         return;
     }
     let s_of = |p: Point| (p - a).dot(d) / l2;

@@ -33,25 +33,16 @@ pub fn rect(x0: f64, y0: f64, w: f64, h: f64) -> Contour {
 /// Rectangle with corner radius `r` (lines and quarter arcs), counter-clockwise.
 pub fn rounded_rect(x0: f64, y0: f64, w: f64, h: f64, r: f64) -> Contour {
     let (x1, y1) = (x0 + w, y0 + h);
-    let mut s = Vec::new();
-    s.push(Segment::line(p(x0 + r, y0), p(x1 - r, y0)));
-    s.push(Segment::Arc(Arc::new(
-        p(x1 - r, y0 + r),
-        r,
-        -FRAC_PI_2,
-        FRAC_PI_2,
-    )));
-    s.push(Segment::line(p(x1, y0 + r), p(x1, y1 - r)));
-    s.push(Segment::Arc(Arc::new(p(x1 - r, y1 - r), r, 0.0, FRAC_PI_2)));
-    s.push(Segment::line(p(x1 - r, y1), p(x0 + r, y1)));
-    s.push(Segment::Arc(Arc::new(
-        p(x0 + r, y1 - r),
-        r,
-        FRAC_PI_2,
-        FRAC_PI_2,
-    )));
-    s.push(Segment::line(p(x0, y1 - r), p(x0, y0 + r)));
-    s.push(Segment::Arc(Arc::new(p(x0 + r, y0 + r), r, PI, FRAC_PI_2)));
+    let s = vec![
+        Segment::line(p(x0 + r, y0), p(x1 - r, y0)),
+        Segment::Arc(Arc::new(p(x1 - r, y0 + r), r, -FRAC_PI_2, FRAC_PI_2)),
+        Segment::line(p(x1, y0 + r), p(x1, y1 - r)),
+        Segment::Arc(Arc::new(p(x1 - r, y1 - r), r, 0.0, FRAC_PI_2)),
+        Segment::line(p(x1 - r, y1), p(x0 + r, y1)),
+        Segment::Arc(Arc::new(p(x0 + r, y1 - r), r, FRAC_PI_2, FRAC_PI_2)),
+        Segment::line(p(x0, y1 - r), p(x0, y0 + r)),
+        Segment::Arc(Arc::new(p(x0 + r, y0 + r), r, PI, FRAC_PI_2)),
+    ];
     Contour::new(s)
 }
 

@@ -166,13 +166,13 @@ fn chains(samples: &[Sample], step: f64, w: f64, out: &mut Vec<(Vec<Segment>, f6
                 cur.clear();
                 continue;
             }
-            if let Some(&last) = cur.last() {
-                if !linked(last, i) {
-                    if cur.len() > 1 {
-                        runs.push((std::mem::take(&mut cur), false));
-                    }
-                    cur.clear();
+            if let Some(&last) = cur.last()
+                && !linked(last, i)
+            {
+                if cur.len() > 1 {
+                    runs.push((std::mem::take(&mut cur), false));
                 }
+                cur.clear();
             }
             cur.push(i);
         }

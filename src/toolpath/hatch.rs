@@ -49,7 +49,7 @@ impl Frame {
             lo = lo.min(b.min.y);
             hi = hi.max(b.max.y);
         }
-        if !(lo <= hi) {
+        if lo.is_nan() || hi.is_nan() || lo > hi {
             return None;
         }
         let j0 = ((lo - self.phase) / self.spacing).ceil() as i64;
@@ -151,10 +151,11 @@ fn monotone_cuts(s: &Segment, out: &mut Vec<f64>) {
         Segment::Line(_) => {}
         Segment::Arc(a) => {
             for ang in [std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2] {
-                if let Some(t) = a.param_of_angle(ang) {
-                    if t > 1e-12 && t < 1.0 - 1e-12 {
-                        out.push(t);
-                    }
+                if let Some(t) = a.param_of_angle(ang)
+                    && t > 1e-12
+                    && t < 1.0 - 1e-12
+                {
+                    out.push(t);
                 }
             }
         }

@@ -18,6 +18,9 @@ struct Piece {
     b: Point,
 }
 
+/// A boundary event: (segment + t along the contour, line, crossing, segment, t).
+type Event = (f64, i64, usize, u32, f64);
+
 /// Parameters of one fill.
 pub(crate) struct FillSpec {
     pub angle: f64,
@@ -87,7 +90,7 @@ pub(crate) fn fill(
         return Vec::new();
     }
     // Boundary events per contour: (segment + t, line, crossing).
-    let mut events: Vec<Vec<(f64, i64, usize, u32, f64)>> = vec![Vec::new(); area.len()];
+    let mut events: Vec<Vec<Event>> = vec![Vec::new(); area.len()];
     for (li, line) in lines.iter().enumerate() {
         for (k, c) in line.iter().enumerate() {
             events[c.contour as usize].push((c.seg as f64 + c.t, j0 + li as i64, k, c.seg, c.t));

@@ -236,7 +236,7 @@ pub fn plan_layer(
         let walls = wall_loops(&src, l, ri, s)?;
         // Gap fill between levels: the area left after k walls, against wall k + 1.
         let mut gaps = Vec::new();
-        for k in 0..s.perimeters {
+        for (k, next_wall) in walls.iter().enumerate() {
             let left = if k == 0 {
                 src.contours().to_vec()
             } else {
@@ -246,7 +246,7 @@ pub fn plan_layer(
             if left.is_empty() {
                 break;
             }
-            for (segs, width) in gapfill::gap_fill(&left, &walls[k], w, s.gap_fill_min_width * w) {
+            for (segs, width) in gapfill::gap_fill(&left, next_wall, w, s.gap_fill_min_width * w) {
                 gaps.push(order::Item {
                     role: Role::GapFill,
                     width,
@@ -285,7 +285,7 @@ pub fn plan_layer(
         areas.push(area);
     }
     // Infill and skins.
-    let angle = if l.index % 2 == 0 {
+    let angle = if l.index.is_multiple_of(2) {
         s.fill_angle
     } else {
         -s.fill_angle

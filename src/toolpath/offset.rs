@@ -267,20 +267,20 @@ impl Source {
             }
         }
         // A round join centred on an input vertex?
-        if let Segment::Arc(o) = seg {
-            if (o.radius - ad).abs() < TRACE_EPS {
-                for &pi in grid.at(o.center) {
-                    let pc = &self.pieces[pi as usize];
-                    if (pc.seg.start() - o.center).hypot() < TRACE_EPS {
-                        // Between two biarc pieces of one cubic it is part of that cubic's run.
-                        let prev = self.prev_piece(pi as usize);
-                        if let (Origin::Cubic { contour, seg }, Some(q)) = (pc.origin, prev) {
-                            if q.origin == pc.origin {
-                                return OutOrigin::Cubic { contour, seg };
-                            }
-                        }
-                        return OutOrigin::Join;
+        if let Segment::Arc(o) = seg
+            && (o.radius - ad).abs() < TRACE_EPS
+        {
+            for &pi in grid.at(o.center) {
+                let pc = &self.pieces[pi as usize];
+                if (pc.seg.start() - o.center).hypot() < TRACE_EPS {
+                    // Between two biarc pieces of one cubic it is part of that cubic's run.
+                    let prev = self.prev_piece(pi as usize);
+                    if let (Origin::Cubic { contour, seg }, Some(q)) = (pc.origin, prev)
+                        && q.origin == pc.origin
+                    {
+                        return OutOrigin::Cubic { contour, seg };
                     }
+                    return OutOrigin::Join;
                 }
             }
         }
@@ -326,13 +326,12 @@ impl Source {
                 (s, _) => s,
             };
             // Merge with the previous piece of the same exact input segment.
-            if let (Some((prev, po)), OutOrigin::Exact { .. }) = (v.last_mut(), o) {
-                if *po == o {
-                    if let Some(m) = merge(prev, &s) {
-                        *prev = m;
-                        continue;
-                    }
-                }
+            if let (Some((prev, po)), OutOrigin::Exact { .. }) = (v.last_mut(), o)
+                && *po == o
+                && let Some(m) = merge(prev, &s)
+            {
+                *prev = m;
+                continue;
             }
             v.push((s, o));
         }
@@ -340,11 +339,12 @@ impl Source {
         if v.len() > 1 {
             let (first, fo) = v[0];
             let (last, lo) = v[v.len() - 1];
-            if fo == lo && matches!(fo, OutOrigin::Exact { .. }) {
-                if let Some(m) = merge(&last, &first) {
-                    v[0] = (m, fo);
-                    v.pop();
-                }
+            if fo == lo
+                && matches!(fo, OutOrigin::Exact { .. })
+                && let Some(m) = merge(&last, &first)
+            {
+                v[0] = (m, fo);
+                v.pop();
             }
         }
         if !refit || !v.iter().any(|(_, o)| matches!(o, OutOrigin::Cubic { .. })) {
@@ -415,7 +415,7 @@ fn run_offset(
 fn bulge_segment(a: Point, b: Point, bulge: f64) -> Option<Segment> {
     let chord = b - a;
     let c = chord.hypot();
-    if !(c > 1e-12) {
+    if c.is_nan() || c <= 1e-12 {
         return None;
     }
     if bulge.abs() < 1e-12 {

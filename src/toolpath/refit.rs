@@ -71,7 +71,7 @@ pub(crate) fn refit_run(segs: &[Segment], acc: f64, out: &mut Vec<Segment>) {
         s += g.length();
         cum.push(s);
     }
-    if !(s > 0.0) {
+    if s.is_nan() || s <= 0.0 {
         out.extend_from_slice(segs);
         return;
     }
@@ -112,7 +112,7 @@ fn fit_one(run: &ArcRun, i0: usize, i1: usize, t0: f64, t1: f64, acc: f64) -> Op
             .iter()
             .map(|s| s.distance(p))
             .fold(f64::INFINITY, f64::min);
-        if !(d <= acc) {
+        if d.is_nan() || d > acc {
             return None;
         }
     }
@@ -120,7 +120,8 @@ fn fit_one(run: &ArcRun, i0: usize, i1: usize, t0: f64, t1: f64, acc: f64) -> Op
     for s in part {
         for k in 0..per {
             let p = s.eval((k as f64 + 0.5) / per as f64);
-            if !(q.nearest(p).1 <= acc) {
+            let e = q.nearest(p).1;
+            if e.is_nan() || e > acc {
                 return None;
             }
         }
