@@ -311,3 +311,35 @@ fn collapsing_and_nearly_touching_loops() {
         vec![1, 1, 1]
     );
 }
+
+#[test]
+fn straight_cubics_offset_to_lines() {
+    // A square whose sides are straight cubics (as a B-spline of degree 3 may give): walls are
+    // lines, at exactly w/2.
+    use nurbslice::geom2d::Cubic;
+    let c = |a: Point, b: Point| {
+        Segment::Cubic(Cubic::new(a, a.lerp(b, 1.0 / 3.0), a.lerp(b, 2.0 / 3.0), b))
+    };
+    let q = [
+        Point::new(0.0, 0.0),
+        Point::new(10.0, 0.0),
+        Point::new(10.0, 10.0),
+        Point::new(0.0, 10.0),
+    ];
+    let r = Region {
+        outer: Contour::new((0..4).map(|i| c(q[i], q[(i + 1) % 4])).collect()),
+        holes: vec![],
+    };
+    let s = settings(2);
+    let wl = walls(&r, &s).unwrap();
+    for lp in &wl {
+        assert_eq!(lp.len(), 1);
+        assert!(
+            lp[0].segments.iter().all(|g| matches!(g, Segment::Line(_))),
+            "{:?}",
+            lp[0].segments
+        );
+        assert_eq!(lp[0].segments.len(), 4);
+    }
+    check("straight cubics", &[r], &s);
+}

@@ -64,6 +64,18 @@ pub(crate) fn refit_run(segs: &[Segment], acc: f64, out: &mut Vec<Segment>) {
         out.extend_from_slice(segs);
         return;
     }
+    // A straight input cubic offsets to collinear lines: one line, not a cubic.
+    let (a, b) = (segs[0].start(), segs[segs.len() - 1].end());
+    let chord = crate::geom2d::Line::new(a, b);
+    if segs.iter().all(|g| {
+        matches!(g, Segment::Line(_))
+            && chord.nearest(g.start()).1 <= 1e-9
+            && chord.nearest(g.end()).1 <= 1e-9
+    }) && (b - a).hypot() > 0.0
+    {
+        out.push(Segment::line(a, b));
+        return;
+    }
     let mut cum = Vec::with_capacity(segs.len() + 1);
     let mut s = 0.0;
     cum.push(0.0);
