@@ -169,6 +169,22 @@ impl Surface {
     /// surfaces; Newton from `hint` or from a coarse grid otherwise). Periodic parameters are
     /// returned in [start, start + period) of the domain.
     pub fn inverse(&self, p: Point3, hint: Option<(f64, f64)>) -> (f64, f64) {
+        let (u, v) = self.inverse_raw(p, hint);
+        // Periodic parameters: the representative nearest the hint.
+        match hint {
+            Some((hu, hv)) => {
+                let d = self.domain();
+                let near = |x: f64, h: f64, p: Option<f64>| match p {
+                    Some(p) => x + ((h - x) / p).round() * p,
+                    None => x,
+                };
+                (near(u, hu, d.u_period), near(v, hv, d.v_period))
+            }
+            None => (u, v),
+        }
+    }
+
+    fn inverse_raw(&self, p: Point3, hint: Option<(f64, f64)>) -> (f64, f64) {
         match self {
             Surface::Plane(f) => {
                 let l = f.local(p);

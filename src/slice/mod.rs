@@ -136,6 +136,8 @@ impl PreparedSolid {
             }
             let fc = face_crossings(face, &crossings, &first_of_edge);
             let cx = FaceCtx { solid: &self.solid, face, pf, h, tol: opts.tolerance };
+            let dbg_t = std::time::Instant::now();
+            let dbg_n = pieces.len();
             match &pf.kind {
                 FaceKind::HorizontalPlane { .. } => {}
                 FaceKind::Plane => pieces::plane_pieces(&cx, &fc, &mut pieces),
@@ -145,8 +147,18 @@ impl PreparedSolid {
                 FaceKind::VerticalExtrusion { profile, forward } => pieces::extrusion_pieces(&cx, profile, *forward, &fc, &mut pieces),
                 FaceKind::Generic => trace::traced_pieces(&cx, &fc, &mut pieces)?,
             }
+            if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+                let segs: usize = pieces[dbg_n..].iter().map(|p| p.segs.len()).sum();
+                eprintln!("face #{} {} {:?}: {} crossings ({} entering), {} pieces, {} segs, {:?}", face.id, face.surface.kind(), std::mem::discriminant(&pf.kind), fc.len(), fc.iter().filter(|c| c.entering).count(), pieces.len() - dbg_n, segs, dbg_t.elapsed());
+            }
         }
         // 3. Stitch.
+        if std::env::var("NURBSLICE_DEBUG").as_deref() == Ok("2") {
+            for p in &pieces {
+                let (a, b) = (p.segs[0].start(), p.segs.last().unwrap().end());
+                eprintln!("piece face #{} {:?} -> {:?}  ({:.5},{:.5}) -> ({:.5},{:.5}) {} segs", p.face, p.start, p.end, a.x, a.y, b.x, b.y, p.segs.len());
+            }
+        }
         let (contours, open) = stitch::stitch(pieces);
         if let Some(o) = open.first() {
             let faces: Vec<String> = o.faces.iter().take(6).map(|f| format!("#{f}")).collect();

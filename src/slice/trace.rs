@@ -75,13 +75,10 @@ struct Domain {
 
 fn domain_of(cx: &FaceCtx) -> Domain {
     let d = cx.face.surface.domain();
-    let b = cx.pf.uv(cx.solid, cx.face).bbox;
-    // Bound unbounded directions by the face's own (u, v) box, with margin.
-    let clip = |r: (f64, f64), lo: f64, hi: f64| {
-        let m = (hi - lo).abs() * 0.5 + 1e-6;
-        (if r.0.is_finite() { r.0 } else { lo - m }, if r.1.is_finite() { r.1 } else { hi + m })
-    };
-    Domain { u: clip(d.u, b.0, b.2), v: clip(d.v, b.1, b.3), up: d.u_period.is_some(), vp: d.v_period.is_some() }
+    // Unbounded directions (planes, cylinders, cones, extrusions) are not a stop: the exit
+    // crossings are.
+    let clip = |r: (f64, f64)| (r.0.max(-1e9), r.1.min(1e9));
+    Domain { u: clip(d.u), v: clip(d.v), up: d.u_period.is_some(), vp: d.v_period.is_some() }
 }
 
 enum End {
@@ -296,7 +293,15 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
     if !(du > 0.0 && dv > 0.0 && du.is_finite() && dv.is_finite()) {
         return Ok(());
     }
-    let cell = |u: f64, v: f64| -> Option<(usize, usize)> {
+    let d = cx.face.surface.domain();
+    // Grid cell of (u, v), periodic parameters brought into the box first.
+    let cell = |mut u: f64, mut v: f64| -> Option<(usize, usize)> {
+        if let Some(p) = d.u_period {
+            u = bu0 + (u - bu0).rem_euclid(p);
+        }
+        if let Some(p) = d.v_period {
+            v = bv0 + (v - bv0).rem_euclid(p);
+        }
         let i = ((u - bu0) / du).floor();
         let j = ((v - bv0) / dv).floor();
         if i >= 0.0 && j >= 0.0 && (i as usize) < n && (j as usize) < n { Some((i as usize, j as usize)) } else { None }
@@ -304,7 +309,7 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
     let mut marked = vec![false; n * n];
     let mark = |tr: &Trace, marked: &mut Vec<bool>| {
         for w in tr.uv.windows(2) {
-            let steps = 4;
+            let steps = ((((w[1].0 - w[0].0) / du).abs() + ((w[1].1 - w[0].1) / dv).abs()) * 2.0).ceil().clamp(1.0, 1e4) as usize;
             for k in 0..=steps {
                 let f = k as f64 / steps as f64;
                 if let Some((i, j)) = cell(w[0].0 + (w[1].0 - w[0].0) * f, w[0].1 + (w[1].1 - w[0].1) * f) {
@@ -316,6 +321,17 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
     for tr in &traces {
         mark(tr, &mut marked);
     }
+    // Is a point already on a traced curve?
+    let on_trace = |p: Point3, traces: &[Trace]| -> bool {
+        traces.iter().any(|tr| {
+            tr.pts.windows(2).any(|w| {
+                let ab = w[1] - w[0];
+                let l2 = ab.magnitude2();
+                let lam = if l2 > 0.0 { ((p - w[0]).dot(ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+                (w[0] + ab * lam - p).magnitude() <= 0.02 * l2.sqrt() + 10.0 * cx.tol
+            })
+        })
+    };
     let s = &cx.face.surface;
     let z: Vec<f64> = (0..=n).flat_map(|i| (0..=n).map(move |j| (i, j))).map(|(i, j)| s.eval(bu0 + du * i as f64, bv0 + dv * j as f64).z - cx.h).collect();
     let zat = |i: usize, j: usize| z[i * (n + 1) + j];
@@ -327,6 +343,9 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
             // A sign change on the cell's bottom or left edge.
             let cands = [((i, j), (i + 1, j)), ((i, j), (i, j + 1))];
             for ((a0, a1), (b0, b1)) in cands {
+                if marked[i * n + j] {
+                    break;
+                }
                 let (za, zb) = (zat(a0, a1), zat(b0, b1));
                 if za * zb >= 0.0 {
                     continue;
@@ -334,24 +353,21 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
                 let f = za / (za - zb);
                 let (su, sv) = (bu0 + du * (a0 as f64 + (b0 as f64 - a0 as f64) * f), bv0 + dv * (a1 as f64 + (b1 as f64 - a1 as f64) * f));
                 let Some((cu, cv, cp, _, _)) = correct(s, cx.h, su, sv) else { continue };
-                if uvb.contains(cu, cv) != Some(true) {
+                if uvb.contains(cu, cv) != Some(true) || on_trace(cp, &traces) {
+                    marked[i * n + j] = true;
                     continue;
-                }
-                if marked[i * n + j] {
-                    break;
                 }
                 let Ok((tr, end)) = walk(cx, (cu, cv), &[], true, size) else { continue };
-                let _ = cp;
-                if !matches!(end, End::Closed) {
-                    mark(&tr, &mut marked);
-                    continue;
-                }
                 mark(&tr, &mut marked);
-                let mut segs = Vec::new();
-                fit_trace(cx, &tr, &mut segs);
-                if !segs.is_empty() {
-                    out.push(Piece { segs, start: None, end: None, face: cx.face.id });
+                marked[i * n + j] = true;
+                if matches!(end, End::Closed) {
+                    let mut segs = Vec::new();
+                    fit_trace(cx, &tr, &mut segs);
+                    if !segs.is_empty() {
+                        out.push(Piece { segs, start: None, end: None, face: cx.face.id });
+                    }
                 }
+                traces.push(tr);
             }
         }
     }

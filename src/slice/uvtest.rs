@@ -83,7 +83,28 @@ impl UvBoundary {
                 points.push(pts);
             }
         }
-        UvBoundary { loops, points, u_period: d.u_period, v_period: d.v_period, sign: if face.same_sense { 1.0 } else { -1.0 }, bbox }
+        // Singular points inside the face (a cone's apex, a sphere's poles) belong to its box.
+        let mut uvb = UvBoundary { loops, points, u_period: d.u_period, v_period: d.v_period, sign: if face.same_sense { 1.0 } else { -1.0 }, bbox };
+        let singular: Vec<f64> = match s {
+            Surface::Cone { r, tan, .. } => vec![-r / tan],
+            Surface::Sphere { .. } => vec![std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2],
+            _ => vec![],
+        };
+        for vs in singular {
+            let (b0, b1) = (uvb.bbox.1, uvb.bbox.3);
+            if !(b0.is_finite() && b1.is_finite()) || (vs >= b0 && vs <= b1) {
+                continue;
+            }
+            // Just off the singular point, towards the face.
+            let towards = if vs < b0 { 1.0 } else { -1.0 };
+            let probe = vs + towards * 1e-6 * (1.0 + (b1 - b0).abs());
+            let um = 0.5 * (uvb.bbox.0 + uvb.bbox.2);
+            if uvb.contains(um, probe) == Some(true) {
+                uvb.bbox.1 = uvb.bbox.1.min(vs);
+                uvb.bbox.3 = uvb.bbox.3.max(vs);
+            }
+        }
+        uvb
     }
 
     /// (u, v) of the boundary sample nearest to `p`: a starting point for Newton.
