@@ -1,0 +1,420 @@
+#!/usr/bin/env python3
+"""Generate the STEP test fixtures with cadquery / OCCT.
+
+Usage: .venv/bin/python scripts/make_fixtures.py [OUT_DIR]   (default: models/fixtures)
+
+Every fixture is built from the parameters in FIXTURES below (also written to OUT_DIR/MANIFEST.json) and
+written with OCCT's STEP writer (AP214, pcurves on, precision mode 0). The FILE_NAME time stamp is replaced by
+a fixed one, so that a rerun writes the same bytes. All sizes are mm and fit a 200 x 200 x 200 bed; every part
+stands on z = 0 unless said otherwise.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import sys
+from pathlib import Path
+
+import cadquery as cq
+from OCP.IFSelect import IFSelect_ReturnStatus
+from OCP.Interface import Interface_Static
+from OCP.STEPControl import STEPControl_AsIs
+
+REPO = Path(__file__).resolve().parent.parent
+FIXED_STAMP = "2000-01-01T00:00:00"
+
+
+# ----------------------------------------------------------------------------------------------------------
+# writers
+
+
+def _set_common_write_params(unit: str) -> None:
+    Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
+    Interface_Static.SetIVal_s("write.surfacecurve.mode", 1)
+    Interface_Static.SetIVal_s("write.precision.mode", 0)
+    Interface_Static.SetCVal_s("xstep.cascade.unit", "MM")
+    Interface_Static.SetCVal_s("write.step.unit", unit)
+
+
+def _normalise_header(path: Path, description: str) -> None:
+    """Fix the FILE_NAME time stamp and put the fixture description into FILE_DESCRIPTION."""
+    text = path.read_text()
+    text = re.sub(
+        r"FILE_NAME\('([^']*)','[^']*'",
+        lambda m: f"FILE_NAME('{path.stem}','{FIXED_STAMP}'",
+        text,
+        count=1,
+    )
+    desc = re.sub(r"[^A-Za-z0-9 ,.;:=()+\-_/]", "", description)[:240]
+    text = re.sub(
+        r"FILE_DESCRIPTION\(\('[^']*'\)",
+        lambda m: f"FILE_DESCRIPTION(('nurbslice fixture: {desc}')",
+        text,
+        count=1,
+    )
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _new_doc():
+    from OCP.TCollection import TCollection_ExtendedString
+    from OCP.TDocStd import TDocStd_Document
+    from OCP.XCAFApp import XCAFApp_Application
+    from OCP.XCAFDoc import XCAFDoc_DocumentTool
+
+    app = XCAFApp_Application.GetApplication_s()
+    doc = TDocStd_Document(TCollection_ExtendedString("XmlXCAF"))
+    app.InitDocument(doc)
+    tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
+    tool.SetAutoNaming_s(False)
+    return doc, tool
+
+
+def _name(label, name: str) -> None:
+    from OCP.TCollection import TCollection_ExtendedString
+    from OCP.TDataStd import TDataStd_Name
+
+    TDataStd_Name.Set_s(label, TCollection_ExtendedString(name))
+
+
+def _write_doc(doc, path: Path, description: str, unit: str) -> None:
+    from OCP.STEPCAFControl import STEPCAFControl_Writer
+    from OCP.XSControl import XSControl_WorkSession
+
+    _set_common_write_params(unit)
+    writer = STEPCAFControl_Writer(XSControl_WorkSession(), False)
+    writer.SetNameMode(True)
+    writer.SetColorMode(False)
+    writer.SetLayerMode(False)
+    if not writer.Transfer(doc, STEPControl_AsIs):
+        raise RuntimeError(f"{path}: STEP transfer failed")
+    if writer.Write(str(path)) != IFSelect_ReturnStatus.IFSelect_RetDone:
+        raise RuntimeError(f"{path}: STEP write failed")
+    _normalise_header(path, description)
+
+
+def _baked(shape: cq.Shape):
+    """The TopoDS shape with any top-level location baked into its geometry (else XCAF writes an extra
+    product level for the location)."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Transform
+    from OCP.TopLoc import TopLoc_Location
+
+    s = shape.wrapped
+    if s.Location().IsIdentity():
+        return s
+    trsf = s.Location().Transformation()
+    return BRepBuilderAPI_Transform(s.Located(TopLoc_Location()), trsf, True).Shape()
+
+
+def write_part(shape: cq.Shape, path: Path, name: str, description: str, unit: str = "MM") -> None:
+    """One PRODUCT named `name` holding the shape."""
+    doc, tool = _new_doc()
+    _name(tool.AddShape(_baked(shape), False), name)
+    _write_doc(doc, path, description, unit)
+
+
+def write_assembly(node, path: Path, description: str) -> None:
+    """node = (assembly name, [(instance name, cadquery Location, child)]), child = node or (part name, shape).
+
+    A part object that appears under several instances becomes one PRODUCT with several occurrences."""
+    from OCP.TopLoc import TopLoc_Location  # noqa: F401
+
+    doc, tool = _new_doc()
+    part_labels: dict[int, object] = {}
+
+    def add(n):
+        name, body = n
+        if isinstance(body, cq.Shape):
+            key = id(body)
+            if key not in part_labels:
+                lab = tool.AddShape(_baked(body), False)
+                _name(lab, name)
+                part_labels[key] = lab
+            return part_labels[key]
+        lab = tool.NewShape()
+        _name(lab, name)
+        for inst_name, loc, child in body:
+            comp = tool.AddComponent(lab, add(child), loc.wrapped)
+            _name(comp, inst_name)
+        return lab
+
+    add(node)
+    tool.UpdateAssemblies()
+    _write_doc(doc, path, description, "MM")
+
+
+# ----------------------------------------------------------------------------------------------------------
+# fixtures: each builder returns (shape or assembly, parameters dict)
+
+
+def box():
+    p = dict(dx=40.0, dy=30.0, dz=20.0, placement="centred in x,y; z from 0")
+    s = cq.Workplane("XY").box(p["dx"], p["dy"], p["dz"], centered=(True, True, False)).val()
+    return s, p
+
+
+def box_holes():
+    p = dict(
+        dx=50.0,
+        dy=40.0,
+        dz=16.0,
+        vertical_holes=[dict(x=-12.0, y=-8.0, d=8.0), dict(x=14.0, y=10.0, d=5.0)],
+        horizontal_hole=dict(axis="x", y=0.0, z=8.0, d=6.0),
+    )
+    s = cq.Workplane("XY").box(p["dx"], p["dy"], p["dz"], centered=(True, True, False))
+    for h in p["vertical_holes"]:
+        cyl = cq.Solid.makeCylinder(h["d"] / 2, p["dz"] + 2, cq.Vector(h["x"], h["y"], -1))
+        s = s.cut(cyl)
+    hh = p["horizontal_hole"]
+    cyl = cq.Solid.makeCylinder(
+        hh["d"] / 2, p["dx"] + 2, cq.Vector(-p["dx"] / 2 - 1, hh["y"], hh["z"]), cq.Vector(1, 0, 0)
+    )
+    s = s.cut(cyl)
+    return s.val(), p
+
+
+def cylinder():
+    p = dict(radius=10.0, height=25.0, axis="z", base=[0.0, 0.0, 0.0])
+    return cq.Solid.makeCylinder(p["radius"], p["height"]), p
+
+
+def cone():
+    p = dict(r_bottom=15.0, r_top=5.0, height=20.0, axis="z", base=[0.0, 0.0, 0.0])
+    return cq.Solid.makeCone(p["r_bottom"], p["r_top"], p["height"]), p
+
+
+def sphere():
+    p = dict(radius=12.0, centre=[0.0, 0.0, 12.0])
+    s = cq.Solid.makeSphere(p["radius"], cq.Vector(*p["centre"]), angleDegrees1=-90, angleDegrees2=90)
+    return s, p
+
+
+def torus():
+    p = dict(major_radius=15.0, minor_radius=5.0, centre=[0.0, 0.0, 5.0], axis="z")
+    s = cq.Solid.makeTorus(p["major_radius"], p["minor_radius"], cq.Vector(*p["centre"]), cq.Vector(0, 0, 1))
+    return s, p
+
+
+def fillets_chamfers():
+    p = dict(
+        dx=40.0,
+        dy=30.0,
+        dz=15.0,
+        vertical_edge_fillet=4.0,
+        top_edge_chamfer=1.5,
+        centre_hole_d=10.0,
+        hole_top_fillet=1.0,
+        bottom_edge_fillet=1.0,
+    )
+    s = (
+        cq.Workplane("XY")
+        .box(p["dx"], p["dy"], p["dz"], centered=(True, True, False))
+        .edges("|Z")
+        .fillet(p["vertical_edge_fillet"])
+        .faces(">Z")
+        .edges()
+        .chamfer(p["top_edge_chamfer"])
+        .faces(">Z")
+        .workplane()
+        .hole(p["centre_hole_d"])
+        .faces(">Z")
+        .edges("%CIRCLE")
+        .edges(cq.selectors.RadiusNthSelector(0))
+        .fillet(p["hole_top_fillet"])
+        .faces("<Z")
+        .edges()
+        .fillet(p["bottom_edge_fillet"])
+    )
+    return s.val(), p
+
+
+def loft():
+    p = dict(bottom=dict(kind="rect", dx=30.0, dy=20.0, z=0.0), top=dict(kind="circle", r=10.0, z=25.0), ruled=False)
+    s = (
+        cq.Workplane("XY")
+        .rect(p["bottom"]["dx"], p["bottom"]["dy"])
+        .workplane(offset=p["top"]["z"])
+        .circle(p["top"]["r"])
+        .loft(ruled=p["ruled"])
+    )
+    return s.val(), p
+
+
+def revolve_spline():
+    # profile in the xz plane (x = radius, z = height), revolved 360 deg about z
+    pts = [(12.0, 0.0), (16.0, 6.0), (10.0, 14.0), (13.0, 22.0), (8.0, 30.0)]
+    p = dict(profile_spline_rz=[list(q) for q in pts], axis="z", angle_deg=360.0, closed_by="lines to the axis")
+    wp = (
+        cq.Workplane("XZ")
+        .moveTo(0, 0)
+        .lineTo(*pts[0])
+        .spline(pts[1:], includeCurrent=True)
+        .lineTo(0, pts[-1][1])
+        .close()
+    )
+    s = wp.revolve(360.0, (0, 0, 0), (0, 1, 0))
+    return s.val(), p
+
+
+def sweep():
+    path_pts = [(0.0, 0.0, 0.0), (5.0, 2.0, 12.0), (6.0, 8.0, 24.0), (3.0, 12.0, 36.0)]
+    p = dict(
+        profile=dict(kind="circle", r=3.0, plane="z=0"),
+        note="path curvature radius >= 7.1 mm > profile radius: the tube does not self-intersect",
+        path_spline=[list(q) for q in path_pts],
+        path_tangents=[[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]],
+        frenet=False,
+        transition="right",
+    )
+    path = cq.Workplane("XY").spline(path_pts, tangents=[(0, 0, 1), (0, 0, 1)], includeCurrent=False)
+    s = cq.Workplane("XY").circle(p["profile"]["r"]).sweep(path, isFrenet=False)
+    return s.val(), p
+
+
+def tilted_cylinder():
+    p = dict(radius=8.0, height=30.0, axis_tilt_deg=30.0, tilt_about="x", base_centre=[0.0, 0.0, 0.0])
+    a = math.radians(p["axis_tilt_deg"])
+    d = cq.Vector(0, -math.sin(a), math.cos(a))
+    s = cq.Solid.makeCylinder(p["radius"], p["height"], cq.Vector(0, 0, 0), d)
+    return s, p
+
+
+def void_box():
+    p = dict(
+        outer=dict(dx=40.0, dy=40.0, dz=30.0, z0=0.0),
+        inner_void=dict(dx=24.0, dy=20.0, dz=18.0, z0=6.0),
+        note="inner box cut fully inside: one SOLID with two CLOSED_SHELLs (BREP_WITH_VOIDS)",
+    )
+    o, i = p["outer"], p["inner_void"]
+    outer = cq.Solid.makeBox(o["dx"], o["dy"], o["dz"], cq.Vector(-o["dx"] / 2, -o["dy"] / 2, o["z0"]))
+    inner = cq.Solid.makeBox(i["dx"], i["dy"], i["dz"], cq.Vector(-i["dx"] / 2, -i["dy"] / 2, i["z0"]))
+    s = outer.cut(inner)
+    solids = s.Solids()
+    assert len(solids) == 1 and len(solids[0].Shells()) == 2, "void_box must be one solid with two shells"
+    return solids[0], p
+
+
+def assembly_nested():
+    p = dict(
+        structure="products top, base_plate, sub, post, pin; top = (base_plate, sub), sub = (post, pin_a, pin_b); pin_a and pin_b are two instances of product pin",
+        base_plate=dict(dx=60.0, dy=40.0, dz=6.0, loc="identity"),
+        post=dict(radius=6.0, height=30.0, loc_in_sub="rot y 15 deg about origin"),
+        pin=dict(kind="cone frustum", r_bottom=3.0, r_top=1.5, height=12.0),
+        pin_instances=[
+            dict(name="pin_a", loc_in_sub="move (18,0,0) then rot x 90 deg"),
+            dict(name="pin_b", loc_in_sub="move (-18,4,2) then rot y -40 deg"),
+        ],
+        sub_loc="rot x 20 deg, then rot z 35 deg, then move (10,-5,8)",
+    )
+    base = ("base_plate", cq.Workplane("XY").box(60.0, 40.0, 6.0, centered=(True, True, False)).val())
+    post = ("post", cq.Solid.makeCylinder(6.0, 30.0))
+    pin = ("pin", cq.Solid.makeCone(3.0, 1.5, 12.0))
+
+    def rot(axis, deg):
+        return cq.Location(cq.Vector(0, 0, 0), cq.Vector(*axis), deg)
+
+    def move(x, y, z):
+        return cq.Location(cq.Vector(x, y, z))
+
+    sub = (
+        "sub",
+        [
+            ("post", rot((0, 1, 0), 15.0), post),
+            ("pin_a", move(18, 0, 0) * rot((1, 0, 0), 90.0), pin),
+            ("pin_b", move(-18, 4, 2) * rot((0, 1, 0), -40.0), pin),
+        ],
+    )
+    top = (
+        "top",
+        [
+            ("base_plate", cq.Location(), base),
+            ("sub", move(10, -5, 8) * rot((0, 0, 1), 35.0) * rot((1, 0, 0), 20.0), sub),
+        ],
+    )
+    return top, p
+
+
+def inch_part():
+    p = dict(
+        dx_in=2.0,
+        dy_in=1.0,
+        dz_in=0.5,
+        hole_d_in=0.25,
+        hole_at_in=[0.5, 0.0],
+        written_unit="INCH",
+        note="geometry is built in mm (2 x 1 x 0.5 in = 50.8 x 25.4 x 12.7 mm); the file stores inches",
+    )
+    mm = 25.4
+    s = cq.Workplane("XY").box(p["dx_in"] * mm, p["dy_in"] * mm, p["dz_in"] * mm, centered=(True, True, False))
+    s = s.cut(
+        cq.Solid.makeCylinder(p["hole_d_in"] * mm / 2, 20 * mm, cq.Vector(p["hole_at_in"][0] * mm, 0, -mm))
+    )
+    return s.val(), p
+
+
+def extruded_spline():
+    pts = [(20.0, 0.0), (8.0, 14.0), (-10.0, 12.0), (-18.0, -4.0), (-4.0, -16.0), (12.0, -12.0)]
+    p = dict(
+        profile="closed periodic spline through points (xy), plus one straight chord",
+        points=[list(q) for q in pts],
+        height=18.0,
+        direction="z",
+    )
+    # one periodic B-spline edge would give a single closed face; use two spline edges + a line so that
+    # the side faces are several extrusion faces meeting at vertical seams.
+    wp = (
+        cq.Workplane("XY")
+        .moveTo(*pts[0])
+        .spline(pts[1:4], includeCurrent=True)
+        .spline(pts[4:], includeCurrent=True)
+        .close()
+    )
+    s = wp.extrude(p["height"])
+    return s.val(), p
+
+
+FIXTURES = {
+    "box": (box, "part"),
+    "box_holes": (box_holes, "part"),
+    "cylinder": (cylinder, "part"),
+    "cone": (cone, "part"),
+    "sphere": (sphere, "part"),
+    "torus": (torus, "part"),
+    "fillets_chamfers": (fillets_chamfers, "part"),
+    "loft": (loft, "part"),
+    "revolve_spline": (revolve_spline, "part"),
+    "sweep": (sweep, "part"),
+    "tilted_cylinder": (tilted_cylinder, "part"),
+    "void_box": (void_box, "part"),
+    "assembly_nested": (assembly_nested, "assembly"),
+    "inch_part": (inch_part, "inch"),
+    "extruded_spline": (extruded_spline, "part"),
+}
+
+
+def main(argv: list[str]) -> int:
+    out = Path(argv[1]) if len(argv) > 1 else REPO / "models" / "fixtures"
+    out.mkdir(parents=True, exist_ok=True)
+    manifest = {}
+    for name, (builder, kind) in FIXTURES.items():
+        obj, params = builder()
+        path = out / f"{name}.step"
+        desc = f"{name} {json.dumps(params, sort_keys=True)}"
+        if kind == "assembly":
+            write_assembly(obj, path, desc)
+        else:
+            if not obj.isValid():
+                raise RuntimeError(f"{name}: built shape is not valid")
+            write_part(obj, path, name, desc, unit="INCH" if kind == "inch" else "MM")
+        manifest[name] = dict(file=path.name, kind=kind, unit_in_file="INCH" if kind == "inch" else "MM", params=params)
+        print(f"wrote {path}")
+    (out / "MANIFEST.json").write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
