@@ -24,7 +24,7 @@ from OCP.TopExp import TopExp_Explorer
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS, TopoDS_Shape
 from OCP.XCAFApp import XCAFApp_Application
-from OCP.XCAFDoc import XCAFDoc_DocumentTool
+from OCP.XCAFDoc import XCAFDoc_DocumentTool, XCAFDoc_ShapeTool
 
 
 def generator_info() -> dict:
@@ -57,6 +57,10 @@ class Model:
 
 
 def _label_name(label: TDF_Label) -> str:
+    # IsAttribute first: FindAttribute on a label without a name crashed (segfault) in a process that had
+    # imported cadquery before.
+    if label.IsNull() or not label.IsAttribute(TDataStd_Name.GetID_s()):
+        return ""
     attr = TDataStd_Name()
     if label.FindAttribute(TDataStd_Name.GetID_s(), attr):
         return str(attr.Get().ToExtString())
@@ -97,6 +101,9 @@ def load_step(path: Path) -> Model:
 
     OCCT converts lengths to the session unit (xstep.cascade.unit = MM), so every coordinate is mm."""
     Interface_Static.SetCVal_s("xstep.cascade.unit", "MM")
+    # No invented names ("SOLID", "=>[0:1:1:2]"): only what the file says. (A process-wide flag: set it
+    # every time, make_fixtures also touches it.)
+    XCAFDoc_ShapeTool.SetAutoNaming_s(False)
     app = XCAFApp_Application.GetApplication_s()
     doc = TDocStd_Document(TCollection_ExtendedString("XmlXCAF"))
     app.InitDocument(doc)
@@ -112,24 +119,27 @@ def load_step(path: Path) -> Model:
     tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
     model = Model(path=path, unit_in_file=file_length_unit(path))
 
-    def walk(label: TDF_Label, loc: TopLoc_Location, inst_path: list[str]) -> None:
+    def walk(label: TDF_Label, loc: TopLoc_Location, inst_path: list[str], owner: str, index: int = 1) -> None:
+        """owner: name of the nearest named assembly above (a part without a name of its own takes it);
+        an unnamed component appears in the instance path as '#<its 1-based index>'."""
         if tool.IsReference_s(label):
             ref = TDF_Label()
             tool.GetReferredShape_s(label, ref)
-            walk(ref, loc * tool.GetLocation_s(label), inst_path + [_label_name(label)])
+            step = _label_name(label) or _label_name(ref) or f"#{index}"
+            walk(ref, loc * tool.GetLocation_s(label), inst_path + [step], owner)
             return
         if tool.IsAssembly_s(label):
             comps = TDF_LabelSequence()
             tool.GetComponents_s(label, comps, False)
             for i in range(1, comps.Length() + 1):
-                walk(comps.Value(i), loc, inst_path)
+                walk(comps.Value(i), loc, inst_path, _label_name(label) or owner, i)
             return
         shape = tool.GetShape_s(label)
         if shape.IsNull():
-            model.warnings.append(f"part '{_label_name(label)}' has a null shape")
+            model.warnings.append(f"part '{_label_name(label) or owner}' has a null shape")
             return
         placed = shape.Moved(loc)
-        part = _label_name(label)
+        part = _label_name(label) or owner
         key = _label_entry(label)
         inst = "/".join(inst_path) if inst_path else part
         n = 0
@@ -163,7 +173,7 @@ def load_step(path: Path) -> Model:
     roots = TDF_LabelSequence()
     tool.GetFreeShapes(roots)
     for i in range(1, roots.Length() + 1):
-        walk(roots.Value(i), TopLoc_Location(), [])
+        walk(roots.Value(i), TopLoc_Location(), [], "", i)
     return model
 
 
