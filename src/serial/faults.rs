@@ -1,0 +1,304 @@
+//! Fault injection on an emulated link: a [`FaultyLink`] joins a host to a [`Marlin`] through two
+//! one-way pipes that can flip bits, drop or duplicate lines and spray garbage, paced at a byte
+//! rate (25 000 bytes/s is 250 000 baud, 8N1), and triggers firmware faults: spurious `Resend`,
+//! a reset, the port vanishing, a command that keeps the firmware busy.
+//!
+//! Corruption flips one bit of one byte of a line (at most one per line): the classic UART noise.
+//! The XOR checksum detects every single-bit error; two flips of the same bit in one line would
+//! pass it, which is a limit of Marlin's protocol, not something a host can repair.
+
+use std::collections::VecDeque;
+use std::time::Duration;
+
+use crate::serial::emulator::Marlin;
+
+/// A small deterministic PRNG (splitmix64), so fault runs repeat exactly from a seed.
+#[derive(Clone, Debug)]
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        Rng(seed ^ 0x9e37_79b9_7f4a_7c15)
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform in [0, n).
+    pub fn below(&mut self, n: usize) -> usize {
+        if n == 0 {
+            0
+        } else {
+            (self.next_u64() % n as u64) as usize
+        }
+    }
+
+    pub fn chance(&mut self, p: f64) -> bool {
+        p > 0.0 && self.unit() < p
+    }
+}
+
+/// What goes wrong, and how often. Probabilities are per line unless said otherwise.
+#[derive(Clone, Debug, Default)]
+pub struct Faults {
+    /// One bit of a host line flipped on its way to the printer.
+    pub flip_to_printer: f64,
+    /// One bit of a printer line flipped on its way to the host.
+    pub flip_to_host: f64,
+    /// A host line lost.
+    pub drop_to_printer: f64,
+    /// A printer line lost.
+    pub drop_to_host: f64,
+    /// An `ok` delivered twice.
+    pub dup_ok: f64,
+    /// A burst of random bytes (up to 600, often without newline) before a printer line.
+    pub garbage_to_host: f64,
+    /// Per executed command: the firmware prints a `Resend:` for a recent line.
+    pub spurious_resend: f64,
+    /// Reset the printer once this many commands have run.
+    pub reset_after: Option<usize>,
+    /// The port vanishes once this many commands have run.
+    pub vanish_after: Option<usize>,
+    /// The command with this index (count of commands started) keeps the firmware busy this long.
+    pub slow_command: Option<(usize, Duration)>,
+}
+
+/// How many faults were actually injected.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FaultCounts {
+    pub flips_to_printer: usize,
+    pub flips_to_host: usize,
+    pub drops_to_printer: usize,
+    pub drops_to_host: usize,
+    pub dup_oks: usize,
+    pub garbage: usize,
+    pub spurious_resends: usize,
+    pub resets: usize,
+    pub vanished: bool,
+}
+
+/// One direction of the link: whole lines, delivered at the byte rate.
+#[derive(Clone, Debug, Default)]
+struct Pipe {
+    partial: Vec<u8>,
+    queue: VecDeque<(Duration, Vec<u8>)>,
+    busy_until: Duration,
+}
+
+impl Pipe {
+    fn schedule(&mut self, now: Duration, bytes: Vec<u8>, rate: Option<f64>) {
+        if bytes.is_empty() {
+            return;
+        }
+        let start = self.busy_until.max(now);
+        let end = match rate {
+            Some(r) if r > 0.0 => start + Duration::from_secs_f64(bytes.len() as f64 / r),
+            _ => start,
+        };
+        self.busy_until = end;
+        self.queue.push_back((end, bytes));
+    }
+
+    fn next(&self) -> Option<Duration> {
+        self.queue.front().map(|(t, _)| *t)
+    }
+}
+
+/// Host <-> fault pipes <-> emulated Marlin.
+#[derive(Clone, Debug)]
+pub struct FaultyLink {
+    pub printer: Marlin,
+    pub faults: Faults,
+    pub counts: FaultCounts,
+    /// Bytes per second each way; `None` delivers at once.
+    pub byte_rate: Option<f64>,
+    rng: Rng,
+    to_printer: Pipe,
+    to_host: Pipe,
+    seen_executed: usize,
+    reset_done: bool,
+    slow_armed: bool,
+}
+
+impl FaultyLink {
+    pub fn new(printer: Marlin, faults: Faults, byte_rate: Option<f64>, seed: u64) -> FaultyLink {
+        FaultyLink {
+            printer,
+            faults,
+            counts: FaultCounts::default(),
+            byte_rate,
+            rng: Rng::new(seed),
+            to_printer: Pipe::default(),
+            to_host: Pipe::default(),
+            seen_executed: 0,
+            reset_done: false,
+            slow_armed: false,
+        }
+    }
+
+    /// True once the port has vanished.
+    pub fn vanished(&self) -> bool {
+        self.counts.vanished
+    }
+
+    fn flip(&mut self, line: &mut [u8]) {
+        let i = self.rng.below(line.len());
+        let bit = self.rng.below(8);
+        line[i] ^= 1 << bit;
+    }
+
+    /// Bytes the host wrote at `now`.
+    pub fn host_write(&mut self, now: Duration, bytes: &[u8]) {
+        if self.counts.vanished {
+            return;
+        }
+        let mut data = std::mem::take(&mut self.to_printer.partial);
+        data.extend_from_slice(bytes);
+        let mut chunk = Vec::new();
+        let mut start = 0;
+        for i in 0..data.len() {
+            if data[i] == b'\n' {
+                let mut line = data[start..=i].to_vec();
+                start = i + 1;
+                if self.rng.chance(self.faults.drop_to_printer) {
+                    self.counts.drops_to_printer += 1;
+                    continue;
+                }
+                if self.rng.chance(self.faults.flip_to_printer) {
+                    self.counts.flips_to_printer += 1;
+                    self.flip(&mut line);
+                }
+                chunk.extend_from_slice(&line);
+            }
+        }
+        self.to_printer.partial = data[start..].to_vec();
+        self.to_printer.schedule(now, chunk, self.byte_rate);
+    }
+
+    fn printer_output(&mut self, now: Duration) {
+        let out = self.printer.take_output();
+        if out.is_empty() {
+            return;
+        }
+        let mut data = std::mem::take(&mut self.to_host.partial);
+        data.extend_from_slice(&out);
+        let mut chunk = Vec::new();
+        let mut start = 0;
+        for i in 0..data.len() {
+            if data[i] != b'\n' {
+                continue;
+            }
+            let mut line = data[start..=i].to_vec();
+            start = i + 1;
+            if self.rng.chance(self.faults.garbage_to_host) {
+                self.counts.garbage += 1;
+                let n = 1 + self.rng.below(600);
+                for _ in 0..n {
+                    chunk.push(self.rng.next_u64() as u8);
+                }
+            }
+            if self.rng.chance(self.faults.drop_to_host) {
+                self.counts.drops_to_host += 1;
+                continue;
+            }
+            let is_ok = line.starts_with(b"ok");
+            if self.rng.chance(self.faults.flip_to_host) {
+                self.counts.flips_to_host += 1;
+                self.flip(&mut line);
+            }
+            chunk.extend_from_slice(&line);
+            if is_ok && self.rng.chance(self.faults.dup_ok) {
+                self.counts.dup_oks += 1;
+                chunk.extend_from_slice(&line);
+            }
+        }
+        self.to_host.partial = data[start..].to_vec();
+        self.to_host.schedule(now, chunk, self.byte_rate);
+    }
+
+    fn check_triggers(&mut self) {
+        if !self.slow_armed {
+            self.slow_armed = true;
+            if let Some((k, d)) = self.faults.slow_command {
+                self.printer.slow_down_command(k, d);
+            }
+        }
+        let n = self.printer.executed().len();
+        while self.seen_executed < n {
+            self.seen_executed += 1;
+            if self.rng.chance(self.faults.spurious_resend) {
+                self.counts.spurious_resends += 1;
+                let back = self.rng.below(4) as i64;
+                self.printer.spurious_resend(back);
+            }
+        }
+        if let Some(k) = self.faults.reset_after {
+            if !self.reset_done && n >= k {
+                self.reset_done = true;
+                self.counts.resets += 1;
+                self.printer.reset();
+            }
+        }
+        if let Some(k) = self.faults.vanish_after {
+            if n >= k {
+                self.counts.vanished = true;
+            }
+        }
+    }
+
+    /// Run everything up to `now`; returns the bytes that reached the host.
+    pub fn pump(&mut self, now: Duration) -> Vec<u8> {
+        self.check_triggers();
+        while let Some(t) = self.to_printer.next() {
+            if t > now {
+                break;
+            }
+            self.printer.advance(t);
+            self.printer_output(t);
+            self.check_triggers();
+            if let Some((_, bytes)) = self.to_printer.queue.pop_front() {
+                if !self.counts.vanished {
+                    self.printer.receive(&bytes);
+                }
+            }
+        }
+        self.printer.advance(now);
+        self.printer_output(now);
+        self.check_triggers();
+        let mut out = Vec::new();
+        while let Some(t) = self.to_host.next() {
+            if t > now {
+                break;
+            }
+            if let Some((_, bytes)) = self.to_host.queue.pop_front() {
+                out.extend_from_slice(&bytes);
+            }
+        }
+        if self.counts.vanished {
+            out.clear();
+        }
+        out
+    }
+
+    /// When something next happens on the link or in the printer.
+    pub fn next_event(&self) -> Option<Duration> {
+        [
+            self.to_printer.next(),
+            self.to_host.next(),
+            self.printer.next_event(),
+        ]
+        .into_iter()
+        .flatten()
+        .min()
+    }
+}
