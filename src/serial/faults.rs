@@ -71,6 +71,11 @@ pub struct Faults {
     pub vanish_after: Option<usize>,
     /// The command with this index (count of commands started) keeps the firmware busy this long.
     pub slow_command: Option<(usize, Duration)>,
+    /// Deterministic flips: (line number, byte index, bit) applied to the first transmission of
+    /// the host line `N<line number> ...`.
+    pub flip_exact: Vec<(i64, usize, u32)>,
+    /// Deterministic losses: the first transmission of these numbered host lines never arrives.
+    pub drop_exact: Vec<i64>,
 }
 
 /// How many faults were actually injected.
@@ -85,6 +90,13 @@ pub struct FaultCounts {
     pub spurious_resends: usize,
     pub resets: usize,
     pub vanished: bool,
+}
+
+/// `n` of a line starting `N<n> `.
+fn line_number(line: &[u8]) -> Option<i64> {
+    let rest = line.strip_prefix(b"N")?;
+    let digits = rest.iter().take_while(|c| c.is_ascii_digit()).count();
+    std::str::from_utf8(&rest[..digits]).ok()?.parse().ok()
 }
 
 /// One direction of the link: whole lines, delivered at the byte rate.
@@ -125,6 +137,7 @@ pub struct FaultyLink {
     rng: Rng,
     to_printer: Pipe,
     to_host: Pipe,
+    hit_once: Vec<i64>,
     seen_executed: usize,
     reset_done: bool,
     slow_armed: bool,
@@ -140,6 +153,7 @@ impl FaultyLink {
             rng: Rng::new(seed),
             to_printer: Pipe::default(),
             to_host: Pipe::default(),
+            hit_once: Vec::new(),
             seen_executed: 0,
             reset_done: false,
             slow_armed: false,
@@ -170,7 +184,28 @@ impl FaultyLink {
             if data[i] == b'\n' {
                 let mut line = data[start..=i].to_vec();
                 start = i + 1;
-                if self.rng.chance(self.faults.drop_to_printer) {
+                let number = line_number(&line);
+                let first = match number {
+                    Some(n) if !self.hit_once.contains(&n) => {
+                        let targeted = self.faults.flip_exact.iter().any(|f| f.0 == n)
+                            || self.faults.drop_exact.contains(&n);
+                        if targeted {
+                            self.hit_once.push(n);
+                        }
+                        targeted
+                    }
+                    _ => false,
+                };
+                if first {
+                    for &(k, byte, bit) in &self.faults.flip_exact {
+                        if Some(k) == number && byte < line.len() {
+                            line[byte] ^= 1 << (bit % 8);
+                            self.counts.flips_to_printer += 1;
+                        }
+                    }
+                }
+                let exact_drop = first && number.is_some_and(|n| self.faults.drop_exact.contains(&n));
+                if exact_drop || self.rng.chance(self.faults.drop_to_printer) {
                     self.counts.drops_to_printer += 1;
                     continue;
                 }

@@ -42,6 +42,7 @@
 use std::time::Duration;
 
 use crate::serial::job::{Job, Origin};
+use crate::serial::machine::repeat_is_harmless;
 use crate::serial::program::command_code;
 use crate::serial::reply::{LineReader, Reply, Temps, parse};
 use crate::serial::transport::{Clock, Transport};
@@ -1031,7 +1032,13 @@ impl<'a, T: Transport> Host<'a, T> {
             _ => true,
         });
         let ran = if !moves {
-            Some(false) // repeating it changes nothing
+            // The position cannot tell. Sending it again is right if it did not run, and
+            // harmless if it did, for commands whose repetition changes nothing.
+            if repeat_is_harmless(&job.lines[r].text) {
+                Some(false)
+            } else {
+                None
+            }
         } else {
             let known = (0..4).all(|k| before[k].is_some() == after[k].is_some());
             let matches = |q: [Option<f64>; 4]| {

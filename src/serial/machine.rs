@@ -197,3 +197,39 @@ pub fn is_heat_wait(cmd: &str) -> bool {
         Some(('M', 109)) | Some(('M', 190)) | Some(('M', 191)) | Some(('M', 116))
     )
 }
+
+/// True when running the command a second time leaves the printer as it was after the first:
+/// settings, absolute set-points, waits, re-homing. (Moves are judged by their positions, not
+/// here: an absolute move to where the head already is qualifies, a relative one does not.)
+pub fn repeat_is_harmless(cmd: &str) -> bool {
+    match crate::serial::program::command_code(cmd) {
+        Some(('G', c)) => matches!(c, 0..=5 | 10 | 11 | 17..=21 | 28 | 90 | 91 | 92),
+        Some(('M', c)) => matches!(
+            c,
+            17 | 18
+                | 73
+                | 82
+                | 83
+                | 84
+                | 104..=107
+                | 109
+                | 114
+                | 115
+                | 117
+                | 118
+                | 140
+                | 141
+                | 155
+                | 190
+                | 191
+                | 201
+                | 203..=209
+                | 220
+                | 221
+                | 400
+                | 900
+        ),
+        Some(('T', _)) => true,
+        _ => false,
+    }
+}

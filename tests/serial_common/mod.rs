@@ -4,6 +4,7 @@
 use nurbslice::serial::faults::Rng;
 use nurbslice::serial::host::ErrorKind;
 use nurbslice::serial::job::{Job, JobOptions, Origin};
+use nurbslice::serial::machine::repeat_is_harmless;
 use nurbslice::serial::program::Program;
 use nurbslice::serial::sim::SimRun;
 
@@ -119,16 +120,49 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
                 if !e.known || e.text == "M105" || e.text == "M114" {
                     continue;
                 }
-                // ran unchecked: it must be a garbled job line the host then replaced
-                let Some(&r) = replaced.iter().find(|&&r| original[r].text == e.text) else {
-                    return Err(format!(
-                        "`{}` ran unchecked (garbled line) and the host did not account for it",
-                        e.text
-                    ));
+                // ran unchecked: it must be a garbled job line the host then replaced, or the
+                // next line, when repeating it is harmless (the host sends it again)
+                let next = seq.last().map_or(0, |&l| l + 1);
+                let r = match replaced.iter().find(|&&r| original[r].text == e.text) {
+                    Some(&r) => r,
+                    None if next < original.len()
+                        && original[next].text == e.text
+                        && repeat_is_harmless(&e.text) =>
+                    {
+                        next
+                    }
+                    None => {
+                        return Err(format!(
+                            "`{}` ran unchecked (garbled line) and the host did not account for it",
+                            e.text
+                        ));
+                    }
                 };
                 seq.push(r);
                 effective.push(e.text.clone());
             }
+        }
+    }
+    // A line the host could not place (the printer's position cannot tell whether it ran) is
+    // sent again when repeating it changes nothing: such an immediate repeat is allowed.
+    let mut harmless_repeats = 0;
+    let mut k = 1;
+    while k < seq.len() {
+        let i = seq[k];
+        let still = |a: [Option<f64>; 4], b: [Option<f64>; 4]| {
+            (0..4).all(|j| match (a[j], b[j]) {
+                (Some(x), Some(y)) => (x - y).abs() < 0.006,
+                (None, None) => true,
+                _ => false,
+            })
+        };
+        let no_move = i > 0 && still(original[i - 1].pos_after, original[i].pos_after);
+        if seq[k - 1] == i && no_move && repeat_is_harmless(&original[i].text) {
+            seq.remove(k);
+            effective.remove(k);
+            harmless_repeats += 1;
+        } else {
+            k += 1;
         }
     }
     // exactly once, in order
@@ -182,7 +216,7 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
                     return Err(format!("stopped: resume line {resume_line:?}, first not run {expect:?}"));
                 }
             }
-            Ok(format!("completed, {ran} lines"))
+            Ok(format!("completed, {ran} lines, {harmless_repeats} harmless repeats"))
         }
         Err(e) => {
             match &e.resume {
