@@ -9,7 +9,7 @@ use nurbslice::serial::faults::Faults;
 use nurbslice::serial::host::{ErrorKind, Outcome};
 use nurbslice::serial::job::JobOptions;
 use nurbslice::serial::sim::{SimSetup, simulate};
-use serial_common::{check, job, print_gcode};
+use serial_common::{check, job, print_gcode, print_gcode_e};
 
 fn setup(advanced: bool) -> SimSetup {
     SimSetup {
@@ -316,10 +316,13 @@ fn moving_lines(j: &nurbslice::serial::job::Job) -> Vec<usize> {
 fn garbled_line_number_that_runs_unchecked_is_not_run_twice() {
     // Flip bit 5 of the first byte of a line: `N123 G1 ...` becomes `n123 G1 ...`, which
     // Marlin's case-insensitive parser runs without any check, while its line counter stays.
-    let j = std_job();
+    // With relative extrusion running it again would extrude twice: the host must find out
+    // from the position that it ran, and send a harmless M105 under its number.
+    let j = job(&print_gcode_e(7, 6, 25, false, true), &JobOptions::default());
     let moving = moving_lines(&j);
     for advanced in [false, true] {
         for &idx in &[moving[0], moving[5], moving[20], moving[40], moving[moving.len() - 1]] {
+            assert!(!j.lines[idx].repeat_harmless, "{}", j.lines[idx].text);
             let f = Faults {
                 flip_exact: vec![(j.n_of(idx), 0, 5)],
                 ..Faults::default()
@@ -337,9 +340,25 @@ fn garbled_line_number_that_runs_unchecked_is_not_run_twice() {
             assert_eq!(unchecked[0].text, j.lines[idx].text);
             let s = run.result.as_ref().unwrap_or_else(|e| panic!("line {idx}: {e}"));
             assert_eq!(s.outcome, Outcome::Completed);
-            assert_eq!(s.stats.replaced, vec![idx], "{v}");
+            assert_eq!(s.stats.replaced, vec![(idx, j.lines[idx].text.clone())], "{v}");
         }
     }
+}
+
+#[test]
+fn garbled_absolute_move_is_sent_again_as_a_harmless_repeat() {
+    // Absolute X Y E: if the garbled copy ran, the second run is a move to where the head is.
+    let j = std_job();
+    let idx = moving_lines(&j)[10];
+    assert!(j.lines[idx].repeat_harmless);
+    let f = Faults {
+        flip_exact: vec![(j.n_of(idx), 0, 5)],
+        ..Faults::default()
+    };
+    let run = simulate(&j, &with_faults(false, f, 26));
+    let v = check(&run, 0).unwrap();
+    assert!(v.contains("1 harmless repeats"), "{v}");
+    assert!(run.result.as_ref().unwrap().stats.replaced.is_empty());
 }
 
 #[test]
@@ -354,4 +373,150 @@ fn garbled_line_that_cannot_be_placed_is_repeated_only_when_harmless() {
     let run = simulate(&j, &with_faults(false, f, 25));
     let v = check(&run, 0).unwrap();
     assert!(v.contains("1 harmless repeats"), "{v}");
+}
+
+fn g5_job(force: bool) -> nurbslice::serial::job::Job {
+    job(
+        &print_gcode(8, 3, 20, true),
+        &JobOptions {
+            g5_probe: !force,
+            ..JobOptions::default()
+        },
+    )
+}
+
+#[test]
+fn g5_file_is_refused_when_the_printer_lacks_bezier_support() {
+    let j = g5_job(false);
+    assert_eq!(j.lines[0].text, "G5", "the probe is a parameterless G5");
+    let run = simulate(&j, &setup(false)); // Marlin default: BEZIER_CURVE_SUPPORT off
+    check(&run, 0).unwrap();
+    let e = run.result.as_ref().unwrap_err();
+    assert_eq!(e.kind, ErrorKind::G5Unsupported);
+    assert!(e.message.contains("arcs"), "{e}");
+    assert!(e.message.contains("--force"), "{e}");
+    // nothing from the file ran: only the probe, which Marlin did not know
+    let ran: Vec<_> = run
+        .link
+        .printer
+        .executed()
+        .iter()
+        .filter(|x| x.n.is_some_and(|n| n > j.line_base))
+        .collect();
+    assert_eq!(ran.len(), 1);
+    assert_eq!(ran[0].text, "G5");
+    assert!(!ran[0].known);
+}
+
+#[test]
+fn g5_file_streams_when_the_printer_has_bezier_support() {
+    let j = g5_job(false);
+    let mut s = setup(true);
+    s.marlin.bezier = true;
+    let run = simulate(&j, &s);
+    completes(&run, 0);
+    // the probe moved nothing: position before and after it are the same in the emulator
+    let ex = run.link.printer.executed();
+    assert!(ex.iter().any(|e| e.text == "G5" && e.known));
+    assert!(ex.iter().filter(|e| e.text.starts_with("G5 ")).count() > 5);
+    assert_eq!(run.result.as_ref().unwrap().stats.unknown_commands, 0);
+}
+
+#[test]
+fn g5_file_with_force_is_sent_and_the_skips_are_reported() {
+    let j = g5_job(true);
+    assert_ne!(j.lines[0].text, "G5");
+    let mut s = setup(false);
+    s.host.force_g5 = true;
+    let run = simulate(&j, &s);
+    completes(&run, 0);
+    let sum = run.result.as_ref().unwrap();
+    assert_eq!(sum.stats.unknown_commands, j.g5_count);
+    assert!(sum.warnings.iter().any(|w| w.contains("G5")));
+}
+
+#[test]
+fn ctrl_c_finishes_the_buffer_runs_the_stop_sequence_and_names_the_resume_line() {
+    for advanced in [false, true] {
+        let j = std_job();
+        let mut s = setup(advanced);
+        s.ctrl_c_after = Some(50);
+        s.faults.flip_to_printer = 0.05;
+        let run = simulate(&j, &s);
+        check(&run, 0).unwrap();
+        let sum = run.result.as_ref().unwrap();
+        let Outcome::Stopped { resume_line } = sum.outcome else {
+            panic!("{:?}", sum.outcome)
+        };
+        let resume = resume_line.unwrap();
+        let ex = run.link.printer.executed();
+        // the file ran exactly up to the line before the resume line, then the stop sequence
+        let file_ran: Vec<usize> = ex
+            .iter()
+            .filter_map(|e| e.n)
+            .filter(|&n| n > j.line_base)
+            .filter_map(|n| run.job.lines.get((n - j.line_base - 1) as usize))
+            .filter_map(|l| l.file_line)
+            .collect();
+        assert!(file_ran.len() >= 50);
+        assert!(file_ran.iter().all(|&l| l < resume));
+        let next_cmd = j.lines.iter().find(|l| l.file_line == Some(resume)).unwrap();
+        assert!(!ex.iter().any(|e| e.n.is_some() && e.text == next_cmd.text && e.n > Some(j.line_base)));
+        let tail: Vec<&str> = ex.iter().rev().take(7).map(|e| e.text.as_str()).collect();
+        assert_eq!(
+            tail,
+            vec!["G90", "G1 Z10 F600", "G91", "M107", "M140 S0", "M104 S0", "M400"]
+        );
+    }
+}
+
+#[test]
+fn resume_from_a_line_reheats_and_restores_position_and_e() {
+    let text = print_gcode(9, 4, 20, false);
+    let prog = serial_common::program(&text);
+    let target = prog.commands[60].line;
+    let opts = JobOptions {
+        from_line: Some(target),
+        ..JobOptions::default()
+    };
+    let j = nurbslice::serial::job::Job::new(&prog, &opts).unwrap();
+    // the scan of the file up to the line
+    let mut st = nurbslice::serial::machine::MachineState::new();
+    for c in &prog.commands[..60] {
+        st.apply(&c.text);
+    }
+    let [x, y, z, e] = st.pos.map(|v| v.unwrap());
+    let pre: Vec<&str> = j
+        .lines
+        .iter()
+        .take_while(|l| l.origin == nurbslice::serial::job::Origin::Prelude)
+        .map(|l| l.text.as_str())
+        .collect();
+    assert!(pre.contains(&"M190 S60") && pre.contains(&"M109 S210"), "{pre:?}");
+    let fmt = |v: f64| {
+        let s = format!("{v:.5}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    };
+    assert!(pre.contains(&format!("G0 X{} Y{} F6000", fmt(x), fmt(y)).as_str()), "{pre:?}");
+    assert!(pre.contains(&format!("G0 Z{} F600", fmt(z)).as_str()), "{pre:?}");
+    assert!(pre.contains(&format!("G92 E{}", fmt(e)).as_str()), "{pre:?}");
+    assert!(pre.contains(&"M106 S255"), "{pre:?}");
+    // heating before moving, lift before XY, XY before Z
+    let at = |p: &str| pre.iter().position(|l| l.starts_with(p)).unwrap();
+    assert!(at("M109") < at("G0 Z"));
+    assert!(at("G0 Z") < at("G0 X") && at("G0 X") < pre.iter().rposition(|l| l.starts_with("G0 Z")).unwrap());
+    // the first file command sent is the one on the target line
+    let first_file = j.lines.iter().find(|l| l.origin == nurbslice::serial::job::Origin::File).unwrap();
+    assert_eq!(first_file.file_line, Some(target));
+    // streamed to the emulator, the printer ends where the whole file would have left it
+    let run = simulate(&j, &setup(false));
+    completes(&run, 0);
+    let full = simulate(&job(&text, &JobOptions::default()), &setup(false));
+    completes(&full, 0);
+    let (a, b) = (run.link.printer.position(), full.link.printer.position());
+    for k in 0..4 {
+        assert!((a[k] - b[k]).abs() < 1e-6, "resumed ends at {a:?}, full print at {b:?}");
+    }
+    let n = |r: &nurbslice::serial::sim::SimRun| r.link.printer.executed().len();
+    assert!(n(&run) < n(&full));
 }

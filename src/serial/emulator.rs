@@ -302,6 +302,11 @@ impl Marlin {
         self.current.is_none() && self.queue.is_empty() && self.planner.is_empty()
     }
 
+    /// Logical X Y Z E (what M114 reports).
+    pub fn position(&self) -> [f64; 4] {
+        self.pos
+    }
+
     /// Current time of the model.
     pub fn now(&self) -> Duration {
         self.now
@@ -908,7 +913,7 @@ impl Marlin {
             }
             ('M', Some(c))
                 if [
-                    0, 1, 17, 18, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 42, 73, 75,
+                    17, 18, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 42, 73, 75,
                     76, 77, 84, 85, 92, 106, 107, 108, 111, 113, 119, 141, 149, 191, 200, 201,
                     203, 204, 205, 206, 207, 208, 209, 211, 220, 221, 280, 290, 300, 301, 302,
                     303, 401, 402, 410, 420, 500, 501, 502, 503, 600, 851, 900, 999,

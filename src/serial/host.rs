@@ -3,7 +3,8 @@
 //! **Numbering.** The handshake sends `N<base> M110 N<base>` (checksummed) until an `ok` comes
 //! back (retrying every [`HostConfig::connect_retry`], and at once after `start`: a board reset
 //! by DTR loses what it received while booting; `start` is never required, native-USB boards do
-//! not print it). Job line `i` is `N<base+1+i>`. Because the base is not 0, a printer that reset
+//! not print it), then proves the numbering took: `N<base> M105` must be refused with
+//! `Resend: <base+1>`. Job line `i` is `N<base+1+i>`. Because the base is not 0, a printer that reset
 //! mid-print (it expects line 1) can accept none of the job's lines, so nothing is ever replayed.
 //!
 //! **Flow control.** One line in flight until the firmware shows ADVANCED_OK (`ok N.. P.. B..`);
@@ -17,20 +18,24 @@
 //! check, so retransmission never duplicates a command). Repeated requests for the same line from
 //! lines that were already in flight are ignored. `busy`, heater-wait temperature lines and other
 //! answers keep the link alive; a silence longer than the timeout ([`HostConfig::timeout`],
-//! [`HostConfig::busy_timeout`] once the firmware has shown `busy`) sends an unnumbered `M105`,
-//! and when the printer answers, the unconfirmed lines are sent again. After
+//! [`HostConfig::busy_timeout`] once the firmware has shown `busy`) sends an `M105` probe under
+//! the handshake's line number: Marlin refuses it with a `Resend:` that says exactly which line it
+//! needs (so it never runs, and noise cannot turn it into another command); a firmware that
+//! ignores line numbers answers `ok T:`, and then the unconfirmed lines are sent again. After
 //! [`HostConfig::max_timeouts`] silences in a row the host gives up.
 //!
 //! **The protocol's blind spot.** Marlin runs a line that does not start with `N` without any
 //! check; one flipped bit turns `N123 G1 ...` into `n123 G1 ...`, which Marlin's case-insensitive
 //! parser runs unchecked while its line counter stays put and later asks for line 123 again.
-//! Retransmitting it would extrude twice. So when the printer asks again for a line it had
-//! acknowledged (or when ADVANCED_OK shows an `ok` without a line number that nobody asked for),
-//! the host first re-sends its newest line to make the firmware state its real position in the
-//! numbering, and if the firmware confirms that it lacks a line the host has an `ok` for, asks
-//! `M114` and compares the reported position with the position before and after that line: if
-//! the line ran, a harmless `M105` is sent under its number; if it did not, it is sent again; if
-//! the position tells neither, the host stops with an error rather than guess.
+//! Retransmitting it would extrude twice (with relative extrusion). So before sending a line
+//! again, unless running it twice is harmless (settings, absolute moves), the host confirms the
+//! request with a second, independent answer (the `N<base> M105` probe, which Marlin refuses
+//! with a `Resend:` stating the line it needs), then asks `M114` and compares the reported
+//! position with the position before and after that line: if the line ran, a harmless `M105` is
+//! sent under its number; if it did not, it is sent again; if the position tells neither, the
+//! host stops with an error rather than guess. The same confirmation guards the requests that
+//! would let the host believe more than it knows (everything sent was taken; a line it had an
+//! `ok` for is missing), so a single garbled `Resend:` number can neither skip nor repeat a line.
 //!
 //! **Endings.** The job's last line is an `M105` sentinel: its acceptance proves every line before
 //! it was taken. Ctrl-C (a stop request of level 1) stops feeding, waits for the firmware to confirm
@@ -42,7 +47,6 @@
 use std::time::Duration;
 
 use crate::serial::job::{Job, Origin};
-use crate::serial::machine::repeat_is_harmless;
 use crate::serial::program::command_code;
 use crate::serial::reply::{LineReader, Reply, Temps, parse};
 use crate::serial::transport::{Clock, Transport};
@@ -69,6 +73,8 @@ pub struct HostConfig {
     pub connect_retry: Duration,
     /// Stream G5 even if the probe says the printer does not know it.
     pub force_g5: bool,
+    /// Print every line sent (`>`) and received (`<`) on stderr.
+    pub trace: bool,
 }
 
 impl Default for HostConfig {
@@ -83,6 +89,7 @@ impl Default for HostConfig {
             connect_timeout: Duration::from_secs(20),
             connect_retry: Duration::from_secs(2),
             force_g5: false,
+            trace: false,
         }
     }
 }
@@ -157,8 +164,9 @@ pub struct Stats {
     pub timeouts: usize,
     pub stray_oks: usize,
     pub unknown_commands: usize,
-    /// Job lines that ran unchecked and were replaced by `M105` under their number.
-    pub replaced: Vec<usize>,
+    /// Job lines that ran unchecked and were replaced by `M105` under their number: (index,
+    /// original text).
+    pub replaced: Vec<(usize, String)>,
     pub advanced_ok: bool,
     pub elapsed: Duration,
 }
@@ -259,6 +267,8 @@ pub struct Host<'a, T: Transport> {
     reconnect: bool,
     /// number of file lines among the first i job lines
     file_prefix: Vec<usize>,
+    pokes: u32,
+    inconclusive: u32,
 }
 
 fn pos_close(a: f64, b: f64) -> bool {
@@ -300,6 +310,8 @@ impl<'a, T: Transport> Host<'a, T> {
             resume_after_stop: None,
             reconnect: false,
             file_prefix: Vec::new(),
+            pokes: 0,
+            inconclusive: 0,
         }
     }
 
@@ -341,6 +353,9 @@ impl<'a, T: Transport> Host<'a, T> {
     }
 
     fn write(&mut self, job: &Job, data: &[u8]) -> Result<(), SendError> {
+        if self.cfg.trace {
+            eprintln!("{:>10.3} > {}", self.clock.now().as_secs_f64(), String::from_utf8_lossy(data).trim_end());
+        }
         self.link.write_all(data).map_err(|e| {
             self.fail(
                 job,
@@ -361,15 +376,23 @@ impl<'a, T: Transport> Host<'a, T> {
         })?;
         let mut lines = Vec::new();
         self.reader.feed(&buf[..n], &mut lines);
+        if self.cfg.trace {
+            for l in &lines {
+                eprintln!("{:>10.3} < {l}", self.clock.now().as_secs_f64());
+            }
+        }
         Ok(lines)
     }
 
-    /// Handshake: `N<base> M110 N<base>` until an `ok`.
+    /// Handshake: `N<base> M110 N<base>` until an `ok`, then check that the numbering took:
+    /// the probe `N<base> M105` must be refused with `Resend: <base+1>` (a firmware that ignores
+    /// line numbers runs it and answers `ok T:`). Anything else sends M110 again.
     fn connect(&mut self, job: &Job, stop: &dyn Fn() -> u32) -> Result<(), SendError> {
         let m110 = format!("{}\n", numbered(self.base, &format!("M110 N{}", self.base)));
-        let t0 = self.clock.now();
+        let probe = format!("{}\n", numbered(self.base, "M105"));
+        let mut t0 = self.clock.now();
         let mut last_send = t0;
-        let mut sends = 1;
+        let mut verifying = false;
         let mut heard: Vec<String> = Vec::new();
         self.write(job, m110.as_bytes())?;
         loop {
@@ -403,52 +426,47 @@ impl<'a, T: Transport> Host<'a, T> {
                 .saturating_sub(now)
                 .min(Duration::from_millis(100))
                 .max(Duration::from_millis(1));
-            let mut resend = false;
+            let mut again = false;
             for l in self.read_lines(job, wait)? {
                 if heard.len() < 5 {
                     heard.push(l.chars().take(40).collect());
                 }
                 match parse(&l) {
                     Reply::Ok { n, p, b, temps } => {
-                        if temps.is_some() {
-                            continue; // an M105 answer left over from someone else
-                        }
                         if n.is_some() || p.is_some() || b.is_some() {
                             self.advanced = true;
                         }
-                        if sends > 1 {
-                            self.settle(job)?;
+                        if verifying && temps.is_some() {
+                            return Ok(()); // the probe ran: no line-number checking
                         }
-                        return Ok(());
+                        if !verifying && temps.is_none() {
+                            verifying = true;
+                            self.write(job, probe.as_bytes())?;
+                            last_send = self.clock.now();
+                        }
                     }
-                    Reply::Start => resend = true,
-                    Reply::Resend(_) | Reply::Error { .. } => resend = true,
+                    Reply::Resend(m) => {
+                        if verifying && m == self.base + 1 {
+                            return Ok(());
+                        }
+                        again = true;
+                    }
+                    Reply::Start => again = true,
+                    Reply::Busy => {
+                        // alive and working on something: wait for it
+                        t0 = self.clock.now();
+                        last_send = t0;
+                    }
                     _ => {}
                 }
             }
             let now = self.clock.now();
-            if resend || now.saturating_sub(last_send) >= self.cfg.connect_retry {
+            if again || now.saturating_sub(last_send) >= self.cfg.connect_retry {
+                verifying = false;
                 self.write(job, m110.as_bytes())?;
-                sends += 1;
                 last_send = now;
             }
         }
-    }
-
-    /// After several M110: let their other `ok`s arrive before numbering starts.
-    fn settle(&mut self, job: &Job) -> Result<(), SendError> {
-        let until = self.clock.now() + Duration::from_millis(300);
-        while self.clock.now() < until {
-            let left = until.saturating_sub(self.clock.now());
-            for l in self.read_lines(job, left)? {
-                if let Reply::Ok { n, p, b, .. } = parse(&l) {
-                    if n.is_some() || p.is_some() || b.is_some() {
-                        self.advanced = true;
-                    }
-                }
-            }
-        }
-        Ok(())
     }
 
     fn bytes_between(&self, from: usize, to_inclusive: usize) -> usize {
@@ -689,8 +707,20 @@ impl<'a, T: Transport> Host<'a, T> {
             obs,
             format!("no answer from the printer{at}: probing with M105"),
         );
-        self.probes = (self.probes + 1).min(8);
-        self.write(job, b"M105\n")?;
+        self.ignore = None;
+        match self.recovery.clone() {
+            Recovery::Idle => {
+                // `M105` under the handshake's number: Marlin refuses it (not last line + 1)
+                // and answers with `Resend:`, which states exactly what it has; it never runs,
+                // and a flipped bit cannot turn it into another command. A firmware that
+                // ignores line numbers runs it and answers `ok T:`.
+                self.probes = (self.probes + 1).min(8);
+                let probe = format!("{}\n", numbered(self.base, "M105"));
+                self.write(job, probe.as_bytes())?;
+            }
+            Recovery::Poke { .. } => self.poke(job)?,
+            Recovery::Locate { .. } => self.write(job, b"M114\n")?,
+        }
         self.last_activity = self.clock.now();
         Ok(())
     }
@@ -718,16 +748,28 @@ impl<'a, T: Transport> Host<'a, T> {
         if self.confirmed() > before {
             self.timeouts_in_row = 0;
             self.reset_suspects = 0;
+            self.pokes = 0;
+            self.inconclusive = 0;
         }
     }
 
-    /// Re-send the newest line: the firmware's answer states where it is.
+    /// Ask the firmware where it is in the numbering, without any risk: `M105` under the
+    /// handshake's number, which Marlin refuses (it is never last line + 1) with a `Resend:`.
     fn poke(&mut self, job: &Job) -> Result<(), SendError> {
-        if self.high == 0 {
-            return Ok(());
+        self.pokes += 1;
+        if self.pokes > self.cfg.max_retries {
+            return Err(self.fail(
+                job,
+                ErrorKind::Retries,
+                format!(
+                    "the printer's answers about which line it needs keep contradicting each \
+                     other ({} checks): the link is too noisy; check the cable and the baud rate",
+                    self.cfg.max_retries
+                ),
+            ));
         }
-        let i = self.high - 1;
-        self.transmit(job, i)
+        let probe = format!("{}\n", numbered(self.base, "M105"));
+        self.write(job, probe.as_bytes())
     }
 
     fn handle(&mut self, job: &mut Job, line: &str, obs: &mut dyn Observer) -> Result<(), SendError> {
@@ -877,7 +919,9 @@ impl<'a, T: Transport> Host<'a, T> {
             match n {
                 Some(n) => {
                     let count = n - self.base;
-                    if count >= 1 && (count as u64) <= self.next as u64 {
+                    // M105 answers `ok T:` without a number: an `ok N` for an M105 line is garbled
+                    let m105 = count >= 1 && next_is_m105((count - 1) as usize);
+                    if count >= 1 && (count as u64) <= self.next as u64 && !m105 {
                         let count = count as usize;
                         self.okd = self.okd.max(count);
                         self.floor = self.floor.max(count);
@@ -900,7 +944,10 @@ impl<'a, T: Transport> Host<'a, T> {
             return Ok(());
         }
         // (During a poke a plain ok may be owed for an earlier line: only a Resend ends it.)
-        if self.okd < self.next {
+        // M105 answers `ok T:...`, never a bare `ok`: a bare one while M105 is the next line
+        // to confirm is a stray (duplicated, or the `ok` some firmware add after `Resend`). So
+        // the final M105 sentinel cannot be confirmed by a stray.
+        if self.okd < self.next && !next_is_m105(self.okd) {
             self.okd += 1;
         } else {
             self.stats.stray_oks += 1;
@@ -944,49 +991,44 @@ impl<'a, T: Transport> Host<'a, T> {
                 return Ok(());
             }
         }
-        if r == self.high {
-            // The firmware has every line sent.
-            self.floor = self.high;
-            self.okd = self.okd.min(self.high);
-            self.recovery = Recovery::Idle;
+        // A request is acted on at once only when a garbled one would do no harm: going back
+        // to a line the firmware may already have (it refuses it again) that is harmless to run
+        // twice. A request that claims everything sent was taken (r == high), that asks for a
+        // line the firmware acknowledged (r < okd), or that leads to a position check, is first
+        // confirmed by a second, independent answer: the one to re-sending the newest line.
+        let confirmed = matches!(self.recovery, Recovery::Poke { target, reset: false } if target == r);
+        self.recovery = Recovery::Idle;
+        if confirmed {
             self.reset_suspects = 0;
-            return Ok(());
-        }
-        let lacks_acknowledged = r < self.okd;
-        match self.recovery.clone() {
-            Recovery::Poke { target, reset } => {
-                if reset || r != target {
-                    // a fresh, sane request: treat it normally after the poke
-                    self.recovery = Recovery::Idle;
-                    self.reset_suspects = 0;
-                    if lacks_acknowledged || self.suspect {
-                        self.recovery = Recovery::Poke {
-                            target: r,
-                            reset: false,
-                        };
-                        return self.poke(job);
-                    }
-                } else {
-                    // Confirmed: the firmware lacks line r.
-                    if !self.advanced || self.suspect {
-                        return self.locate(job, r, obs);
-                    }
-                    self.recovery = Recovery::Idle;
-                }
+            if r == self.high {
+                self.floor = self.high;
+                self.okd = self.okd.min(self.high);
+                return Ok(());
             }
-            Recovery::Idle => {
-                if lacks_acknowledged || self.suspect {
-                    self.recovery = Recovery::Poke {
-                        target: r,
-                        reset: false,
-                    };
-                    return self.poke(job);
-                }
-            }
-            Recovery::Locate { .. } => return Ok(()),
+            return self.send_again_from(job, r, obs);
         }
-        self.rewind(r);
-        Ok(())
+        let needs_confirmation = r == self.high || r < self.okd;
+        if needs_confirmation {
+            self.recovery = Recovery::Poke {
+                target: r,
+                reset: false,
+            };
+            return self.poke(job);
+        }
+        self.reset_suspects = 0;
+        self.send_again_from(job, r, obs)
+    }
+
+    /// Go back to line `r`. A garbled copy of it may have run unchecked (see the module
+    /// documentation): when running it twice is harmless just send it again, otherwise ask the
+    /// printer's position first.
+    fn send_again_from(&mut self, job: &Job, r: usize, obs: &mut dyn Observer) -> Result<(), SendError> {
+        if job.lines[r].repeat_harmless {
+            self.rewind(r);
+            Ok(())
+        } else {
+            self.locate(job, r, obs)
+        }
     }
 
     fn rewind(&mut self, r: usize) {
@@ -1001,8 +1043,8 @@ impl<'a, T: Transport> Host<'a, T> {
         self.notice(
             obs,
             format!(
-                "the printer asks again for line {} which it had acknowledged: checking its \
-                 position (M114) to learn whether that line ran",
+                "the printer asks again for line {}: checking its position (M114) to learn \
+                 whether a garbled copy of it ran, since running it twice would not be harmless",
                 job.n_of(r)
             ),
         );
@@ -1032,13 +1074,8 @@ impl<'a, T: Transport> Host<'a, T> {
             _ => true,
         });
         let ran = if !moves {
-            // The position cannot tell. Sending it again is right if it did not run, and
-            // harmless if it did, for commands whose repetition changes nothing.
-            if repeat_is_harmless(&job.lines[r].text) {
-                Some(false)
-            } else {
-                None
-            }
+            // The position cannot tell (and the line is not harmless to repeat).
+            None
         } else {
             let known = (0..4).all(|k| before[k].is_some() == after[k].is_some());
             let matches = |q: [Option<f64>; 4]| {
@@ -1054,9 +1091,9 @@ impl<'a, T: Transport> Host<'a, T> {
         self.recovery = Recovery::Idle;
         match ran {
             Some(true) => {
-                job.lines[r].text = "M105".to_string();
+                let was = std::mem::replace(&mut job.lines[r].text, "M105".to_string());
                 self.rebuild_lens(job);
-                self.stats.replaced.push(r);
+                self.stats.replaced.push((r, was));
                 let fl = job.lines[r].file_line;
                 self.notice(
                     obs,
@@ -1077,15 +1114,30 @@ impl<'a, T: Transport> Host<'a, T> {
                 Ok(())
             }
             None => {
+                // Neither before nor after the line: the request was stale (the firmware has
+                // since gone further) or garbled. Ignore it; if the firmware really lacks the
+                // line it will ask again. Stop only if that keeps happening, or if the position
+                // can never tell (the line does not move).
+                self.inconclusive += 1;
+                if moves && self.inconclusive < 3 {
+                    self.notice(
+                        obs,
+                        format!(
+                            "the printer's position does not match line {}: ignoring that request",
+                            job.n_of(r)
+                        ),
+                    );
+                    return Ok(());
+                }
                 self.floor = r;
                 self.okd = self.okd.min(r);
                 Err(self.fail(
                     job,
                     ErrorKind::Ambiguous,
                     format!(
-                        "the printer asks again for line {} which it had acknowledged, and its \
-                         position (X{} Y{} Z{} E{}) does not tell whether that line ran: stopping \
-                         rather than risk extruding twice",
+                        "the printer asks again for line {}, and its position (X{} Y{} Z{} E{}) \
+                         does not tell whether a garbled copy of it ran: stopping rather than \
+                         risk running it twice",
                         job.n_of(r),
                         p[0],
                         p[1],

@@ -42,6 +42,10 @@ pub struct JobLine {
     pub pos_after: [Option<f64>; 4],
     /// M109 / M190 and friends: long waits with temperature lines.
     pub heat_wait: bool,
+    /// Running it twice in a row leaves the printer as running it once (settings, set-points,
+    /// absolute moves: the second is a move to where the head already is). A relative move
+    /// (G91, or E under M83) is not.
+    pub repeat_harmless: bool,
 }
 
 /// How to build a job.
@@ -209,8 +213,10 @@ impl Job {
         let resume_state = st.clone();
         let mut lines = Vec::new();
         let mut push = |text: String, origin: Origin, file_line, layer, st: &mut MachineState| {
+            let repeat_harmless = st.repeat_harmless(&text);
             st.apply(&text);
             lines.push(JobLine {
+                repeat_harmless,
                 heat_wait: is_heat_wait(&text),
                 text,
                 origin,
@@ -293,17 +299,23 @@ impl Job {
 
     /// Append the stop sequence after the first `upto` lines (dropping lines not yet sent).
     pub fn truncate_and_stop(&mut self, upto: usize) {
+        // The state at the cut, to know where the stop moves go.
         let mut st = MachineState::new();
+        for l in &self.lines[..upto.min(self.lines.len())] {
+            st.apply(&l.text);
+        }
         self.lines.truncate(upto);
         for s in self.stop.clone() {
+            let repeat_harmless = st.repeat_harmless(&s);
             st.apply(&s);
             self.lines.push(JobLine {
+                repeat_harmless,
                 heat_wait: is_heat_wait(&s),
                 text: s,
                 origin: Origin::Stop,
                 file_line: None,
                 layer: None,
-                pos_after: [None; 4],
+                pos_after: st.pos,
             });
         }
     }

@@ -190,6 +190,29 @@ impl MachineState {
     }
 }
 
+impl MachineState {
+    /// True when running `cmd` twice in a row, in this state, leaves the printer as running it
+    /// once: [`repeat_is_harmless`] commands, except moves that are relative on an axis they
+    /// name (G91 for X Y Z, M83 or G91 for E).
+    pub fn repeat_harmless(&self, cmd: &str) -> bool {
+        if !repeat_is_harmless(cmd) {
+            return false;
+        }
+        match crate::serial::program::command_code(cmd) {
+            Some(('G', 0..=3)) | Some(('G', 5)) => {
+                let p = params(cmd);
+                let xyz = ['X', 'Y', 'Z'].iter().any(|&a| has(&p, a));
+                let e = has(&p, 'E');
+                let arc = matches!(crate::serial::program::command_code(cmd), Some(('G', 2 | 3)));
+                // an arc with only I J (a full circle back to the start) moves even when absolute
+                let full_circle = arc && !has(&p, 'X') && !has(&p, 'Y');
+                !(xyz && self.rel_xyz) && !(e && self.rel_e) && !full_circle
+            }
+            _ => true,
+        }
+    }
+}
+
 /// True for commands that wait for a heater (their answer can take minutes, with temperature lines).
 pub fn is_heat_wait(cmd: &str) -> bool {
     matches!(

@@ -168,14 +168,18 @@ pub fn parse(line: &str) -> Reply {
     if let Some(rest) = t.strip_prefix("//action:") {
         return Reply::Action(rest.trim().to_string());
     }
-    if t.starts_with("X:") && t.contains(" Y:") && t.contains(" Z:") {
-        if let (Some(x), Some(y), Some(z), Some(e)) = (
-            number_after(t, "X:"),
-            number_after(t, " Y:"),
-            number_after(t, " Z:"),
-            number_after(t, " E:"),
-        ) {
-            return Reply::Position([x, y, z, e]);
+    // M114: `X:10.00 Y:5.00 Z:0.20 E:3.00 Count X:...` (also found after garbage on the line)
+    if let Some(i) = t.find("X:") {
+        let p = &t[i..];
+        if p.contains(" Y:") && p.contains(" Z:") && p.contains(" E:") && !lower.starts_with("ok") {
+            if let (Some(x), Some(y), Some(z), Some(e)) = (
+                number_after(p, "X:"),
+                number_after(p, " Y:"),
+                number_after(p, " Z:"),
+                number_after(p, " E:"),
+            ) {
+                return Reply::Position([x, y, z, e]);
+            }
         }
     }
     if t.starts_with("T:") || t.starts_with("T0:") || t.starts_with("B:") {

@@ -11,13 +11,26 @@ use nurbslice::serial::sim::SimRun;
 /// A plausible print: heat, home, layers of extruding moves (absolute E, so every move is
 /// distinct and changes the position), arcs, optional G5, fan, retractions, end code.
 pub fn print_gcode(seed: u64, layers: usize, moves_per_layer: usize, g5: bool) -> String {
+    print_gcode_e(seed, layers, moves_per_layer, g5, false)
+}
+
+/// As [`print_gcode`], with relative extrusion (M83, as PrusaSlicer writes) when `rel_e`.
+pub fn print_gcode_e(seed: u64, layers: usize, moves_per_layer: usize, g5: bool, rel_e: bool) -> String {
     let mut rng = Rng::new(seed);
     let mut s = String::new();
     s.push_str(";FLAVOR:Marlin\n;LAYER_COUNT:");
     s.push_str(&layers.to_string());
-    s.push_str("\nM140 S60\nM104 S210\nM190 S60\nM109 S210\nG28\nG90\nM82\nG92 E0\n");
+    s.push_str("\nM140 S60\nM104 S210\nM190 S60\nM109 S210\nG28\nG90\n");
+    s.push_str(if rel_e { "M83\n" } else { "M82\n" });
+    s.push_str("G92 E0\n");
     s.push_str("G1 Z0.3 F600\nG1 X10 Y10 F6000 ; travel\n\n");
     let mut e = 0.0f64;
+    let mut last_e = 0.0f64;
+    let mut ev = |e: f64| -> String {
+        let v = if rel_e { e - last_e } else { e };
+        last_e = e;
+        format!("{v:.5}")
+    };
     let (mut x, mut y) = (10.0f64, 10.0f64);
     for layer in 0..layers {
         s.push_str(&format!(";LAYER:{layer}\n"));
@@ -32,20 +45,22 @@ pub fn print_gcode(seed: u64, layers: usize, moves_per_layer: usize, g5: bool) -
             e += d * 0.033;
             match (k % 7, g5) {
                 (3, true) => s.push_str(&format!(
-                    "G5 I{:.3} J{:.3} P{:.3} Q{:.3} X{nx:.3} Y{ny:.3} E{e:.5}\n",
+                    "G5 I{:.3} J{:.3} P{:.3} Q{:.3} X{nx:.3} Y{ny:.3} E{}\n",
                     (nx - x) / 3.0,
                     0.5,
                     -(nx - x) / 3.0,
-                    -0.5
+                    -0.5,
+                    ev(e)
                 )),
                 (5, _) => {
                     // a half circle: centre midway, endpoint exact
                     let (cx, cy) = ((x + nx) / 2.0, (y + ny) / 2.0);
                     let (ex, ey) = (2.0 * cx - x, 2.0 * cy - y);
                     s.push_str(&format!(
-                        "G2 X{ex:.3} Y{ey:.3} I{:.3} J{:.3} E{e:.5} ; arc\n",
+                        "G2 X{ex:.3} Y{ey:.3} I{:.3} J{:.3} E{} ; arc\n",
                         cx - x,
-                        cy - y
+                        cy - y,
+                        ev(e)
                     ));
                     x = ex;
                     y = ey;
@@ -53,11 +68,11 @@ pub fn print_gcode(seed: u64, layers: usize, moves_per_layer: usize, g5: bool) -
                 }
                 (6, _) => {
                     e -= 0.8;
-                    s.push_str(&format!("G1 E{e:.5} F2400\nG0 X{nx:.3} Y{ny:.3} F9000\n"));
+                    s.push_str(&format!("G1 E{} F2400\nG0 X{nx:.3} Y{ny:.3} F9000\n", ev(e)));
                     e += 0.8;
-                    s.push_str(&format!("G1 E{e:.5} F2400\n"));
+                    s.push_str(&format!("G1 E{} F2400\n", ev(e)));
                 }
-                _ => s.push_str(&format!("G1 X{nx:.3} Y{ny:.3} E{e:.5} F1800\n")),
+                _ => s.push_str(&format!("G1 X{nx:.3} Y{ny:.3} E{} F1800\n", ev(e))),
             }
             x = nx;
             y = ny;
@@ -65,6 +80,12 @@ pub fn print_gcode(seed: u64, layers: usize, moves_per_layer: usize, g5: bool) -
     }
     s.push_str("M107\nM104 S0\nM140 S0\nG91\nG1 Z5 F600\nG90\nM84\n");
     s
+}
+
+/// True when `a` is `b` with exactly one bit flipped.
+pub fn one_bit_from(a: &str, b: &str) -> bool {
+    let (a, b) = (a.as_bytes(), b.as_bytes());
+    a.len() == b.len() && a.iter().zip(b).map(|(x, y)| (x ^ y).count_ones()).sum::<u32>() == 1
 }
 
 pub fn program(text: &str) -> Program {
@@ -89,10 +110,20 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
     let base = run.original.line_base;
     let original = &run.original.lines;
     let fin = &run.job.lines;
-    let replaced: Vec<usize> = match &run.result {
+    let replaced_text: Vec<(usize, String)> = match &run.result {
         Ok(s) => s.stats.replaced.clone(),
         Err(e) => e.stats.replaced.clone(),
     };
+    let replaced: Vec<usize> = replaced_text.iter().map(|r| r.0).collect();
+    let was = |i: usize| -> &str {
+        replaced_text
+            .iter()
+            .find(|r| r.0 == i)
+            .map(|r| r.1.as_str())
+            .unwrap_or_else(|| fin.get(i).map_or("", |l| l.text.as_str()))
+    };
+    // the text each job line had before any replacement
+    let original_texts: Vec<String> = (0..fin.len()).map(|i| was(i).to_string()).collect();
     let mut effective: Vec<String> = Vec::new();
     let mut seq: Vec<usize> = Vec::new(); // job indices, in order of execution
     for e in run.link.printer.executed() {
@@ -103,35 +134,62 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
                 if i >= fin.len() {
                     return Err(format!("executed line N{n} beyond the job"));
                 }
+                let is_replaced = replaced.contains(&i);
+                if is_replaced && e.text == original_texts[i] {
+                    // it ran under its number after all (accepted before the host's check):
+                    // the filler sent later under the same number was then refused
+                    seq.push(i);
+                    effective.push(original_texts[i].clone());
+                    continue;
+                }
                 if e.text != fin[i].text {
                     return Err(format!(
                         "N{n} ran `{}` but the job line is `{}`",
                         e.text, fin[i].text
                     ));
                 }
-                if replaced.contains(&i) {
-                    continue;
+                if is_replaced {
+                    continue; // the filler
                 }
                 seq.push(i);
                 effective.push(fin[i].text.clone());
             }
             Some(n) => return Err(format!("a line numbered {n} below the job ran: `{}`", e.text)),
             None => {
-                if !e.known || e.text == "M105" || e.text == "M114" {
+                let code = nurbslice::serial::program::command_code(&e.text);
+                if !e.known
+                    || code == Some(('M', 105))
+                    || code == Some(('M', 114))
+                    || one_bit_from(&e.text, "M114")
+                {
+                    // nothing happened, or the host's own queries (one may arrive garbled: an
+                    // unnumbered M114 is not checked; none of its one-bit neighbours moves)
                     continue;
                 }
                 // ran unchecked: it must be a garbled job line the host then replaced, or the
                 // next line, when repeating it is harmless (the host sends it again)
                 let next = seq.last().map_or(0, |&l| l + 1);
-                let r = match replaced.iter().find(|&&r| original[r].text == e.text) {
+                let r = match replaced.iter().find(|&&r| original_texts[r] == e.text) {
                     Some(&r) => r,
-                    None if next < original.len()
-                        && original[next].text == e.text
-                        && repeat_is_harmless(&e.text) =>
+                    None if next < fin.len()
+                        && original_texts[next] == e.text
+                        && fin[next].repeat_harmless =>
                     {
                         next
                     }
                     None => {
+                        // A garbled line that Marlin ran unchecked ahead of lines it was still
+                        // missing (window mode): no host can prevent that. Acceptable only when
+                        // it cannot matter (a setting repeated later in its place).
+                        let harmless_setting = fin.iter().any(|l| {
+                            l.text == e.text
+                                && l.repeat_harmless
+                                && !nurbslice::serial::program::command_code(&l.text)
+                                    .is_some_and(|c| matches!(c, ('G', 0..=5)))
+                        });
+                        if harmless_setting {
+                            continue;
+                        }
                         return Err(format!(
                             "`{}` ran unchecked (garbled line) and the host did not account for it",
                             e.text
@@ -156,8 +214,10 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
                 _ => false,
             })
         };
-        let no_move = i > 0 && still(original[i - 1].pos_after, original[i].pos_after);
-        if seq[k - 1] == i && no_move && repeat_is_harmless(&original[i].text) {
+        let no_move = i > 0 && still(fin[i - 1].pos_after, fin[i].pos_after);
+        let harmless =
+            fin[i].repeat_harmless || (no_move && repeat_is_harmless(&original_texts[i]));
+        if seq[k - 1] == i && harmless {
             seq.remove(k);
             effective.remove(k);
             harmless_repeats += 1;
@@ -175,15 +235,11 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
             };
             return Err(format!(
                 "job line {i} (`{}`) ran {what} at position {k}; sequence so far {:?}",
-                original.get(i).map(|l| l.text.as_str()).unwrap_or("?"),
+                original_texts.get(i).map(|t| t.as_str()).unwrap_or("?"),
                 &seq[..=k]
             ));
         }
-        let want = if replaced.contains(&i) {
-            &original[i].text
-        } else {
-            &fin[i].text
-        };
+        let want = &original_texts[i];
         if &effective[k] != want {
             return Err(format!("job line {i}: ran `{}`, expected `{want}`", effective[k]));
         }
@@ -236,6 +292,11 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
                 }
                 Some(h) => {
                     let Some(first) = first_not_run else {
+                        // fine if the host declared those lines sent but unconfirmed
+                        let last_ran = file_lines_ran.last().copied().unwrap_or(0);
+                        if h.sent_until.is_some_and(|u| u >= last_ran) && h.line <= last_ran {
+                            return Ok(format!("stopped ({:?}) after {ran} lines, the rest ran from the buffer", e.kind));
+                        }
                         return Err(format!("resume line {} but every file line ran", h.line));
                     };
                     // the resume line may be earlier than the first line not run only within the
