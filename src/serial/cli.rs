@@ -55,6 +55,9 @@ pub struct SendArgs {
     /// Seconds to wait for the printer's first answer after opening the port.
     #[arg(long, default_value_t = 20.0)]
     pub connect_timeout: f64,
+    /// Print every line sent and received on stderr.
+    #[arg(long)]
+    pub trace: bool,
 }
 
 fn secs(v: f64, fallback: f64) -> Duration {
@@ -86,6 +89,7 @@ impl SendArgs {
             max_timeouts: self.max_timeouts.max(1),
             connect_timeout: secs(self.connect_timeout, 20.0),
             force_g5: self.force,
+            trace: self.trace,
             ..HostConfig::default()
         }
     }

@@ -1,0 +1,228 @@
+//! The host through a real pseudo-terminal, with the serial-port code a printer gets, against
+//! the emulator paced at 250 000 baud (25 000 bytes/s): a representative set of faults in real
+//! time, the `send` command end to end.
+
+mod serial_common;
+
+use std::time::Duration;
+
+use nurbslice::serial::cli::{SendArgs, run};
+use nurbslice::serial::emulator::{Marlin, MarlinConfig};
+use nurbslice::serial::faults::{Faults, FaultyLink};
+use nurbslice::serial::host::{ErrorKind, Host, HostConfig, Outcome, Quiet};
+use nurbslice::serial::job::{Job, JobOptions};
+use nurbslice::serial::pty::PtyPrinter;
+use nurbslice::serial::sim::SimRun;
+use nurbslice::serial::transport::{RealClock, SerialTransport};
+use serial_common::{check, job, print_gcode};
+
+fn marlin(advanced: bool) -> MarlinConfig {
+    MarlinConfig {
+        advanced_ok: advanced,
+        boot_time: Duration::from_millis(300),
+        heat_rate: 500.0,
+        residency: Duration::from_millis(200),
+        home_time: Duration::from_millis(100),
+        busy_interval: Duration::from_millis(400),
+        ..MarlinConfig::default()
+    }
+}
+
+fn host_cfg() -> HostConfig {
+    HostConfig {
+        timeout: Duration::from_millis(800),
+        busy_timeout: Duration::from_millis(800),
+        connect_retry: Duration::from_millis(500),
+        connect_timeout: Duration::from_secs(5),
+        ..HostConfig::default()
+    }
+}
+
+fn pty_run(j: &Job, m: MarlinConfig, faults: Faults, cfg: HostConfig, seed: u64) -> SimRun {
+    let link = FaultyLink::new(Marlin::new(m), faults, Some(25_000.0), seed);
+    let mut printer = PtyPrinter::spawn(link).expect("pty");
+    let port = printer.take_port().expect("slave side");
+    let transport = SerialTransport::new(port, printer.path());
+    let clock = RealClock::new();
+    let mut job_run = j.clone();
+    let mut host = Host::new(transport, &clock, cfg);
+    let t0 = std::time::Instant::now();
+    let result = host.run(&mut job_run, &|| 0, &mut Quiet);
+    let sim_time = t0.elapsed();
+    drop(host);
+    let mut link = printer.finish(Duration::from_millis(200)).expect("printer thread");
+    let later = link.printer.now() + Duration::from_secs(600);
+    link.printer.advance(later);
+    SimRun {
+        result,
+        original: j.clone(),
+        job: job_run,
+        link,
+        sim_time,
+    }
+}
+
+fn std_job() -> Job {
+    job(&print_gcode(31, 3, 20, false), &JobOptions::default())
+}
+
+#[test]
+fn pty_clean_runs_plain_and_advanced() {
+    let j = std_job();
+    for advanced in [false, true] {
+        let run = pty_run(&j, marlin(advanced), Faults::default(), host_cfg(), 1);
+        let v = check(&run, 0).unwrap();
+        let s = run.result.as_ref().unwrap();
+        assert_eq!(s.outcome, Outcome::Completed, "{v}");
+        assert_eq!(s.stats.advanced_ok, advanced);
+        assert_eq!(s.stats.resend_requests, 0);
+        assert_eq!(run.link.printer.stats.rx_overflow_bytes, 0);
+    }
+}
+
+#[test]
+fn pty_noisy_link_every_line_once() {
+    let j = std_job();
+    for (advanced, seed) in [(false, 2), (true, 3)] {
+        let f = Faults {
+            flip_to_printer: 0.08,
+            flip_to_host: 0.03,
+            drop_to_printer: 0.01,
+            drop_to_host: 0.01,
+            dup_ok: 0.03,
+            garbage_to_host: 0.02,
+            spurious_resend: 0.02,
+            ..Faults::default()
+        };
+        let run = pty_run(&j, marlin(advanced), f, host_cfg(), seed);
+        let v = check(&run, if advanced { 0 } else { run.link.counts.dup_oks })
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(run.link.counts.flips_to_printer > 0);
+        match &run.result {
+            Ok(s) => assert_eq!(s.outcome, Outcome::Completed, "{v}"),
+            Err(e) => panic!("noisy pty run failed: {e}"),
+        }
+    }
+}
+
+#[test]
+fn pty_reset_and_vanish_stop_with_resume_line() {
+    let j = std_job();
+    let f = Faults {
+        reset_after: Some(30),
+        ..Faults::default()
+    };
+    let run = pty_run(&j, marlin(false), f, host_cfg(), 4);
+    check(&run, 0).unwrap();
+    let e = run.result.as_ref().unwrap_err();
+    assert_eq!(e.kind, ErrorKind::Reset, "{e}");
+    assert!(e.resume.is_some());
+
+    let f = Faults {
+        vanish_after: Some(40),
+        ..Faults::default()
+    };
+    let run = pty_run(&j, marlin(true), f, host_cfg(), 5);
+    check(&run, 0).unwrap();
+    let e = run.result.as_ref().unwrap_err();
+    assert_eq!(e.kind, ErrorKind::Link, "{e}");
+    assert!(e.resume.is_some());
+}
+
+#[test]
+fn pty_real_time_busy_period_longer_than_the_timeout() {
+    // 2.5 s of `busy: processing` every 0.4 s, with a 0.8 s timeout: no probe may fire.
+    let j = std_job();
+    let f = Faults {
+        slow_command: Some((25, Duration::from_millis(2500))),
+        ..Faults::default()
+    };
+    let run = pty_run(&j, marlin(false), f, host_cfg(), 6);
+    check(&run, 0).unwrap();
+    let s = run.result.as_ref().unwrap();
+    assert_eq!(s.outcome, Outcome::Completed);
+    assert_eq!(s.stats.timeouts, 0);
+    assert!(run.sim_time >= Duration::from_millis(2500));
+}
+
+fn write_temp(name: &str, text: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("nurbslice-serial-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn args(file: std::path::PathBuf, port: &str) -> SendArgs {
+    SendArgs {
+        file,
+        port: Some(port.to_string()),
+        baud: 250_000,
+        from_line: None,
+        dry_run: false,
+        force: false,
+        window: 8,
+        timeout: 1.0,
+        max_timeouts: 5,
+        quiet: true,
+        stop_gcode: nurbslice::serial::job::DEFAULT_STOP.to_string(),
+        resume_prelude: String::new(),
+        resume_lift: 2.0,
+        connect_timeout: 5.0,
+        trace: false,
+    }
+}
+
+#[test]
+fn send_command_end_to_end_over_a_pty() {
+    let text = print_gcode(32, 2, 15, false);
+    let file = write_temp("ok.gcode", &text);
+    let printer = PtyPrinter::spawn(FaultyLink::new(
+        Marlin::new(marlin(true)),
+        Faults::default(),
+        Some(25_000.0),
+        7,
+    ))
+    .unwrap();
+    let code = run(&args(file, printer.path()));
+    assert_eq!(code, 0);
+    let link = printer.finish(Duration::from_millis(100)).unwrap();
+    let prog = serial_common::program(&text);
+    let ran: Vec<&str> = link
+        .printer
+        .executed()
+        .iter()
+        .filter(|e| e.n.is_some_and(|n| n > 100))
+        .map(|e| e.text.as_str())
+        .collect();
+    let want: Vec<&str> = prog.commands.iter().map(|c| c.text.as_str()).chain(["M105"]).collect();
+    assert_eq!(ran, want);
+}
+
+#[test]
+fn send_command_refuses_before_sending_anything() {
+    // a line of 95+ characters once numbered
+    let long = format!("G1 X1 Y1 ; ok\nM117 {}\nG1 X2\n", "A".repeat(90));
+    let file = write_temp("long.gcode", &long);
+    let printer = PtyPrinter::spawn(FaultyLink::new(
+        Marlin::new(marlin(false)),
+        Faults::default(),
+        Some(25_000.0),
+        8,
+    ))
+    .unwrap();
+    assert_eq!(run(&args(file, printer.path())), 2);
+    // G5 on a printer without BEZIER_CURVE_SUPPORT
+    let file = write_temp("g5.gcode", "G28\nG1 X0 Y0\nG5 I1 J0 P-1 Q0 X5 Y5 E1\n");
+    assert_eq!(run(&args(file, printer.path())), 3);
+    let link = printer.finish(Duration::from_millis(100)).unwrap();
+    // only the probe was numbered and run (Marlin did not know it): nothing from the files
+    let ran: Vec<&str> = link
+        .printer
+        .executed()
+        .iter()
+        .filter(|e| e.n.is_some_and(|n| n > 100))
+        .map(|e| e.text.as_str())
+        .collect();
+    assert_eq!(ran, vec!["G5"]);
+}
