@@ -1,0 +1,522 @@
+//! The host against the emulated Marlin on a simulated clock: clean runs, each fault alone.
+
+mod serial_common;
+
+use std::time::Duration;
+
+use nurbslice::serial::emulator::MarlinConfig;
+use nurbslice::serial::faults::Faults;
+use nurbslice::serial::host::{ErrorKind, Outcome};
+use nurbslice::serial::job::JobOptions;
+use nurbslice::serial::sim::{SimSetup, simulate};
+use serial_common::{check, job, print_gcode, print_gcode_e};
+
+fn setup(advanced: bool) -> SimSetup {
+    SimSetup {
+        marlin: MarlinConfig {
+            advanced_ok: advanced,
+            ..MarlinConfig::default()
+        },
+        ..SimSetup::default()
+    }
+}
+
+#[test]
+fn clean_run_plain_ok_executes_every_line_once() {
+    let j = job(&print_gcode(1, 5, 20, false), &JobOptions::default());
+    let run = simulate(&j, &setup(false));
+    let verdict = check(&run, 0).unwrap();
+    let s = run.result.as_ref().unwrap();
+    assert_eq!(s.outcome, Outcome::Completed, "{verdict}");
+    assert!(!s.stats.advanced_ok);
+    assert_eq!(s.stats.resend_requests, 0);
+    // every file command ran, numbered, in order
+    let ran: Vec<&str> = run
+        .link
+        .printer
+        .executed()
+        .iter()
+        .filter(|e| e.n.is_some_and(|n| n > j.line_base))
+        .map(|e| e.text.as_str())
+        .collect();
+    let want: Vec<&str> = j.lines.iter().map(|l| l.text.as_str()).collect();
+    assert_eq!(ran, want);
+}
+
+#[test]
+fn clean_run_advanced_ok_uses_a_window() {
+    let j = job(&print_gcode(2, 5, 20, false), &JobOptions::default());
+    let plain = simulate(&j, &setup(false));
+    let adv = simulate(&j, &setup(true));
+    check(&plain, 0).unwrap();
+    check(&adv, 0).unwrap();
+    assert!(adv.result.as_ref().unwrap().stats.advanced_ok);
+    assert_eq!(adv.link.printer.stats.rx_overflow_bytes, 0, "window must respect the RX buffer");
+    assert!(
+        adv.sim_time < plain.sim_time,
+        "windowed {:?} should beat one-in-flight {:?}",
+        adv.sim_time,
+        plain.sim_time
+    );
+}
+
+fn with_faults(advanced: bool, faults: Faults, seed: u64) -> SimSetup {
+    SimSetup {
+        faults,
+        seed,
+        ..setup(advanced)
+    }
+}
+
+fn std_job() -> nurbslice::serial::job::Job {
+    job(&print_gcode(7, 6, 25, false), &JobOptions::default())
+}
+
+fn completes(run: &nurbslice::serial::sim::SimRun, inflation: usize) {
+    let v = check(run, inflation).unwrap_or_else(|e| panic!("oracle: {e}"));
+    match &run.result {
+        Ok(s) => assert_eq!(s.outcome, Outcome::Completed, "{v}"),
+        Err(e) => panic!("expected completion, got {e}"),
+    }
+}
+
+#[test]
+fn corrupted_bytes_to_printer_are_resent() {
+    for advanced in [false, true] {
+        let f = Faults {
+            flip_to_printer: 0.15,
+            ..Faults::default()
+        };
+        let run = simulate(&std_job(), &with_faults(advanced, f, 11));
+        completes(&run, 0);
+        let s = run.result.as_ref().unwrap();
+        assert!(run.link.counts.flips_to_printer > 10);
+        assert!(s.stats.resend_requests > 0, "flipped lines must be asked again");
+        assert!(run.link.printer.stats.checksum_errors + run.link.printer.stats.line_errors > 0);
+    }
+}
+
+#[test]
+fn corrupted_bytes_to_host_are_survived() {
+    for advanced in [false, true] {
+        let f = Faults {
+            flip_to_host: 0.1,
+            ..Faults::default()
+        };
+        let run = simulate(&std_job(), &with_faults(advanced, f, 12));
+        completes(&run, 0);
+        assert!(run.link.counts.flips_to_host > 10);
+    }
+}
+
+#[test]
+fn dropped_lines_both_ways_recover_by_timeout_probe() {
+    for advanced in [false, true] {
+        let f = Faults {
+            drop_to_printer: 0.03,
+            drop_to_host: 0.03,
+            ..Faults::default()
+        };
+        let run = simulate(&std_job(), &with_faults(advanced, f, 13));
+        completes(&run, 0);
+        let s = run.result.as_ref().unwrap();
+        assert!(run.link.counts.drops_to_printer + run.link.counts.drops_to_host > 5);
+        if !advanced {
+            assert!(s.stats.timeouts > 0, "one line in flight: a loss shows only as a silence");
+        }
+    }
+}
+
+#[test]
+fn duplicated_ok_never_duplicates_a_command() {
+    for advanced in [false, true] {
+        let f = Faults {
+            dup_ok: 0.1,
+            flip_to_printer: 0.05,
+            ..Faults::default()
+        };
+        let run = simulate(&std_job(), &with_faults(advanced, f, 14));
+        assert!(run.link.counts.dup_oks > 10);
+        completes(&run, 0);
+    }
+}
+
+#[test]
+fn spurious_resend_is_harmless() {
+    for advanced in [false, true] {
+        let f = Faults {
+            spurious_resend: 0.05,
+            ..Faults::default()
+        };
+        let run = simulate(&std_job(), &with_faults(advanced, f, 15));
+        assert!(run.link.counts.spurious_resends > 5);
+        completes(&run, 0);
+    }
+}
+
+#[test]
+fn garbage_from_the_printer_is_ignored() {
+    let f = Faults {
+        garbage_to_host: 0.1,
+        ..Faults::default()
+    };
+    let run = simulate(&std_job(), &with_faults(false, f, 16));
+    assert!(run.link.counts.garbage > 10);
+    completes(&run, 0);
+}
+
+#[test]
+fn firmware_that_says_ok_after_resend() {
+    let f = Faults {
+        flip_to_printer: 0.15,
+        ..Faults::default()
+    };
+    let mut s = with_faults(false, f, 17);
+    s.marlin.ok_after_resend = true;
+    let run = simulate(&std_job(), &s);
+    completes(&run, 0);
+}
+
+#[test]
+fn reset_mid_print_stops_with_the_resume_line() {
+    for advanced in [false, true] {
+        let f = Faults {
+            reset_after: Some(60),
+            ..Faults::default()
+        };
+        let run = simulate(&std_job(), &with_faults(advanced, f, 18));
+        check(&run, 0).unwrap();
+        let e = run.result.as_ref().unwrap_err();
+        assert_eq!(e.kind, ErrorKind::Reset, "{e}");
+        let r = e.resume.as_ref().expect("a resume line");
+        // the reset came after the 60th command (59 job lines + the M110): the first file line
+        // that did not run is the one to resume from
+        let ran: Vec<_> = run.link.printer.executed().iter().filter(|x| x.n.is_some()).collect();
+        assert_eq!(ran.len(), 60);
+        let want = run.job.lines[59].file_line.unwrap();
+        assert_eq!(r.line, want, "{e}");
+        assert!(e.message.contains("restarted"));
+        assert!(e.message.contains(&format!("test.gcode:{want}")));
+    }
+}
+
+#[test]
+fn reset_without_start_line_is_still_caught() {
+    // `start` lost on the way: the requests below the numbering base give it away
+    let f = Faults {
+        reset_after: Some(40),
+        drop_to_host: 0.0,
+        ..Faults::default()
+    };
+    let mut s = with_faults(false, f, 19);
+    s.marlin.boot_time = Duration::from_millis(10);
+    let mut run_ok = false;
+    for seed in 0..20 {
+        s.seed = seed;
+        let run = simulate(&std_job(), &s);
+        check(&run, 0).unwrap();
+        let e = run.result.as_ref().unwrap_err();
+        assert_eq!(e.kind, ErrorKind::Reset);
+        run_ok = true;
+    }
+    assert!(run_ok);
+}
+
+#[test]
+fn port_vanishing_stops_with_the_resume_line() {
+    for advanced in [false, true] {
+        let f = Faults {
+            vanish_after: Some(80),
+            ..Faults::default()
+        };
+        let run = simulate(&std_job(), &with_faults(advanced, f, 20));
+        check(&run, 0).unwrap();
+        let e = run.result.as_ref().unwrap_err();
+        assert_eq!(e.kind, ErrorKind::Link, "{e}");
+        assert!(e.resume.is_some());
+    }
+}
+
+#[test]
+fn thirty_second_busy_period_needs_no_wall_time() {
+    for advanced in [false, true] {
+        let f = Faults {
+            slow_command: Some((70, Duration::from_secs(30))),
+            ..Faults::default()
+        };
+        let wall = std::time::Instant::now();
+        let run = simulate(&std_job(), &with_faults(advanced, f, 21));
+        completes(&run, 0);
+        let s = run.result.as_ref().unwrap();
+        assert_eq!(s.stats.timeouts, 0, "busy: processing must keep the link alive");
+        assert!(run.sim_time >= Duration::from_secs(30));
+        assert!(wall.elapsed() < Duration::from_secs(10));
+    }
+}
+
+#[test]
+fn silent_printer_is_given_up_after_bounded_probes() {
+    let f = Faults {
+        slow_command: Some((50, Duration::from_secs(100_000))),
+        ..Faults::default()
+    };
+    let mut s = with_faults(false, f, 22);
+    s.marlin.busy_interval = Duration::from_secs(1_000_000); // no keepalive at all
+    let run = simulate(&std_job(), &s);
+    check(&run, 0).unwrap();
+    let e = run.result.as_ref().unwrap_err();
+    assert_eq!(e.kind, ErrorKind::NoAnswer, "{e}");
+    assert_eq!(e.stats.timeouts as u32, s.host.max_timeouts + 1);
+    assert!(e.message.contains("stopped answering"));
+    assert!(e.resume.is_some());
+}
+
+#[test]
+fn long_heat_wait_with_temperature_lines_is_not_a_timeout() {
+    let text = "M104 S0\nM109 S240\nG1 X5 Y5\nM190 S100\nG1 X6 Y6\n";
+    let j = job(text, &JobOptions::default());
+    let mut s = setup(false);
+    s.marlin.heat_rate = 1.0; // 220 s to heat
+    let run = simulate(&j, &s);
+    completes(&run, 0);
+    assert!(run.sim_time > Duration::from_secs(200));
+    assert_eq!(run.result.as_ref().unwrap().stats.timeouts, 0);
+}
+
+#[test]
+fn auto_reported_temperatures_do_not_hide_a_lost_line() {
+    let text = "M155 S1\nG1 X1\nG1 X2\nG1 X3\nG1 X4\nG1 X5\n";
+    let j = job(text, &JobOptions::default());
+    // lose the first transmission of `G1 X2`
+    let f = Faults {
+        drop_exact: vec![j.n_of(2)],
+        ..Faults::default()
+    };
+    let run = simulate(&j, &with_faults(false, f, 23));
+    completes(&run, 0);
+    let s = run.result.as_ref().unwrap();
+    assert_eq!(s.stats.timeouts, 1, "the once-a-second reports must not reset the timeout");
+    assert!(run.sim_time >= Duration::from_secs(30));
+}
+
+/// Job indices of lines that move the head (so the position tells whether they ran).
+fn moving_lines(j: &nurbslice::serial::job::Job) -> Vec<usize> {
+    (1..j.lines.len())
+        .filter(|&i| {
+            let (a, b) = (j.lines[i - 1].pos_after, j.lines[i].pos_after);
+            (0..4).any(|k| match (a[k], b[k]) {
+                (Some(x), Some(y)) => (x - y).abs() > 0.01,
+                _ => false,
+            }) && (0..4).all(|k| a[k].is_some() == b[k].is_some())
+        })
+        .collect()
+}
+
+#[test]
+fn garbled_line_number_that_runs_unchecked_is_not_run_twice() {
+    // Flip bit 5 of the first byte of a line: `N123 G1 ...` becomes `n123 G1 ...`, which
+    // Marlin's case-insensitive parser runs without any check, while its line counter stays.
+    // With relative extrusion running it again would extrude twice: the host must find out
+    // from the position that it ran, and send a harmless M105 under its number.
+    let j = job(&print_gcode_e(7, 6, 25, false, true), &JobOptions::default());
+    let moving = moving_lines(&j);
+    for advanced in [false, true] {
+        for &idx in &[moving[0], moving[5], moving[20], moving[40], moving[moving.len() - 1]] {
+            assert!(!j.lines[idx].repeat_harmless, "{}", j.lines[idx].text);
+            let f = Faults {
+                flip_exact: vec![(j.n_of(idx), 0, 5)],
+                ..Faults::default()
+            };
+            let run = simulate(&j, &with_faults(advanced, f, 24));
+            let v = check(&run, 0).unwrap_or_else(|e| panic!("line {idx}: {e}"));
+            let unchecked: Vec<_> = run
+                .link
+                .printer
+                .executed()
+                .iter()
+                .filter(|e| e.n.is_none() && e.known && e.text != "M105" && e.text != "M114")
+                .collect();
+            assert_eq!(unchecked.len(), 1, "the flip must make Marlin run a line unchecked");
+            assert_eq!(unchecked[0].text, j.lines[idx].text);
+            let s = run.result.as_ref().unwrap_or_else(|e| panic!("line {idx}: {e}"));
+            assert_eq!(s.outcome, Outcome::Completed);
+            assert_eq!(s.stats.replaced, vec![(idx, j.lines[idx].text.clone())], "{v}");
+        }
+    }
+}
+
+#[test]
+fn garbled_absolute_move_is_sent_again_as_a_harmless_repeat() {
+    // Absolute X Y E: if the garbled copy ran, the second run is a move to where the head is.
+    let j = std_job();
+    let idx = moving_lines(&j)[10];
+    assert!(j.lines[idx].repeat_harmless);
+    let f = Faults {
+        flip_exact: vec![(j.n_of(idx), 0, 5)],
+        ..Faults::default()
+    };
+    let run = simulate(&j, &with_faults(false, f, 26));
+    let v = check(&run, 0).unwrap();
+    assert!(v.contains("1 harmless repeats"), "{v}");
+    assert!(run.result.as_ref().unwrap().stats.replaced.is_empty());
+}
+
+#[test]
+fn garbled_line_that_cannot_be_placed_is_repeated_only_when_harmless() {
+    // `G1 Z0.30 F600` right after `G1 Z0.3`: the position cannot tell whether it ran.
+    let j = std_job();
+    let idx = j.lines.iter().position(|l| l.text == "G1 Z0.30 F600").unwrap();
+    let f = Faults {
+        flip_exact: vec![(j.n_of(idx), 0, 5)],
+        ..Faults::default()
+    };
+    let run = simulate(&j, &with_faults(false, f, 25));
+    let v = check(&run, 0).unwrap();
+    assert!(v.contains("1 harmless repeats"), "{v}");
+}
+
+fn g5_job(force: bool) -> nurbslice::serial::job::Job {
+    job(
+        &print_gcode(8, 3, 20, true),
+        &JobOptions {
+            g5_probe: !force,
+            ..JobOptions::default()
+        },
+    )
+}
+
+#[test]
+fn g5_file_is_refused_when_the_printer_lacks_bezier_support() {
+    let j = g5_job(false);
+    assert_eq!(j.lines[0].text, "G5", "the probe is a parameterless G5");
+    let run = simulate(&j, &setup(false)); // Marlin default: BEZIER_CURVE_SUPPORT off
+    check(&run, 0).unwrap();
+    let e = run.result.as_ref().unwrap_err();
+    assert_eq!(e.kind, ErrorKind::G5Unsupported);
+    assert!(e.message.contains("arcs"), "{e}");
+    assert!(e.message.contains("--force"), "{e}");
+    // nothing from the file ran: only the probe, which Marlin did not know
+    let ran: Vec<_> = run
+        .link
+        .printer
+        .executed()
+        .iter()
+        .filter(|x| x.n.is_some_and(|n| n > j.line_base))
+        .collect();
+    assert_eq!(ran.len(), 1);
+    assert_eq!(ran[0].text, "G5");
+    assert!(!ran[0].known);
+}
+
+#[test]
+fn g5_file_streams_when_the_printer_has_bezier_support() {
+    let j = g5_job(false);
+    let mut s = setup(true);
+    s.marlin.bezier = true;
+    let run = simulate(&j, &s);
+    completes(&run, 0);
+    // the probe moved nothing: position before and after it are the same in the emulator
+    let ex = run.link.printer.executed();
+    assert!(ex.iter().any(|e| e.text == "G5" && e.known));
+    assert!(ex.iter().filter(|e| e.text.starts_with("G5 ")).count() > 5);
+    assert_eq!(run.result.as_ref().unwrap().stats.unknown_commands, 0);
+}
+
+#[test]
+fn g5_file_with_force_is_sent_and_the_skips_are_reported() {
+    let j = g5_job(true);
+    assert_ne!(j.lines[0].text, "G5");
+    let mut s = setup(false);
+    s.host.force_g5 = true;
+    let run = simulate(&j, &s);
+    completes(&run, 0);
+    let sum = run.result.as_ref().unwrap();
+    assert_eq!(sum.stats.unknown_commands, j.g5_count);
+    assert!(sum.warnings.iter().any(|w| w.contains("G5")));
+}
+
+#[test]
+fn ctrl_c_finishes_the_buffer_runs_the_stop_sequence_and_names_the_resume_line() {
+    for advanced in [false, true] {
+        let j = std_job();
+        let mut s = setup(advanced);
+        s.ctrl_c_after = Some(50);
+        s.faults.flip_to_printer = 0.05;
+        let run = simulate(&j, &s);
+        check(&run, 0).unwrap();
+        let sum = run.result.as_ref().unwrap();
+        let Outcome::Stopped { resume_line } = sum.outcome else {
+            panic!("{:?}", sum.outcome)
+        };
+        let resume = resume_line.unwrap();
+        let ex = run.link.printer.executed();
+        // the file ran exactly up to the line before the resume line, then the stop sequence
+        let file_ran: Vec<usize> = ex
+            .iter()
+            .filter_map(|e| e.n)
+            .filter(|&n| n > j.line_base)
+            .filter_map(|n| run.job.lines.get((n - j.line_base - 1) as usize))
+            .filter_map(|l| l.file_line)
+            .collect();
+        assert!(file_ran.len() >= 50);
+        assert!(file_ran.iter().all(|&l| l < resume));
+        let next_cmd = j.lines.iter().find(|l| l.file_line == Some(resume)).unwrap();
+        assert!(!ex.iter().any(|e| e.n.is_some() && e.text == next_cmd.text && e.n > Some(j.line_base)));
+        let tail: Vec<&str> = ex.iter().rev().take(7).map(|e| e.text.as_str()).collect();
+        assert_eq!(
+            tail,
+            vec!["G90", "G1 Z10 F600", "G91", "M107", "M140 S0", "M104 S0", "M400"]
+        );
+    }
+}
+
+#[test]
+fn resume_from_a_line_reheats_and_restores_position_and_e() {
+    let text = print_gcode(9, 4, 20, false);
+    let prog = serial_common::program(&text);
+    let target = prog.commands[60].line;
+    let opts = JobOptions {
+        from_line: Some(target),
+        ..JobOptions::default()
+    };
+    let j = nurbslice::serial::job::Job::new(&prog, &opts).unwrap();
+    // the scan of the file up to the line
+    let mut st = nurbslice::serial::machine::MachineState::new();
+    for c in &prog.commands[..60] {
+        st.apply(&c.text);
+    }
+    let [x, y, z, e] = st.pos.map(|v| v.unwrap());
+    let pre: Vec<&str> = j
+        .lines
+        .iter()
+        .take_while(|l| l.origin == nurbslice::serial::job::Origin::Prelude)
+        .map(|l| l.text.as_str())
+        .collect();
+    assert!(pre.contains(&"M190 S60") && pre.contains(&"M109 S210"), "{pre:?}");
+    let fmt = |v: f64| {
+        let s = format!("{v:.5}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    };
+    assert!(pre.contains(&format!("G0 X{} Y{} F6000", fmt(x), fmt(y)).as_str()), "{pre:?}");
+    assert!(pre.contains(&format!("G0 Z{} F600", fmt(z)).as_str()), "{pre:?}");
+    assert!(pre.contains(&format!("G92 E{}", fmt(e)).as_str()), "{pre:?}");
+    assert!(pre.contains(&"M106 S255"), "{pre:?}");
+    // heating before moving, lift before XY, XY before Z
+    let at = |p: &str| pre.iter().position(|l| l.starts_with(p)).unwrap();
+    assert!(at("M109") < at("G0 Z"));
+    assert!(at("G0 Z") < at("G0 X") && at("G0 X") < pre.iter().rposition(|l| l.starts_with("G0 Z")).unwrap());
+    // the first file command sent is the one on the target line
+    let first_file = j.lines.iter().find(|l| l.origin == nurbslice::serial::job::Origin::File).unwrap();
+    assert_eq!(first_file.file_line, Some(target));
+    // streamed to the emulator, the printer ends where the whole file would have left it
+    let run = simulate(&j, &setup(false));
+    completes(&run, 0);
+    let full = simulate(&job(&text, &JobOptions::default()), &setup(false));
+    completes(&full, 0);
+    let (a, b) = (run.link.printer.position(), full.link.printer.position());
+    for k in 0..4 {
+        assert!((a[k] - b[k]).abs() < 1e-6, "resumed ends at {a:?}, full print at {b:?}");
+    }
+    let n = |r: &nurbslice::serial::sim::SimRun| r.link.printer.executed().len();
+    assert!(n(&run) < n(&full));
+}
