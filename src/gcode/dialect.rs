@@ -33,6 +33,16 @@ pub struct ConvertNotes {
 }
 
 impl Convert {
+    /// The conversion the writer uses for `s` with coordinates written to `decimals` places:
+    /// fitting gets the tolerance less 3 quanta (what rounding may add, see [`super::format`]).
+    pub fn new(s: &crate::config::Settings, decimals: u32) -> Convert {
+        let q = 10f64.powi(-(decimals as i32));
+        Convert {
+            dialect: s.dialect,
+            fit_tol: (s.tolerance - 3.0 * q).max(s.tolerance * 0.25),
+        }
+    }
+
     /// Append the primitives for `seg` to `out`.
     pub fn segment(&self, seg: &Segment, travel: bool, out: &mut Vec<Segment>) -> ConvertNotes {
         let mut notes = ConvertNotes::default();

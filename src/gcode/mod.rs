@@ -43,7 +43,7 @@ pub use parser::{ParseError, parse, parse_bytes};
 pub use program::{Counts, Feature, Layer, Move, MoveKind, Program};
 pub use template::{TemplateError, expand_template};
 pub use verify::{Firmware, LayerReport, VerifyOptions, VerifyReport, Violation, verify};
-pub use writer::write_gcode;
+pub use writer::{write_gcode, write_gcode_traced};
 
 use crate::config::Dialect;
 use serde::Serialize;

@@ -8,7 +8,7 @@ use super::dialect::Convert;
 use super::estimate::Estimator;
 use super::format::{self, MAX_COMMAND_LEN, NUMBERING_OVERHEAD, fixed};
 use super::planner::MachineModel;
-use super::program::{Counts, Feature};
+use super::program::{Counts, Feature, Move, MoveKind};
 use super::template::expand_template;
 use super::{G5_WARNING, GcodeError, GcodeStats, Job, flow, g5};
 use crate::config::{Dialect, G5Feed, Settings};
@@ -22,10 +22,35 @@ pub fn write_gcode<W: Write>(
     layers: &[LayerPaths],
     settings: &Settings,
     job: &Job,
-    mut out: W,
+    out: W,
 ) -> Result<GcodeStats, GcodeError> {
+    write(layers, settings, job, out, false).map(|(s, _)| s)
+}
+
+/// As [`write_gcode`], also returning every motion command of the body as the writer meant it
+/// (its rounded values, Marlin's reading of its arcs), with the line it is on: for tests that
+/// the reader rebuilds what was written.
+pub fn write_gcode_traced<W: Write>(
+    layers: &[LayerPaths],
+    settings: &Settings,
+    job: &Job,
+    out: W,
+) -> Result<(GcodeStats, Vec<Move>), GcodeError> {
+    write(layers, settings, job, out, true)
+}
+
+fn write<W: Write>(
+    layers: &[LayerPaths],
+    settings: &Settings,
+    job: &Job,
+    mut out: W,
+    trace: bool,
+) -> Result<(GcodeStats, Vec<Move>), GcodeError> {
     validate(settings, job)?;
     let mut w = Writer::new(settings, job);
+    if trace {
+        w.trace = Some(Vec::new());
+    }
     w.start()?;
     for l in layers {
         w.layer(l)?;
@@ -34,11 +59,16 @@ pub fn write_gcode<W: Write>(
     let header = w.header(layers);
     let mut stats = w.stats(layers.len());
     stats.bytes = header.len() + w.body.len();
-    stats.lines += header.lines().count();
+    let header_lines = header.lines().count();
+    stats.lines += header_lines;
     out.write_all(header.as_bytes())?;
     out.write_all(w.body.as_bytes())?;
     out.flush()?;
-    Ok(stats)
+    let mut trace = w.trace.take().unwrap_or_default();
+    for m in &mut trace {
+        m.line += header_lines;
+    }
+    Ok((stats, trace))
 }
 
 fn validate(s: &Settings, job: &Job) -> Result<(), GcodeError> {
@@ -163,6 +193,7 @@ struct Writer<'a> {
     prims: Vec<Segment>,
     /// Z at the end of the start template, when it moves.
     template_z: Option<f64>,
+    trace: Option<Vec<Move>>,
 }
 
 impl<'a> Writer<'a> {
@@ -171,7 +202,6 @@ impl<'a> Writer<'a> {
             .xy_decimals
             .unwrap_or_else(|| format::xy_decimals(s.tolerance));
         let quantum = 10f64.powi(-(dec as i32));
-        let fit_tol = (s.tolerance - 3.0 * quantum).max(s.tolerance * 0.25);
         let mut m = MachineModel::from_settings(s);
         m.g5_feed_defect = s.g5_feed == G5Feed::Compensate;
         Writer {
@@ -181,10 +211,7 @@ impl<'a> Writer<'a> {
             dz: job.placement[2],
             dec,
             quantum,
-            conv: Convert {
-                dialect: s.dialect,
-                fit_tol,
-            },
+            conv: Convert::new(s, dec),
             body: String::with_capacity(1 << 16),
             pos: None,
             z: None,
@@ -210,6 +237,7 @@ impl<'a> Writer<'a> {
             z_max: f64::NEG_INFINITY,
             prims: Vec::new(),
             template_z: None,
+            trace: None,
         }
     }
 
@@ -257,13 +285,15 @@ impl<'a> Writer<'a> {
 
     /// ` E..` for `e` mm of filament; returns the word and the amount as written.
     fn e_word(&mut self, e: f64) -> (String, f64) {
-        let dec = format::e_decimals(e);
         if self.s.use_relative_e_distances {
+            let dec = format::e_decimals(e);
             let want = e + self.e.carry;
             let (t, v) = fixed(want, dec);
             self.e.carry = want - v;
             (format!(" E{t}"), v)
         } else {
+            // The amount is the difference of two rounded values: one more decimal.
+            let dec = format::e_decimals(0.5 * e);
             self.e.abs_exact += e;
             let (t, v) = fixed(self.e.abs_exact, dec);
             let de = v - self.e.abs_written;
@@ -280,6 +310,41 @@ impl<'a> Writer<'a> {
         }
     }
 
+    /// Record the command just written (when tracing).
+    #[allow(clippy::too_many_arguments)]
+    fn traced(
+        &mut self,
+        kind: MoveKind,
+        from: Option<Point>,
+        to: Option<Point>,
+        z1: f64,
+        path: Option<Segment>,
+        e: f64,
+        offsets: [f64; 4],
+    ) {
+        let line = self.lines;
+        let z0 = self.z.unwrap_or(z1);
+        let feed = self.feed.unwrap_or(0.0);
+        let (feature, width) = (self.feature.unwrap_or_default(), self.width);
+        if let Some(t) = &mut self.trace {
+            let f = from.or(to).unwrap_or(Point::ORIGIN);
+            let g = to.unwrap_or(f);
+            t.push(Move {
+                line,
+                kind,
+                from: [f.x, f.y, z0],
+                to: [g.x, g.y, z1],
+                path,
+                e,
+                feed,
+                feature,
+                width,
+                layer: None,
+                offsets,
+            });
+        }
+    }
+
     // ---- moves ----
 
     fn z_move(&mut self, z: f64) -> Result<(), GcodeError> {
@@ -289,6 +354,7 @@ impl<'a> Writer<'a> {
         }
         let f = self.feed_word(self.s.travel_speed * 60.0);
         self.cmd(&format!("G1 Z{t}{f}"))?;
+        self.traced(MoveKind::Linear, self.pos, self.pos, v, None, 0.0, [0.0; 4]);
         let dz = (v - self.z.or(self.template_z).unwrap_or(0.0)).abs();
         self.est.axis(dz, self.s.travel_speed, false);
         self.z = Some(v);
@@ -299,9 +365,11 @@ impl<'a> Writer<'a> {
         if self.retracted || self.s.retract_length <= 0.0 {
             return Ok(());
         }
-        let (ew, _) = self.e_word(-self.s.retract_length);
+        let (ew, e) = self.e_word(-self.s.retract_length);
         let f = self.feed_word(self.s.retract_speed * 60.0);
         self.cmd(&format!("G1{ew}{f}"))?;
+        let z = self.z.unwrap_or(0.0);
+        self.traced(MoveKind::Linear, self.pos, self.pos, z, None, e, [0.0; 4]);
         self.est
             .axis(self.s.retract_length, self.s.retract_speed, true);
         self.retracted = true;
@@ -312,9 +380,11 @@ impl<'a> Writer<'a> {
         if !self.retracted {
             return Ok(());
         }
-        let (ew, _) = self.e_word(self.s.retract_length);
+        let (ew, e) = self.e_word(self.s.retract_length);
         let f = self.feed_word(self.s.retract_speed * 60.0);
         self.cmd(&format!("G1{ew}{f}"))?;
+        let z = self.z.unwrap_or(0.0);
+        self.traced(MoveKind::Linear, self.pos, self.pos, z, None, e, [0.0; 4]);
         self.est
             .axis(self.s.retract_length, self.s.retract_speed, true);
         self.retracted = false;
@@ -339,6 +409,9 @@ impl<'a> Writer<'a> {
         if need_xy {
             let f = self.feed_word(self.s.travel_speed * 60.0);
             self.cmd(&format!("G0 X{xt} Y{yt}{f}"))?;
+            let z = self.z.unwrap_or(0.0);
+            let path = self.pos.map(|p| Segment::line(p, q));
+            self.traced(MoveKind::Rapid, self.pos, Some(q), z, path, 0.0, [0.0; 4]);
             if let Some(p) = self.pos {
                 self.est.path(&Segment::line(p, q), self.s.travel_speed);
             }
@@ -387,6 +460,9 @@ impl<'a> Writer<'a> {
         let f = self.feed_word(speed * 60.0);
         let g = if travel { "G0" } else { "G1" };
         self.cmd(&format!("{g} X{xt} Y{yt}{ew}{f}"))?;
+        let kind = if travel { MoveKind::Rapid } else { MoveKind::Linear };
+        let z = self.z.unwrap_or(0.0);
+        self.traced(kind, Some(p), Some(q), z, Some(seg), e, [0.0; 4]);
         self.est.path(&seg, speed);
         self.note_extrusion(&seg, e);
         self.pos = Some(q);
@@ -439,6 +515,9 @@ impl<'a> Writer<'a> {
         let f = self.feed_word(speed * 60.0);
         let g = if cw { "G2" } else { "G3" };
         self.cmd(&format!("{g} X{xt} Y{yt} I{it} J{jt}{ew}{f}"))?;
+        let kind = if cw { MoveKind::ArcCw } else { MoveKind::ArcCcw };
+        let z = self.z.unwrap_or(0.0);
+        self.traced(kind, Some(p), Some(q), z, Some(seg), e, [iv, jv, 0.0, 0.0]);
         self.est.path(&seg, speed);
         self.note_extrusion(&seg, e);
         self.pos = Some(q);
@@ -481,12 +560,25 @@ impl<'a> Writer<'a> {
         let (ew, e) = self.e_word(len * e_per_mm);
         let f = self.feed_word(fw);
         let line = format!("G5 I{it} J{jt} P{pt} Q{qt} X{xt} Y{yt}{ew}{f}");
-        if line.len() > MAX_COMMAND_LEN && depth < 8 {
+        if line.len() > MAX_COMMAND_LEN {
             (self.e, self.feed) = saved;
-            return split(self, depth);
+            // Halve while the halves stay long enough for G5; past that, tangent arcs (whose
+            // lines are shorter) within the tolerance.
+            if depth < 8 && c.length() >= 2.0 * g5::MIN_G5_LENGTH {
+                return split(self, depth);
+            }
+            self.refitted += 1;
+            let mut arcs = Vec::new();
+            crate::geom2d::cubic_to_arcs(c, self.conv.fit_tol, &mut arcs);
+            for a in &arcs {
+                self.prim(a, e_per_mm, speed)?;
+            }
+            return Ok(());
         }
         self.cmd(&line)?;
         let seg = Segment::Cubic(written);
+        let z = self.z.unwrap_or(0.0);
+        self.traced(MoveKind::Bezier, Some(p), Some(q), z, Some(seg), e, [iv, jv, pv, qv]);
         let scale = super::estimate::planner_scale(
             super::program::MoveKind::Bezier,
             Some(&seg),
