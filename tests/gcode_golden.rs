@@ -12,7 +12,9 @@ use std::f64::consts::TAU;
 fn walls(p: &Program) -> Vec<&Move> {
     p.moves
         .iter()
-        .filter(|m| m.is_extrusion() && matches!(m.feature, Feature::WallOuter | Feature::WallInner))
+        .filter(|m| {
+            m.is_extrusion() && matches!(m.feature, Feature::WallOuter | Feature::WallInner)
+        })
         .collect()
 }
 
@@ -32,7 +34,11 @@ fn cylinder_walls_are_one_full_circle_arc_per_loop() {
             assert!((a.sweep - TAU).abs() < 1e-12, "full circle");
             // X Y written equal to the start: Marlin's full-circle form.
             assert_eq!(m.from[..2], m.to[..2]);
-            let r = if k % 2 == 0 { 10.0 - 0.225 } else { 10.0 - 0.675 };
+            let r = if k % 2 == 0 {
+                10.0 - 0.225
+            } else {
+                10.0 - 0.675
+            };
             assert!((a.radius - r).abs() < 1.5e-4, "{}", a.radius);
             assert!((a.center - Point::new(100.0, 100.0)).hypot() < 1.5e-4);
         }
@@ -51,7 +57,11 @@ fn box_is_lines_only_in_every_dialect() {
     let f = fixtures::boxed(20.0, 14.0, 3);
     for d in DIALECTS {
         let (text, stats) = write(&f, d);
-        assert_eq!(stats.counts.g2 + stats.counts.g3 + stats.counts.g5, 0, "{d:?}");
+        assert_eq!(
+            stats.counts.g2 + stats.counts.g3 + stats.counts.g5,
+            0,
+            "{d:?}"
+        );
         let p = gcode::parse(&text).unwrap();
         let w = walls(&p);
         // Four sides per loop.
@@ -125,7 +135,11 @@ fn uneven_cubics_become_speed_uniform_g5() {
     let f = fixtures::ellipse_spline(2);
     let (text, stats) = write(&f, Dialect::Marlin);
     let p = gcode::parse(&text).unwrap();
-    let g5s: Vec<&Move> = p.moves.iter().filter(|m| m.kind == MoveKind::Bezier).collect();
+    let g5s: Vec<&Move> = p
+        .moves
+        .iter()
+        .filter(|m| m.kind == MoveKind::Bezier)
+        .collect();
     assert!(g5s.len() > 24 * 2, "split or refitted: {}", g5s.len());
     for m in &g5s {
         let Some(Segment::Cubic(c)) = m.path else {
@@ -142,7 +156,11 @@ fn uneven_cubics_become_speed_uniform_g5() {
 fn g5_feed_is_compensated_for_the_marlin_defect_or_plain() {
     let f = fixtures::spline(2);
     let s = settings(Dialect::Marlin);
-    let wanted = [s.first_layer_speed, s.external_perimeter_speed, s.perimeter_speed];
+    let wanted = [
+        s.first_layer_speed,
+        s.external_perimeter_speed,
+        s.perimeter_speed,
+    ];
     for mode in [G5Feed::Compensate, G5Feed::Plain] {
         let mut s = settings(Dialect::Marlin);
         s.g5_feed = mode;
@@ -177,7 +195,13 @@ fn header_layers_and_comments() {
     let (text, stats) = write(&f, Dialect::Marlin);
     let p = gcode::parse(&text).unwrap();
     for key in [
-        "FLAVOR", "TIME", "Filament used", "Layer height", "LAYER_COUNT", "DIALECT", "TOLERANCE",
+        "FLAVOR",
+        "TIME",
+        "Filament used",
+        "Layer height",
+        "LAYER_COUNT",
+        "DIALECT",
+        "TOLERANCE",
     ] {
         assert!(p.header_value(key).is_some(), "{key}");
     }
@@ -190,8 +214,17 @@ fn header_layers_and_comments() {
     let m: f64 = fil.trim_end_matches('m').trim().parse().unwrap();
     assert!((m * 1000.0 - stats.filament_mm).abs() < 0.01);
     // Filament used = the sum of the E of the extrusion moves.
-    let e: f64 = p.moves.iter().filter(|m| m.is_extrusion()).map(|m| m.e).sum();
-    assert!((e - stats.filament_mm).abs() < 1e-6, "{e} {}", stats.filament_mm);
+    let e: f64 = p
+        .moves
+        .iter()
+        .filter(|m| m.is_extrusion())
+        .map(|m| m.e)
+        .sum();
+    assert!(
+        (e - stats.filament_mm).abs() < 1e-6,
+        "{e} {}",
+        stats.filament_mm
+    );
     assert!(stats.filament_grams > 0.0);
     assert_eq!(p.layers.len(), 3);
     for (i, l) in p.layers.iter().enumerate() {
@@ -199,7 +232,13 @@ fn header_layers_and_comments() {
         assert!((l.z.unwrap() - (i + 1) as f64 * HEIGHT).abs() < 1e-9);
         assert_eq!(l.height, Some(HEIGHT));
     }
-    for tag in [";LAYER_CHANGE", ";TYPE:WALL-OUTER", ";TYPE:SKIN", ";TIME_ELAPSED:", ";WIDTH:0.45"] {
+    for tag in [
+        ";LAYER_CHANGE",
+        ";TYPE:WALL-OUTER",
+        ";TYPE:SKIN",
+        ";TIME_ELAPSED:",
+        ";WIDTH:0.45",
+    ] {
         assert!(text.contains(tag), "{tag}");
     }
     // Full settings at the end.
@@ -239,10 +278,14 @@ fn machine_control_heating_retraction_fan_and_first_layer() {
             assert!(net.abs() < 1e-9 || (net + s.retract_length).abs() < 1e-9);
         }
         if m.is_extrusion() {
-            assert!(net.abs() < 1e-9, "line {}: extruding while retracted", m.line);
+            assert!(
+                net.abs() < 1e-9,
+                "line {}: extruding while retracted",
+                m.line
+            );
         }
-        if m.kind == MoveKind::Rapid && m.path.is_some() && m.layer.is_some() {
-            let z = p.layers[m.layer.unwrap()].z.unwrap();
+        if let (MoveKind::Rapid, Some(_), Some(layer)) = (m.kind, m.path, m.layer) {
+            let z = p.layers[layer].z.unwrap();
             if (m.from[2] - z - 0.4).abs() < 1e-9 {
                 hop = true;
             }
@@ -273,8 +316,18 @@ fn absolute_and_relative_e_feed_the_same_filament() {
     assert!(abs.contains("\nM82\n") && rel.contains("\nM83\n"));
     let a = gcode::parse(&abs).unwrap();
     let r = gcode::parse(&rel).unwrap();
-    let ea: Vec<f64> = a.moves.iter().filter(|m| m.path.is_some()).map(|m| m.e).collect();
-    let er: Vec<f64> = r.moves.iter().filter(|m| m.path.is_some()).map(|m| m.e).collect();
+    let ea: Vec<f64> = a
+        .moves
+        .iter()
+        .filter(|m| m.path.is_some())
+        .map(|m| m.e)
+        .collect();
+    let er: Vec<f64> = r
+        .moves
+        .iter()
+        .filter(|m| m.path.is_some())
+        .map(|m| m.e)
+        .collect();
     assert_eq!(ea.len(), er.len());
     // Each side is within 2e-4 of the exact amount (rounding to 0.01 % of the amount, plus the
     // carried remainder in relative mode, or the previous rounding in absolute mode).

@@ -99,7 +99,13 @@ fn parser_rebuilds_every_written_command_within_1e6() {
                 for (t, m) in trace.iter().zip(parsed) {
                     assert_eq!(t.line, m.line);
                     assert_eq!(t.kind, m.kind, "line {}", m.line);
-                    assert!((t.e - m.e).abs() <= 1e-9, "line {}: E {} vs {}", m.line, t.e, m.e);
+                    assert!(
+                        (t.e - m.e).abs() <= 1e-9,
+                        "line {}: E {} vs {}",
+                        m.line,
+                        t.e,
+                        m.e
+                    );
                     assert_eq!(t.feed, m.feed, "line {}", m.line);
                     assert_eq!(t.offsets, m.offsets, "line {}", m.line);
                     if m.is_extrusion() {
@@ -147,7 +153,10 @@ fn seven_decimals_meet_the_meant_path_within_1e6() {
             let (got, _) = parsed_extrusions(&text);
             let a = one_way(&got, &want);
             let b = one_way(&want, &got);
-            eprintln!("{} {:?}: parsed->meant {a:.2e} mm, meant->parsed {b:.2e} mm", f.name, d);
+            eprintln!(
+                "{} {:?}: parsed->meant {a:.2e} mm, meant->parsed {b:.2e} mm",
+                f.name, d
+            );
             assert!(a <= 1e-6 && b <= 1e-6, "{} {d:?}: {a:e} {b:e}", f.name);
         }
     }
@@ -177,7 +186,11 @@ fn default_decimals_round_trip_command_for_command() {
             }
             let a = one_way(&got, &want);
             let b = one_way(&want, &got);
-            assert!(a <= 2.5 * q && b <= 2.5 * q, "{} {d:?}: {a:e} {b:e}", f.name);
+            assert!(
+                a <= 2.5 * q && b <= 2.5 * q,
+                "{} {d:?}: {a:e} {b:e}",
+                f.name
+            );
             // The writer's counts are the parser's.
             let p = gcode::parse(&text).unwrap();
             assert_eq!(p.counts, stats.counts, "{} {d:?}", f.name);

@@ -22,7 +22,18 @@ fn check(f: &Fixture, text: &str, firmware: bool) -> VerifyReport {
 fn our_output_holds_every_limit() {
     eprintln!(
         "{:<16} {:<7} {:>7} {:>5} {:>5} {:>5} {:>5} {:>5} {:>9} {:>8} {:>15} {:>7}",
-        "fixture", "dialect", "bytes", "G0", "G1", "G2/3", "G5", "other", "wall_um", "fw_um", "flow", "g5max"
+        "fixture",
+        "dialect",
+        "bytes",
+        "G0",
+        "G1",
+        "G2/3",
+        "G5",
+        "other",
+        "wall_um",
+        "fw_um",
+        "flow",
+        "g5max"
     );
     for f in fixtures::all() {
         for d in DIALECTS {
@@ -129,7 +140,10 @@ fn each_limit_catches_its_defect() {
     });
     let r = check(&f, &t, false);
     assert!(!r.ok());
-    assert!(r.violations.iter().any(|v| v.what.contains("outer wall")), "{r}");
+    assert!(
+        r.violations.iter().any(|v| v.what.contains("outer wall")),
+        "{r}"
+    );
     // 2 % too much filament on one line.
     let t = tamper(&text, ";TYPE:SKIN", "G1 X", |l| {
         let i = l.find(" E").unwrap();
@@ -138,11 +152,17 @@ fn each_limit_catches_its_defect() {
         format!("{} E{:.5}{}", &l[..i], v * 1.02, &l[end..])
     });
     let r = check(&f, &t, false);
-    assert!(r.violations.iter().any(|v| v.what.contains("extrusion")), "{r}");
+    assert!(
+        r.violations.iter().any(|v| v.what.contains("extrusion")),
+        "{r}"
+    );
     // A line too long for Marlin's buffer once numbered.
     let t = text.replacen("M107\n", &format!("M117 {}\n", "x".repeat(90)), 1);
     let r = check(&f, &t, false);
-    assert!(r.violations.iter().any(|v| v.what.contains("characters")), "{r}");
+    assert!(
+        r.violations.iter().any(|v| v.what.contains("characters")),
+        "{r}"
+    );
     // A G5 whose parameter speed varies 2x.
     let s = fixtures::spline(1);
     let (text, _) = write(&s, Dialect::Marlin);
@@ -156,11 +176,19 @@ fn each_limit_catches_its_defect() {
         format!("{} I{:.4} J{:.4}{}", &l[..i], vi * 0.3, vj * 0.3, &l[p..])
     });
     let r = check(&s, &t, false);
-    assert!(r.violations.iter().any(|v| v.what.contains("G5 parameter speed")), "{r}");
+    assert!(
+        r.violations
+            .iter()
+            .any(|v| v.what.contains("G5 parameter speed")),
+        "{r}"
+    );
     // Walls where the model has no section.
     let p = gcode::parse(&write(&f, Dialect::Marlin).0).unwrap();
     let r = gcode::verify(&p, &|_| Vec::new(), &VerifyOptions::default());
-    assert!(r.violations.iter().any(|v| v.what.contains("no section")), "{r}");
+    assert!(
+        r.violations.iter().any(|v| v.what.contains("no section")),
+        "{r}"
+    );
 }
 
 #[test]
@@ -199,7 +227,11 @@ fn peer_gcode_is_read_and_measured() {
             Point::new(b, b),
             Point::new(a, b),
         ];
-        Contour::new((0..4).map(|i| Segment::line(c[i], c[(i + 1) % 4])).collect())
+        Contour::new(
+            (0..4)
+                .map(|i| Segment::line(c[i], c[(i + 1) % 4]))
+                .collect(),
+        )
     };
     let cube = vec![Region {
         outer: sq(97.0, 103.0),
@@ -207,7 +239,13 @@ fn peer_gcode_is_read_and_measured() {
     }];
     let r = gcode::verify(
         &p,
-        &|z| if (0.0..=1.5).contains(&z) { cube.clone() } else { vec![] },
+        &|z| {
+            if (0.0..=1.5).contains(&z) {
+                cube.clone()
+            } else {
+                vec![]
+            }
+        },
         &VerifyOptions::default(),
     );
     eprintln!("{r}");

@@ -62,6 +62,7 @@ pub fn parse_bytes(data: &[u8]) -> Result<Program, ParseError> {
         st.line(ln, line).map_err(|m| err(ln, line, &m))?;
     }
     st.prog.lines = n;
+    st.prog.end = [st.pos[0], st.pos[1], st.pos[2]];
     Ok(st.prog)
 }
 

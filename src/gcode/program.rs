@@ -153,6 +153,8 @@ pub struct Program {
     pub counts: Counts,
     /// Lines in the file.
     pub lines: usize,
+    /// Position (x, y, z) after the last command (G28 homes to 0).
+    pub end: [f64; 3],
     /// Longest command as a host sends it (`N<7 digits> `, command, `*<cs>`), and its line.
     pub max_sent_line: (usize, usize),
 }

@@ -337,6 +337,43 @@ impl SegIndex {
     }
 }
 
+/// Largest |dist(p, section) - w/2| along a curve `at(t)`, t in [0, 1], of length `len`, and
+/// the number of samples taken. Samples are at most `sample_step` apart (at least 8, ends
+/// included) while the deviation is under 10x the limit; beyond that, since the deviation
+/// changes by at most 1 mm per mm along the curve, the sampler strides by a quarter of it: a
+/// move far off the section is reported as far off, quickly. At most 200 000 samples.
+fn sample_deviation(
+    at: &dyn Fn(f64) -> Point,
+    len: f64,
+    idx: &SegIndex,
+    w: f64,
+    opts: &VerifyOptions,
+) -> (f64, usize) {
+    let base = (opts.sample_step).min(len / 8.0).max(1e-9);
+    let mut t = 0.0;
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    loop {
+        let dev = (idx.distance(at(t)) - 0.5 * w).abs();
+        worst = worst.max(dev);
+        n += 1;
+        if t >= 1.0 || n >= 200_000 {
+            break;
+        }
+        let h = if dev > 10.0 * opts.max_wall_deviation {
+            base.max(0.25 * dev)
+        } else {
+            base
+        };
+        t = if len > 0.0 {
+            (t + h / len).min(1.0)
+        } else {
+            1.0
+        };
+    }
+    (worst, n)
+}
+
 /// Check `program` against the exact sections `reference(model_z)`.
 pub fn verify(
     program: &Program,
@@ -499,16 +536,9 @@ pub fn verify(
             }
             let Some(idx) = &index else { continue };
             lr.outer_moves += 1;
-            let n = ((len / opts.sample_step).ceil() as usize).clamp(8, 1_000_000);
-            let mut worst = (0.0f64, m.line);
-            for k in 0..=n {
-                let p = path.eval(k as f64 / n as f64);
-                let dev = (idx.distance(p) - 0.5 * w).abs();
-                if dev > worst.0 {
-                    worst = (dev, m.line);
-                }
-            }
-            lr.samples += n + 1;
+            let (dev, n) = sample_deviation(&|t| path.eval(t), len, idx, w, opts);
+            let worst = (dev, m.line);
+            lr.samples += n;
             if lr.wall_deviation_um.is_none_or(|x| worst.0 * 1000.0 > x) {
                 lr.wall_deviation_um = Some(worst.0 * 1000.0);
                 lr.wall_deviation_line = worst.1;
@@ -533,11 +563,8 @@ pub fn verify(
                     let a = Point::new(b.from[0], b.from[1]);
                     let c = Point::new(b.to[0], b.to[1]);
                     let l = (c - a).hypot();
-                    let n = ((l / opts.sample_step).ceil() as usize).clamp(2, 100_000);
-                    for k in 0..=n {
-                        let p = a.lerp(c, k as f64 / n as f64);
-                        fw = fw.max((idx.distance(p) - 0.5 * w).abs());
-                    }
+                    let (d, _) = sample_deviation(&|t| a.lerp(c, t), l, idx, w, opts);
+                    fw = fw.max(d);
                 }
                 lr.firmware_deviation_um = opt_max(lr.firmware_deviation_um, fw * 1000.0);
                 if let Some(lim) = opts.max_firmware_deviation

@@ -191,8 +191,9 @@ struct Writer<'a> {
     bbox: BBox,
     z_max: f64,
     prims: Vec<Segment>,
-    /// Z at the end of the start template, when it moves.
-    template_z: Option<f64>,
+    /// Where the start template leaves the nozzle, as the reader sees it (for the estimate only:
+    /// the writer never relies on it).
+    template_end: Option<[f64; 3]>,
     trace: Option<Vec<Move>>,
 }
 
@@ -236,7 +237,7 @@ impl<'a> Writer<'a> {
             bbox: BBox::EMPTY,
             z_max: f64::NEG_INFINITY,
             prims: Vec::new(),
-            template_z: None,
+            template_end: None,
             trace: None,
         }
     }
@@ -355,7 +356,8 @@ impl<'a> Writer<'a> {
         let f = self.feed_word(self.s.travel_speed * 60.0);
         self.cmd(&format!("G1 Z{t}{f}"))?;
         self.traced(MoveKind::Linear, self.pos, self.pos, v, None, 0.0, [0.0; 4]);
-        let dz = (v - self.z.or(self.template_z).unwrap_or(0.0)).abs();
+        let z0 = self.z.or(self.template_end.map(|p| p[2])).unwrap_or(0.0);
+        let dz = (v - z0).abs();
         self.est.axis(dz, self.s.travel_speed, false);
         self.z = Some(v);
         Ok(())
@@ -412,7 +414,10 @@ impl<'a> Writer<'a> {
             let z = self.z.unwrap_or(0.0);
             let path = self.pos.map(|p| Segment::line(p, q));
             self.traced(MoveKind::Rapid, self.pos, Some(q), z, path, 0.0, [0.0; 4]);
-            if let Some(p) = self.pos {
+            let from = self
+                .pos
+                .or(self.template_end.map(|p| Point::new(p[0], p[1])));
+            if let Some(p) = from {
                 self.est.path(&Segment::line(p, q), self.s.travel_speed);
             }
             self.pos = Some(q);
@@ -460,7 +465,11 @@ impl<'a> Writer<'a> {
         let f = self.feed_word(speed * 60.0);
         let g = if travel { "G0" } else { "G1" };
         self.cmd(&format!("{g} X{xt} Y{yt}{ew}{f}"))?;
-        let kind = if travel { MoveKind::Rapid } else { MoveKind::Linear };
+        let kind = if travel {
+            MoveKind::Rapid
+        } else {
+            MoveKind::Linear
+        };
         let z = self.z.unwrap_or(0.0);
         self.traced(kind, Some(p), Some(q), z, Some(seg), e, [0.0; 4]);
         self.est.path(&seg, speed);
@@ -515,7 +524,11 @@ impl<'a> Writer<'a> {
         let f = self.feed_word(speed * 60.0);
         let g = if cw { "G2" } else { "G3" };
         self.cmd(&format!("{g} X{xt} Y{yt} I{it} J{jt}{ew}{f}"))?;
-        let kind = if cw { MoveKind::ArcCw } else { MoveKind::ArcCcw };
+        let kind = if cw {
+            MoveKind::ArcCw
+        } else {
+            MoveKind::ArcCcw
+        };
         let z = self.z.unwrap_or(0.0);
         self.traced(kind, Some(p), Some(q), z, Some(seg), e, [iv, jv, 0.0, 0.0]);
         self.est.path(&seg, speed);
@@ -578,7 +591,15 @@ impl<'a> Writer<'a> {
         self.cmd(&line)?;
         let seg = Segment::Cubic(written);
         let z = self.z.unwrap_or(0.0);
-        self.traced(MoveKind::Bezier, Some(p), Some(q), z, Some(seg), e, [iv, jv, pv, qv]);
+        self.traced(
+            MoveKind::Bezier,
+            Some(p),
+            Some(q),
+            z,
+            Some(seg),
+            e,
+            [iv, jv, pv, qv],
+        );
         let scale = super::estimate::planner_scale(
             super::program::MoveKind::Bezier,
             Some(&seg),
@@ -763,8 +784,8 @@ impl<'a> Writer<'a> {
         // time estimate.
         let prog = super::parse(&text).map_err(|e| GcodeError::TemplateLine { which, err: e })?;
         self.est.moves(&prog.moves);
-        if let Some(m) = prog.moves.last() {
-            self.template_z = Some(m.to[2]);
+        if which == "start" {
+            self.template_end = Some(prog.end);
         }
         for line in text.lines() {
             let code = format::command_part(line);
