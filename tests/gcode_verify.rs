@@ -77,6 +77,41 @@ fn our_output_holds_every_limit() {
 }
 
 #[test]
+fn off_grid_geometry_keeps_the_micrometre() {
+    // Placement and rotation put every centre, radius and end point off the 0.1 um grid, so
+    // rounding (start, I J, end point) is exercised on every arc and G5.
+    let mut worst = [0.0f64; 3];
+    for (k, f) in fixtures::all().into_iter().enumerate() {
+        let angle = 0.3 + 0.17 * k as f64;
+        let mut g = f.clone();
+        for l in &mut g.layers {
+            for p in &mut l.paths {
+                for s in &mut p.segments {
+                    *s = s.rotated(angle);
+                }
+            }
+        }
+        for r in &mut g.regions {
+            for c in std::iter::once(&mut r.outer).chain(r.holes.iter_mut()) {
+                for s in &mut c.segments {
+                    *s = s.rotated(angle);
+                }
+            }
+        }
+        for (i, d) in DIALECTS.into_iter().enumerate() {
+            let job = nurbslice::gcode::Job::new(g.name, [100.123456789, 99.876543211, 0.0]);
+            let (text, _) = write_with(&g, &settings(d), &job);
+            let r = check(&g, &text, false);
+            assert!(r.ok(), "{} {d:?}:\n{r}", g.name);
+            worst[i] = worst[i].max(r.wall_deviation_um.unwrap());
+            eprintln!("  {} {d:?}: {:.4} um", g.name, r.wall_deviation_um.unwrap());
+        }
+    }
+    eprintln!("off-grid worst wall deviation (um): marlin {:.3}, arcs {:.3}, lines {:.3}", worst[0], worst[1], worst[2]);
+    assert!(worst.iter().all(|w| *w <= 1.0));
+}
+
+#[test]
 fn firmware_deviation_matches_marlins_segmentation() {
     // Outer wall r = 9.775: under 72 mm of circumference, so 72 chords; chord error
     // r (1 - cos(pi/72)) = 9.30 um, and the small-angle rotation Marlin uses between corrections
