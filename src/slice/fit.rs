@@ -190,10 +190,27 @@ mod tests {
                 for i in 0..=50 {
                     let p = s.eval(i as f64 / 50.0);
                     // exact distance to the ellipse by dense search + refinement
-                    let mut best = f64::INFINITY;
+                    let (mut bk, mut best) = (0usize, f64::INFINITY);
                     for k in 0..=20000 {
                         let q = e.eval(k as f64 / 20000.0).0;
-                        best = best.min((q - p).hypot());
+                        if (q - p).hypot() < best {
+                            best = (q - p).hypot();
+                            bk = k;
+                        }
+                    }
+                    // refine the nearest sample by Newton on the ellipse parameter
+                    let mut t = bk as f64 / 20000.0;
+                    for _ in 0..30 {
+                        let (q, dq) = e.eval(t);
+                        let h = 1e-7;
+                        let dq2 = (e.eval(t + h).1 - e.eval(t - h).1) / (2.0 * h);
+                        let r = q - p;
+                        let den = dq.dot(dq) + r.dot(dq2);
+                        if den.abs() < 1e-300 {
+                            break;
+                        }
+                        t = (t - r.dot(dq) / den).clamp(0.0, 1.0);
+                        best = best.min((e.eval(t).0 - p).hypot());
                     }
                     assert!(best <= tol * 1.05, "tol {tol}: back {best}");
                 }
