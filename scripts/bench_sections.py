@@ -1,0 +1,195 @@
+#!/usr/bin/env python3
+"""Per-layer section time: `nurbslice sections` (1 and 2 threads) against OCCT's BRepAlgoAPI_Section.
+
+Usage:
+  .venv/bin/python scripts/bench_sections.py [MODEL.step ...] [--bin target/release/nurbslice]
+      [--layer-height 0.15] [--runs 3] [--out docs/bench_sections.md] [--json out/bench_sections.json]
+
+Without models: every file in models/fixtures and models/real. For each model, in this one process:
+  1. `nurbslice sections MODEL --layer-height H --json --threads 1` (and `--threads 2`), --runs times
+     each; the time per layer is timing.slice_s / timing.layers from its JSON (median of the runs);
+     timing.prepare_s is reported next to it (one-off per model, not per layer);
+  2. OCCT BRepAlgoAPI_Section (one thread, scripts/bench_occt_sections.py's `section`) on exactly the z
+     values our JSON reports, each placed solid whose z range holds the plane, --runs times, median.
+The z values OCCT would have picked (bench_occt_sections.py's rule) are compared with ours; the largest
+difference goes in the JSON. Writes a markdown table to stdout and --out, raw numbers to --json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import occt_common as oc  # noqa: E402
+from bench_occt_sections import section  # noqa: E402
+from reference_sections import r, z_extent  # noqa: E402
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def ours(binary: Path, model: Path, h: float, threads: int, runs: int) -> dict:
+    """Run our sections command `runs` times; median slice time, the z list, the timing block."""
+    slice_s, prep_s, load_s, zs, timing = [], [], [], None, None
+    for _ in range(runs):
+        cmd = [str(binary), "sections", str(model), "--layer-height", f"{h}", "--json", "--threads", str(threads)]
+        t = time.perf_counter()
+        p = subprocess.run(cmd, capture_output=True, text=True)
+        wall = time.perf_counter() - t
+        if p.returncode != 0:
+            raise RuntimeError(f"nurbslice sections exit {p.returncode}: {p.stderr.strip()[-300:]}")
+        j = json.loads(p.stdout)
+        timing = j["timing"]
+        slice_s.append(timing["slice_s"])
+        prep_s.append(timing.get("prepare_s", 0.0))
+        load_s.append(timing.get("load_s", 0.0))
+        zs = [s["z"] for s in j["sections"]]
+        timing["wall_s"] = wall
+    n = timing["layers"] or len(zs)
+    med = statistics.median(slice_s)
+    return {
+        "threads": threads,
+        "layers": n,
+        "zs": zs,
+        "slice_runs_s": slice_s,
+        "slice_s": med,
+        "prepare_s": statistics.median(prep_s),
+        "load_s": statistics.median(load_s),
+        "ms_per_layer": 1000 * med / n if n else None,
+        "threads_reported": timing.get("threads"),
+    }
+
+
+def occt(model: Path, zs: list[float], runs: int) -> dict:
+    t0 = time.perf_counter()
+    m = oc.load_step(model)
+    t_load = time.perf_counter() - t0
+    bodies = [b.shape for b in m.bodies]
+    if not bodies:
+        raise RuntimeError("no solid")
+    boxes = [oc.bbox(s) for s in bodies]
+    ext = [z_extent(s, b) for s, b in zip(bodies, boxes)]
+    # The z values bench_occt_sections.py would use, for the record.
+    zmin = r(min(e[0] for e in ext))
+    zmax = max(e[1] for e in ext)
+    h = (zs[1] - zs[0]) if len(zs) > 1 else None
+    own = []
+    if h:
+        k = 0
+        while zmin + h * (k + 0.5) < zmax:
+            own.append(zmin + h * (k + 0.5))
+            k += 1
+    dz = max((abs(a - b) for a, b in zip(own, zs)), default=None) if len(own) == len(zs) else None
+    jobs = [[s for s, e in zip(bodies, ext) if e[0] - 1e-6 <= z <= e[1] + 1e-6] for z in zs]
+    times = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        for z, shapes in zip(zs, jobs):
+            for s in shapes:
+                section(s, z)
+        times.append(time.perf_counter() - t)
+    med = statistics.median(times)
+    return {
+        "load_s": t_load,
+        "runs_s": times,
+        "median_s": med,
+        "ms_per_layer": 1000 * med / len(zs) if zs else None,
+        "solids": len(bodies),
+        "sections": sum(len(j) for j in jobs),
+        "own_layers": len(own),
+        "max_z_difference_vs_own_rule": dz,
+    }
+
+
+def fmt(x, d=3):
+    return "-" if x is None else f"{x:.{d}f}"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("models", nargs="*", type=Path)
+    ap.add_argument("--bin", type=Path, default=REPO / "target" / "release" / "nurbslice")
+    ap.add_argument("--layer-height", type=float, default=0.15)
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--out", type=Path, default=REPO / "docs" / "bench_sections.md")
+    ap.add_argument("--json", type=Path, default=REPO / "out" / "bench_sections.json")
+    args = ap.parse_args()
+    models = args.models or sorted((REPO / "models" / "fixtures").glob("*.step")) + sorted(
+        p for p in (REPO / "models" / "real").iterdir() if p.suffix.lower() in (".step", ".stp")
+    )
+    rows, results = [], []
+    for p in models:
+        p = p.resolve()
+        name = p.stem
+        res = {"model": str(p.relative_to(REPO)) if p.is_relative_to(REPO) else str(p)}
+        try:
+            o1 = ours(args.bin, p, args.layer_height, 1, args.runs)
+            o2 = ours(args.bin, p, args.layer_height, 2, args.runs)
+            if o1["zs"] != o2["zs"]:
+                raise RuntimeError("1- and 2-thread runs report different z values")
+            oc_res = occt(p, o1["zs"], args.runs)
+        except Exception as ex:  # noqa: BLE001
+            res["error"] = f"{type(ex).__name__}: {ex}"
+            results.append(res)
+            rows.append(f"| {name} | FAILED: {res['error'][:120]} | | | | | | |")
+            print(f"{name}: {res['error']}", file=sys.stderr, flush=True)
+            continue
+        for o in (o1, o2):
+            o.pop("zs")
+        res.update({"layers": o1["layers"], "ours_1t": o1, "ours_2t": o2, "occt_1t": oc_res})
+        results.append(res)
+        ratio = o1["ms_per_layer"] / oc_res["ms_per_layer"] if oc_res["ms_per_layer"] else None
+        speedup = o1["slice_s"] / o2["slice_s"] if o2["slice_s"] else None
+        res["ratio_1t"], res["speedup_2t"] = ratio, speedup
+        rows.append(
+            f"| {name} | {o1['layers']} | {fmt(o1['ms_per_layer'])} | {fmt(o2['ms_per_layer'])} | "
+            f"{fmt(oc_res['ms_per_layer'])} | {fmt(ratio, 2)} | {fmt(speedup, 2)} | {fmt(1000 * o1['prepare_s'], 1)} |"
+        )
+        print(rows[-1], file=sys.stderr, flush=True)
+    ok = [x for x in results if "error" not in x]
+    geo = lambda v: (statistics.geometric_mean(v) if v else None)  # noqa: E731
+    tot1 = sum(x["ours_1t"]["slice_s"] for x in ok)
+    tot2 = sum(x["ours_2t"]["slice_s"] for x in ok)
+    toto = sum(x["occt_1t"]["median_s"] for x in ok)
+    met_ratio = sum(1 for x in ok if x["ratio_1t"] is not None and x["ratio_1t"] <= 0.5)
+    met_speed = sum(1 for x in ok if x["speedup_2t"] is not None and x["speedup_2t"] >= 1.8)
+    head = [
+        f"# Section time per layer: nurbslice vs OCCT BRepAlgoAPI_Section",
+        "",
+        f"Generated by `scripts/bench_sections.sh` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+        f"{os.cpu_count()} CPUs, layer height {args.layer_height} mm, median of {args.runs} runs. "
+        "Ours: `nurbslice sections --json --threads N`, timing.slice_s / layers (load and prepare excluded; "
+        "prepare is a one-off per model, shown in the last column). OCCT: BRepAlgoAPI_Section per placed "
+        "solid, SetRunParallel(False), on the same z values (taken from our JSON), load excluded.",
+        "Targets: ours(1t) <= 0.5 x OCCT; 2 threads >= 1.8x faster than 1.",
+        "",
+        "| model | layers | ours 1t ms/layer | ours 2t ms/layer | OCCT 1t ms/layer | ours/OCCT | 2t speedup | prepare ms |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    foot = [
+        "",
+        f"Models sectioned: {len(ok)} of {len(results)}. Totals over them: ours 1t {tot1:.3f} s, "
+        f"ours 2t {tot2:.3f} s, OCCT {toto:.3f} s; total ratio ours/OCCT {fmt(tot1 / toto if toto else None, 2)}, "
+        f"total 2t speedup {fmt(tot1 / tot2 if tot2 else None, 2)}; geometric mean ratio "
+        f"{fmt(geo([x['ratio_1t'] for x in ok if x['ratio_1t']]), 2)}, geometric mean speedup "
+        f"{fmt(geo([x['speedup_2t'] for x in ok if x['speedup_2t']]), 2)}.",
+        f"Ratio target (<= 0.5) met on {met_ratio} of {len(ok)}; speedup target (>= 1.8) met on {met_speed} of {len(ok)}.",
+    ]
+    text = "\n".join(head + rows + foot) + "\n"
+    print(text)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(text)
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps({"generator": oc.generator_info(), "results": results}, indent=1) + "\n")
+    return 1 if len(ok) < len(results) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
