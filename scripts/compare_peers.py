@@ -369,69 +369,87 @@ def layer_outer_paths(gcode: Path, z_target: float, pl: list[float] | None) -> t
     return moves
 
 
-def hole_svg(panels: list[tuple[str, list]], centre, radius_exact, w, half, svg: Path, title: str) -> None:
-    size = 420
+def move_points(g, a, b, ij, n=24):
+    """Points along a move (a line, or a G2/G3 arc with centre a + ij), ends included."""
+    if g not in (2, 3):
+        return [(a[0] + (b[0] - a[0]) * t / n, a[1] + (b[1] - a[1]) * t / n) for t in range(n + 1)]
+    c = (a[0] + ij[0], a[1] + ij[1])
+    r = math.hypot(ij[0], ij[1])
+    a0 = math.atan2(a[1] - c[1], a[0] - c[0])
+    a1 = math.atan2(b[1] - c[1], b[0] - c[0])
+    sweep = (a1 - a0) % (2 * math.pi) if g == 3 else -((a0 - a1) % (2 * math.pi))
+    if abs(sweep) < 1e-9:
+        sweep = 2 * math.pi if g == 3 else -2 * math.pi
+    m = max(n, int(abs(sweep) / (2 * math.pi) * 720))
+    return [(c[0] + r * math.cos(a0 + sweep * t / m), c[1] + r * math.sin(a0 + sweep * t / m)) for t in range(m + 1)]
+
+
+def hole_svg(panels: list[tuple[str, list]], radius_exact, w, half, svg: Path, title: str, k: float = 100.0) -> None:
+    """Per slicer, two squares: the outer wall around a hole at true scale, and its radial error
+    (distance from the hole centre minus the exact centreline radius) magnified k times."""
+    size = 380
     sc = size / (2 * half)
-    cx, cy = centre
+    R0 = radius_exact + w / 2
+    width = max(size * 2 + 60, 700)
 
     def P(p):
-        return (size / 2 + (p[0] - cx) * sc, size / 2 - (p[1] - cy) * sc)
+        return (size / 2 + p[0] * sc, size / 2 - p[1] * sc)
+
+    def E(p):  # radial error magnified
+        rho = math.hypot(p[0], p[1])
+        if rho == 0:
+            return P(p)
+        rr = R0 + k * (rho - R0)
+        return P((p[0] / rho * rr, p[1] / rho * rr))
 
     parts = [
-        f'<svg xmlns="http://www.w3.org/2000/svg" width="{size * len(panels) + 20 * (len(panels) + 1)}" '
-        f'height="{size + 70}" font-family="sans-serif" font-size="13">',
-        f'<text x="20" y="20">{title}</text>',
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{len(panels) * (size + 60) + 80}" '
+        f'font-family="sans-serif" font-size="13">',
+        '<rect width="100%" height="100%" fill="white"/>',
+        f'<text x="20" y="22">{title}</text>',
     ]
-    for k, (name, moves) in enumerate(panels):
-        ox = 20 + k * (size + 20)
-        parts.append(f'<g transform="translate({ox},40)">')
-        parts.append(f'<rect width="{size}" height="{size}" fill="white" stroke="#ccc"/>')
-        r_id = radius_exact * sc
-        parts.append(f'<circle cx="{size / 2}" cy="{size / 2}" r="{r_id}" fill="#eef" stroke="#99c" stroke-width="1"/>')
-        r_w = (radius_exact + w / 2) * sc
-        parts.append(
-            f'<circle cx="{size / 2}" cy="{size / 2}" r="{r_w}" fill="none" stroke="#3a3" '
-            f'stroke-width="0.8" stroke-dasharray="4 3"/>'
-        )
-        n_lin = n_arc = 0
-        d = []
-        verts = []
-        for g, a, b, ij in moves:
-            if max(abs(a[0] - cx), abs(a[1] - cy), abs(b[0] - cx), abs(b[1] - cy)) > 1.5 * half:
-                continue
-            pa, pb = P(a), P(b)
-            d.append(f"M{pa[0]:.2f},{pa[1]:.2f}")
-            if g in (2, 3):
-                n_arc += 1
-                r = math.hypot(ij[0], ij[1]) * sc
-                c = (a[0] + ij[0], a[1] + ij[1])
-                a0 = math.atan2(a[1] - c[1], a[0] - c[0])
-                a1 = math.atan2(b[1] - c[1], b[0] - c[0])
-                sweep = (a1 - a0) % (2 * math.pi) if g == 3 else (a0 - a1) % (2 * math.pi)
-                if sweep < 1e-9:
-                    sweep = 2 * math.pi
-                if sweep > 2 * math.pi - 1e-6:  # full circle: two halves
-                    mid = (2 * c[0] - a[0], 2 * c[1] - a[1])
-                    pm = P(mid)
-                    sf = 0 if g == 3 else 1
-                    d.append(f"A{r:.2f},{r:.2f} 0 0 {sf} {pm[0]:.2f},{pm[1]:.2f}")
-                    d.append(f"A{r:.2f},{r:.2f} 0 0 {sf} {pb[0]:.2f},{pb[1]:.2f}")
-                else:
-                    large = 1 if sweep > math.pi else 0
-                    sf = 0 if g == 3 else 1  # y is flipped on screen
-                    d.append(f"A{r:.2f},{r:.2f} 0 {large} {sf} {pb[0]:.2f},{pb[1]:.2f}")
+    for row, (name, moves) in enumerate(panels):
+        oy = 40 + row * (size + 60)
+        n_lin = sum(1 for m in moves if m[0] not in (2, 3))
+        n_arc = len(moves) - n_lin
+        errs = [math.hypot(*q) - R0 for m in moves for q in move_points(*m)]
+        emax = max((abs(e) for e in errs), default=0.0) * 1000
+        for col, (label, T) in enumerate((("true scale", P), (f"radial error x{k:g}", E))):
+            ox = 20 + col * (size + 20)
+            parts.append(f'<g transform="translate({ox},{oy})">')
+            parts.append(f'<rect width="{size}" height="{size}" fill="white" stroke="#ccc"/>')
+            if col == 0:
+                parts.append(f'<circle cx="{size / 2}" cy="{size / 2}" r="{radius_exact * sc}" fill="#eef" stroke="#99c"/>')
             else:
-                n_lin += 1
-                d.append(f"L{pb[0]:.2f},{pb[1]:.2f}")
-            verts += [pa, pb]
-        parts.append(f'<path d="{" ".join(d)}" fill="none" stroke="#c33" stroke-width="1.6"/>')
-        for v in set((round(p[0], 1), round(p[1], 1)) for p in verts):
-            parts.append(f'<circle cx="{v[0]}" cy="{v[1]}" r="2" fill="#222"/>')
-        parts.append(f'<text x="4" y="{size + 18}">{name}: {n_lin} G1 + {n_arc} G2/G3 outer-wall moves here</text>')
-        parts.append("</g>")
+                for dr, dash in ((0.01, "2 3"), (-0.01, "2 3")):
+                    parts.append(
+                        f'<circle cx="{size / 2}" cy="{size / 2}" r="{(R0 + k * dr) * sc}" fill="none" '
+                        f'stroke="#aaa" stroke-width="0.8" stroke-dasharray="{dash}"/>'
+                    )
+            parts.append(
+                f'<circle cx="{size / 2}" cy="{size / 2}" r="{R0 * sc}" fill="none" stroke="#3a3" '
+                f'stroke-width="0.9" stroke-dasharray="5 3"/>'
+            )
+            d = []
+            ends = []
+            for m in moves:
+                pts = [T(q) for q in move_points(*m)]
+                d.append("M" + " L".join(f"{x:.2f},{y:.2f}" for x, y in pts))
+                ends += [pts[0], pts[-1]]
+            parts.append(f'<path d="{" ".join(d)}" fill="none" stroke="#c33" stroke-width="1.4"/>')
+            for x, y in set((round(x, 1), round(y, 1)) for x, y in ends):
+                parts.append(f'<circle cx="{x}" cy="{y}" r="1.8" fill="#222"/>')
+            parts.append(f'<text x="6" y="18" fill="#555">{label}</text>')
+            parts.append("</g>")
+        parts.append(
+            f'<text x="20" y="{oy + size + 20}">{name}: {n_lin} G1 + {n_arc} G2/G3 outer-wall moves around the '
+            f"hole; radial error up to {emax:.1f} um</text>"
+        )
     parts.append(
-        f'<text x="20" y="{size + 80}" font-size="11" fill="#555">blue: exact hole; green dashed: exact '
-        f"centreline (hole radius + w/2); red: outer wall as written; dots: move end points</text>"
+        f'<text x="20" y="{len(panels) * (size + 60) + 60}" font-size="11" fill="#555">blue: exact hole; green '
+        f"dashed: exact wall centreline (hole radius + w/2 = {R0:.3f} mm); grey dotted: +-10 um;</text>",
+        f'<text x="20" y="{len(panels) * (size + 60) + 74}" font-size="11" fill="#555">red: the outer wall as '
+        "written (moves with both ends within 0.1 mm of the centreline); dots: move end points</text>"
     )
     parts.append("</svg>")
     svg.write_text("\n".join(parts) + "\n")
@@ -700,17 +718,20 @@ def make_hole_svg(results, work: Path, svg: Path) -> str:
             continue
         c = (centre_model[0] + pl[0], centre_model[1] + pl[1])
         moves = layer_outer_paths(gc, z_print + pl[2] if abs(pl[2]) > 1e-9 else z_print, pl)
-        moves = [m for m in moves if math.hypot(m[1][0] - c[0], m[1][1] - c[1]) < 5.5]
+        # The loop around the hole: both ends within 0.1 mm of the exact centreline circle.
+        moves = [
+            m for m in moves
+            if all(abs(math.hypot(q[0] - c[0], q[1] - c[1]) - 4.225) < 0.1 for q in (m[1], m[2]))
+        ]
         panels.append((s, moves, c))
     if not panels:
         return "(no G-code for the hole preview)"
     # Both panels centred on their own hole centre (each slicer's placement).
     hole_svg(
         [(n, [(g, (a[0] - c[0], a[1] - c[1]), (b[0] - c[0], b[1] - c[1]), ij) for g, a, b, ij in mv]) for n, mv, c in panels],
-        (0.0, 0.0),
         4.0,
         w,
-        4.8,
+        5.5,
         svg,
         f"box_holes, 8 mm hole, layer at print z {z_print} mm: outer wall around the hole",
     )
