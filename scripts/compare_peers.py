@@ -90,8 +90,8 @@ def measure(cmd: list[str], out: Path, log: Path, runs: int, env: dict | None = 
             out.unlink()
         r = timed(cmd, log, env)
         if r["rc"] != 0 or not out.exists():
-            tail = log.read_text(errors="replace")[-400:]
-            return {"error": f"exit {r['rc']}: {tail.strip()}", "cmd": cmd}
+            tail = [l for l in log.read_text(errors="replace").splitlines() if l.strip() and "[trace]" not in l]
+            return {"error": f"exit {r['rc']}: {' / '.join(tail[-2:])[-300:]}", "cmd": cmd}
         rs.append(r)
     return {
         "wall_s": statistics.median(r["wall_s"] for r in rs),
@@ -280,6 +280,25 @@ def run_verify(verify: list[str], gcode: Path, step: Path, log: Path, extra: lis
     }
 
 
+def verify_peer(verify, make_copy, cp: Path, step: Path, log: Path, pl: list[float], extra: list[str]) -> dict:
+    """Verify a peer's copy at the box placement. A slicer may drop (near-)empty first layers and lower
+    the print by whole layers (CuraEngine does on tilted_cylinder), which the box cannot tell: when the
+    median layer deviation exceeds 30 um, placements shifted by -2..2 layers in z are tried as well and
+    the one with the smallest median kept (the shift is reported)."""
+    make_copy(pl)
+    best = (run_verify(verify, cp, step, log, extra), 0)
+    med = best[0].get("wall_median_layer_um")
+    if med is not None and med > 30:
+        for k in (-2, -1, 1, 2):
+            make_copy([pl[0], pl[1], pl[2] + k * H])
+            v = run_verify(verify, cp, step, log, extra)
+            vm = v.get("wall_median_layer_um")
+            if vm is not None and vm < best[0]["wall_median_layer_um"]:
+                best = (v, k)
+        make_copy([pl[0], pl[1], pl[2] + best[1] * H])
+    return {"verify": best[0], "placement": [pl[0], pl[1], pl[2] + best[1] * H], "z_shift_layers": best[1]}
+
+
 # ---------------------------------------------------------------- report
 
 
@@ -445,12 +464,12 @@ def hole_svg(panels: list[tuple[str, list]], radius_exact, w, half, svg: Path, t
             f'<text x="20" y="{oy + size + 20}">{name}: {n_lin} G1 + {n_arc} G2/G3 outer-wall moves around the '
             f"hole; radial error up to {emax:.1f} um</text>"
         )
-    parts.append(
+    parts.extend((
         f'<text x="20" y="{len(panels) * (size + 60) + 60}" font-size="11" fill="#555">blue: exact hole; green '
         f"dashed: exact wall centreline (hole radius + w/2 = {R0:.3f} mm); grey dotted: +-10 um;</text>",
         f'<text x="20" y="{len(panels) * (size + 60) + 74}" font-size="11" fill="#555">red: the outer wall as '
-        "written (moves with both ends within 0.1 mm of the centreline); dots: move end points</text>"
-    )
+        "written (moves with both ends within 0.1 mm of the centreline); dots: move end points</text>",
+    ))
     parts.append("</svg>")
     svg.write_text("\n".join(parts) + "\n")
 
@@ -537,14 +556,11 @@ def main() -> int:
                 m["verify"] = run_verify(verify, out, step, vlog, [])
             elif s == "PrusaSlicer":
                 cp = vf / out.name
-                copy_with_placement(out, cp, pl_exact)
-                m["placement"] = pl_exact
-                m["verify"] = run_verify(verify, cp, step, vlog, [])
+                m.update(verify_peer(verify, lambda pl: copy_with_placement(out, cp, pl), cp, step, vlog, pl_exact, []))
             elif s == "CuraEngine":
                 cp = vf / out.name
-                copy_with_placement(out, cp, pl_stl)
-                m["placement"] = pl_stl
-                m["verify"] = run_verify(verify, cp, step, vlog, ["--line-width", "0.4"])
+                m.update(verify_peer(verify, lambda pl: copy_with_placement(out, cp, pl), cp, step, vlog, pl_stl,
+                                     ["--line-width", "0.4"]))
             elif s == "Slic3r":
                 commented = vf / f"{name}.slic3r.commented.gcode"
                 c2 = cmd[:-3] + ["--gcode-comments", "-o", str(commented), str(stl)]
@@ -553,9 +569,10 @@ def main() -> int:
                     m["verify"] = {"error": f"slic3r --gcode-comments exit {p.returncode}"}
                 else:
                     cp = vf / out.name
-                    m["tagging"] = tag_slic3r(commented, cp, pl_stl)
-                    m["placement"] = pl_stl
-                    m["verify"] = run_verify(verify, cp, step, vlog, [])
+                    tags = {}
+                    m.update(verify_peer(verify, lambda pl: tags.update(tag_slic3r(commented, cp, pl)), cp, step,
+                                         vlog, pl_stl, []))
+                    m["tagging"] = tags
             res["slicers"][s] = m
             v = m.get("verify", {})
             print(
