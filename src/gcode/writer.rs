@@ -288,9 +288,13 @@ impl<'a> Writer<'a> {
     fn e_word(&mut self, e: f64) -> (String, f64) {
         if self.s.use_relative_e_distances {
             let dec = format::e_decimals(e);
-            let want = e + self.e.carry;
+            // The rounding remainder of earlier moves is paid back at most 0.1 % of this move
+            // at a time, so a short move after a long one keeps its flow per mm.
+            let cap = 1e-3 * e.abs();
+            let pay = self.e.carry.clamp(-cap, cap);
+            let want = e + pay;
             let (t, v) = fixed(want, dec);
-            self.e.carry = want - v;
+            self.e.carry += e - v;
             (format!(" E{t}"), v)
         } else {
             // The amount is the difference of two rounded values: one more decimal.
