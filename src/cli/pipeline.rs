@@ -6,8 +6,8 @@ use crate::brep::frame::Transform;
 use crate::brep::model::Model;
 use crate::brep::topology::Solid;
 use crate::config::{Settings, bed_polygon};
-use crate::geom2d::{BBox, Region};
-use crate::slice::{PreparedSolid, SliceOptions, Slicer, regions_of};
+use crate::geom2d::{BBox, Region, nest_contours, union_regions};
+use crate::slice::{PreparedSolid, SliceOptions, Slicer};
 use crate::toolpath::{LayerInput, LayerPaths, plan_layer};
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
@@ -109,13 +109,16 @@ pub fn layer_planes(total_height: f64, s: &Settings) -> Vec<(f64, f64, f64)> {
     out
 }
 
-/// Regions of every instance at model height `z`.
+/// The material at model height `z`: each solid's contours nested into regions, and regions of
+/// different solids that overlap (interpenetrating or touching parts of an assembly) merged into
+/// their exact union, so every point is printed once.
 pub fn regions_at(slicer: &Slicer, z: f64, tol: f64) -> Result<Vec<Region>, crate::slice::SliceError> {
     let sections = slicer.section(z, &SliceOptions { tolerance: tol })?;
-    let mut insts: Vec<usize> = sections.iter().map(|s| s.instance).collect();
-    insts.sort_unstable();
-    insts.dedup();
-    Ok(insts.into_iter().flat_map(|i| regions_of(&sections, Some(i), tol)).collect())
+    let regions: Vec<Region> = sections.iter().flat_map(|s| nest_contours(s.contours.clone(), tol.max(1e-4))).collect();
+    if sections.len() < 2 {
+        return Ok(regions);
+    }
+    Ok(union_regions(regions, tol))
 }
 
 /// Cut every layer of `sel` (layers in parallel).

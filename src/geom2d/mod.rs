@@ -12,6 +12,7 @@
 
 mod arc;
 mod biarc;
+mod boolean;
 mod contour;
 mod cubic;
 mod intersect;
@@ -20,6 +21,7 @@ mod region;
 mod segment;
 
 pub use arc::Arc;
+pub use boolean::union_regions;
 pub use biarc::{arc_from_tangent, biarc, cubic_to_arcs, to_arcs};
 pub use contour::Contour;
 pub use cubic::Cubic;

@@ -1,0 +1,298 @@
+//! Union of overlapping regions by exact boundary evaluation: every contour segment is split
+//! where it crosses a contour of another region, and a piece is kept when the side its material
+//! does not face (its right) lies outside every other region. Kept pieces are sub-segments of the
+//! input (lines stay lines, arcs keep centre and radius, cubics are split by de Casteljau), so
+//! the union is as exact as its input. Coincident edges (parts touching along a face) are
+//! resolved by the material side: a piece shared by two regions facing the same way is kept
+//! once, facing opposite ways it is dropped (the two regions merge across it).
+
+use super::{BBox, Contour, Point, Region, Segment, Vec2, cross, intersect::line_hits, nest_contours};
+
+/// Distance (mm) at which the side tests probe next to a piece.
+const SIDE_EPS: f64 = 1e-6;
+/// End points closer than this (mm) chain.
+const JOIN_EPS: f64 = 1e-6;
+
+fn overlaps(a: &BBox, b: &BBox, pad: f64) -> bool {
+    a.min.x <= b.max.x + pad && b.min.x <= a.max.x + pad && a.min.y <= b.max.y + pad && b.min.y <= a.max.y + pad
+}
+
+/// Parameters (t on `a`, u on `b`) where two segments cross, by subdivision and Newton polish.
+fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
+    if let Segment::Line(l) = a {
+        let mut hits = Vec::new();
+        line_hits(l.from, l.to, b, &mut hits);
+        for h in hits {
+            if (-1e-12..=1.0 + 1e-12).contains(&h.s) {
+                out.push((h.s.clamp(0.0, 1.0), h.t));
+            }
+        }
+        return;
+    }
+    if let Segment::Line(l) = b {
+        let mut hits = Vec::new();
+        line_hits(l.from, l.to, a, &mut hits);
+        for h in hits {
+            if (-1e-12..=1.0 + 1e-12).contains(&h.s) {
+                out.push((h.t, h.s.clamp(0.0, 1.0)));
+            }
+        }
+        return;
+    }
+    let mut stack = vec![(0.0, 1.0, 0.0, 1.0, 0u32)];
+    let mut found: Vec<(f64, f64)> = Vec::new();
+    while let Some((t0, t1, u0, u1, depth)) = stack.pop() {
+        let (sa, sb) = (a.subsegment(t0, t1), b.subsegment(u0, u1));
+        let (ba, bb) = (sa.bbox(), sb.bbox());
+        if !overlaps(&ba, &bb, 1e-9) {
+            continue;
+        }
+        let small = ba.width().max(ba.height()) < 1e-4 && bb.width().max(bb.height()) < 1e-4;
+        if small || depth > 40 {
+            // Newton on a(t) - b(u) = 0 from the centre of the boxes.
+            let (mut t, mut u) = (0.5 * (t0 + t1), 0.5 * (u0 + u1));
+            let mut ok = false;
+            for _ in 0..30 {
+                let r = a.eval(t) - b.eval(u);
+                if r.hypot() < 1e-12 {
+                    ok = true;
+                    break;
+                }
+                let (da, db) = (a.deriv(t), b.deriv(u));
+                let det = cross(da, -db);
+                if det.abs() < 1e-300 {
+                    break;
+                }
+                // [da -db] [dt du]^T = -r
+                let dt = cross(-r, -db) / det;
+                let du = cross(da, -r) / det;
+                t = (t + dt).clamp(0.0, 1.0);
+                u = (u + du).clamp(0.0, 1.0);
+            }
+            if ok || (a.eval(t) - b.eval(u)).hypot() < 1e-9 {
+                if !found.iter().any(|&(ft, fu)| (ft - t).abs() < 1e-9 && (fu - u).abs() < 1e-9) {
+                    found.push((t, u));
+                }
+            }
+            continue;
+        }
+        let (tm, um) = (0.5 * (t0 + t1), 0.5 * (u0 + u1));
+        stack.push((t0, tm, u0, um, depth + 1));
+        stack.push((t0, tm, um, u1, depth + 1));
+        stack.push((tm, t1, u0, um, depth + 1));
+        stack.push((tm, t1, um, u1, depth + 1));
+    }
+    out.extend(found);
+}
+
+/// Winding number of `p` around `c`, by an exact ray cast along a direction chosen not to pass
+/// through segment ends.
+fn winding(c: &Contour, p: Point) -> i32 {
+    let dir = Vec2::new(0.8191520442889918, 0.5735764363510461); // 35 degrees
+    let far = p + dir * 1e6;
+    let mut w = 0;
+    let mut hits = Vec::new();
+    for s in &c.segments {
+        hits.clear();
+        line_hits(p, far, s, &mut hits);
+        for h in &hits {
+            if h.s > 0.0 {
+                let d = s.deriv(h.t);
+                let side = cross(dir, d);
+                if side > 0.0 {
+                    w += 1;
+                } else if side < 0.0 {
+                    w -= 1;
+                }
+            }
+        }
+    }
+    w
+}
+
+fn inside(r: &Region, p: Point) -> bool {
+    winding(&r.outer, p) != 0 && !r.holes.iter().any(|h| winding(h, p) != 0)
+}
+
+/// Regions whose material overlaps are merged into their union; the rest are returned as they
+/// are. `tol` is only used to nest the resulting loops.
+pub fn union_regions(regions: Vec<Region>, tol: f64) -> Vec<Region> {
+    let n = regions.len();
+    if n < 2 {
+        return regions;
+    }
+    let boxes: Vec<BBox> = regions.iter().map(|r| r.outer.bbox()).collect();
+    // Groups of regions with overlapping boxes.
+    let mut group: Vec<usize> = (0..n).collect();
+    fn find(g: &mut [usize], i: usize) -> usize {
+        let mut i = i;
+        while g[i] != i {
+            g[i] = g[g[i]];
+            i = g[i];
+        }
+        i
+    }
+    let mut any = false;
+    for i in 0..n {
+        for j in i + 1..n {
+            if overlaps(&boxes[i], &boxes[j], JOIN_EPS) {
+                let (a, b) = (find(&mut group, i), find(&mut group, j));
+                if a != b {
+                    group[a] = b;
+                    any = true;
+                }
+            }
+        }
+    }
+    if !any {
+        return regions;
+    }
+    let mut members: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+    for i in 0..n {
+        let g = find(&mut group, i);
+        members.entry(g).or_default().push(i);
+    }
+    let mut out = Vec::new();
+    for (_, m) in members {
+        if m.len() == 1 {
+            out.push(regions[m[0]].clone());
+            continue;
+        }
+        let rs: Vec<&Region> = m.iter().map(|&i| &regions[i]).collect();
+        match union_group(&rs, tol) {
+            Some(u) => out.extend(u),
+            None => out.extend(rs.into_iter().cloned()),
+        }
+    }
+    out
+}
+
+fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
+    // Every segment with its region.
+    let mut segs: Vec<(usize, Segment)> = Vec::new();
+    for (ri, r) in rs.iter().enumerate() {
+        for c in r.contours() {
+            for s in &c.segments {
+                segs.push((ri, *s));
+            }
+        }
+    }
+    let bbs: Vec<BBox> = segs.iter().map(|(_, s)| s.bbox()).collect();
+    let mut cuts: Vec<Vec<f64>> = vec![Vec::new(); segs.len()];
+    let mut xs = Vec::new();
+    for i in 0..segs.len() {
+        for j in i + 1..segs.len() {
+            if segs[i].0 == segs[j].0 || !overlaps(&bbs[i], &bbs[j], JOIN_EPS) {
+                continue;
+            }
+            xs.clear();
+            crossings(&segs[i].1, &segs[j].1, &mut xs);
+            for &(t, u) in &xs {
+                cuts[i].push(t);
+                cuts[j].push(u);
+            }
+        }
+    }
+    // Pieces and the side tests.
+    let mut pieces: Vec<Segment> = Vec::new();
+    for (k, (ri, s)) in segs.iter().enumerate() {
+        let mut ts = cuts[k].clone();
+        ts.push(0.0);
+        ts.push(1.0);
+        ts.sort_by(|a, b| a.total_cmp(b));
+        ts.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+        for w in ts.windows(2) {
+            let p = s.subsegment(w[0], w[1]);
+            if p.length() < 1e-9 {
+                continue;
+            }
+            let m = p.eval(0.5);
+            let t = p.tangent(0.5);
+            let left = Vec2::new(-t.y, t.x);
+            let right_pt = m - left * SIDE_EPS;
+            let left_pt = m + left * SIDE_EPS;
+            let outside_others = rs.iter().enumerate().all(|(rj, r)| rj == *ri || !inside(r, right_pt));
+            let first_owner = rs.iter().enumerate().all(|(rj, r)| rj >= *ri || !inside(r, left_pt) || inside(r, right_pt));
+            if outside_others && first_owner {
+                pieces.push(p);
+            }
+        }
+    }
+    // Chain the pieces.
+    let mut used = vec![false; pieces.len()];
+    let mut loops = Vec::new();
+    for s in 0..pieces.len() {
+        if used[s] {
+            continue;
+        }
+        used[s] = true;
+        let start = pieces[s].start();
+        let mut c = vec![pieces[s]];
+        let mut guard = 0;
+        loop {
+            let end = c.last().map(|p| p.end()).unwrap_or(start);
+            if (end - start).hypot() < JOIN_EPS && c.len() > 1 || (c.len() == 1 && matches!(c[0], Segment::Arc(a) if a.sweep.abs() > 6.283) && (end - start).hypot() < JOIN_EPS) {
+                break;
+            }
+            let next = (0..pieces.len()).filter(|&k| !used[k]).min_by(|&a, &b| (pieces[a].start() - end).hypot().total_cmp(&(pieces[b].start() - end).hypot()));
+            match next {
+                Some(k) if (pieces[k].start() - end).hypot() < JOIN_EPS => {
+                    used[k] = true;
+                    c.push(pieces[k]);
+                }
+                _ => return None,
+            }
+            guard += 1;
+            if guard > pieces.len() + 1 {
+                return None;
+            }
+        }
+        loops.push(Contour::new(c));
+    }
+    Some(nest_contours(loops, tol.max(1e-4)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom2d::Arc;
+
+    fn rect(x0: f64, y0: f64, x1: f64, y1: f64) -> Contour {
+        let p = [Point::new(x0, y0), Point::new(x1, y0), Point::new(x1, y1), Point::new(x0, y1)];
+        Contour::new((0..4).map(|i| Segment::line(p[i], p[(i + 1) % 4])).collect())
+    }
+
+    #[test]
+    fn square_and_circle_union_is_exact() {
+        let sq = Region { outer: rect(0.0, 0.0, 10.0, 10.0), holes: vec![] };
+        let c = Region { outer: Contour::new(vec![Segment::Arc(Arc::circle(Point::new(10.0, 5.0), 3.0, 0.0, true))]), holes: vec![] };
+        let u = union_regions(vec![sq, c], 1e-3);
+        assert_eq!(u.len(), 1);
+        let a = u[0].area();
+        let expect = 100.0 + 0.5 * std::f64::consts::PI * 9.0;
+        assert!((a - expect).abs() < 1e-9, "{a} vs {expect}");
+        assert!(u[0].outer.segments.iter().any(|s| matches!(s, Segment::Arc(a) if (a.radius - 3.0).abs() < 1e-12 && (a.center - Point::new(10.0, 5.0)).hypot() < 1e-12)));
+        assert!(u[0].outer.is_ccw());
+    }
+
+    #[test]
+    fn overlapping_squares_with_hole_and_touching() {
+        // A with a hole; B covers part of the hole.
+        let a = Region { outer: rect(0.0, 0.0, 10.0, 10.0), holes: vec![rect(2.0, 2.0, 8.0, 8.0).reversed()] };
+        let b = Region { outer: rect(6.0, 4.0, 14.0, 6.0), holes: vec![] };
+        let u = union_regions(vec![a, b], 1e-3);
+        let area: f64 = u.iter().map(|r| r.area()).sum();
+        // 100 - 36 + (hole part covered 2x2) + (outside part 4x2)
+        assert!((area - (64.0 + 4.0 + 8.0)).abs() < 1e-9, "{area}");
+        // Two squares sharing an edge merge into one rectangle.
+        let l = Region { outer: rect(0.0, 0.0, 5.0, 5.0), holes: vec![] };
+        let r = Region { outer: rect(5.0, 0.0, 10.0, 5.0), holes: vec![] };
+        let u = union_regions(vec![l, r], 1e-3);
+        assert_eq!(u.len(), 1);
+        assert!((u[0].area() - 50.0).abs() < 1e-9);
+        // Disjoint boxes stay as they are.
+        let l = Region { outer: rect(0.0, 0.0, 1.0, 1.0), holes: vec![] };
+        let r = Region { outer: rect(3.0, 0.0, 4.0, 1.0), holes: vec![] };
+        assert_eq!(union_regions(vec![l, r], 1e-3).len(), 2);
+    }
+}
