@@ -29,10 +29,4 @@ fi
 PY="$(scripts/setup_python.sh)"
 "$PY" -c "import matplotlib" 2>/dev/null || "$PY" -m pip install --quiet --disable-pip-version-check matplotlib >&2
 cargo build --release --quiet
-# The verifier: `nurbslice verify`, or the library-identical examples/peer_verify while the CLI lacks it.
-VERIFY="target/release/nurbslice verify"
-if ! target/release/nurbslice verify --help >/dev/null 2>&1; then
-  cargo build --release --quiet --example peer_verify
-  VERIFY="target/release/examples/peer_verify"
-fi
-exec "$PY" scripts/compare_peers.py --bin target/release/nurbslice --verify-cmd "$VERIFY" --cura-resources "$CURA_DEB/usr/share/cura/resources" "$@"
+exec "$PY" scripts/compare_peers.py --bin target/release/nurbslice --cura-resources "$CURA_DEB/usr/share/cura/resources" "$@"
