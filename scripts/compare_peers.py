@@ -62,6 +62,7 @@ OUR_SET = [
     "bed_shape=0x0,200x0,200x200,0x200",
 ]
 
+NOTES_HEADING = "## Notes (hand-written; kept when the script regenerates this file)"
 SLICERS = ["nurbslice", "PrusaSlicer", "CuraEngine", "Slic3r"]
 
 
@@ -655,6 +656,7 @@ def write_report(results: list[dict], args, work: Path) -> None:
     devs = []
     met_counts = {"time": 0, "rss": 0, "bytes": 0, "cmds": 0, "dev": 0}
     n_pairs = 0
+    misses = []
     for r in results:
         name = Path(r["model"]).stem
         a = r["slicers"].get("nurbslice", {})
@@ -680,6 +682,8 @@ def write_report(results: list[dict], args, work: Path) -> None:
             if v is not None and v <= lim:
                 met_counts[k] += 1
                 met.append(k)
+            else:
+                misses.append(f"{name}: {k} {f(v, 3)} (target <= {lim:g})")
         L.append(
             f"| {name} | {f(rt)} | {f(rr)} | {f(rb)} | {f(rc)} | {f(da, 3)} | {f(db, 1)} | "
             f"{f(r.get('placement_uncertainty_um'), 2)} | {len(met)}/5 |"
@@ -692,6 +696,8 @@ def write_report(results: list[dict], args, work: Path) -> None:
         f"Models meeting each target: time {met_counts['time']}/{n_pairs}, RSS {met_counts['rss']}/{n_pairs}, "
         f"bytes {met_counts['bytes']}/{n_pairs}, commands {met_counts['cmds']}/{n_pairs}, deviation "
         f"{met_counts['dev']}/{n_pairs}.",
+        "",
+        "Misses: " + ("; ".join(misses) if misses else "none") + ".",
         "",
         "## Deviation vs G-code size",
         "",
@@ -706,6 +712,14 @@ def write_report(results: list[dict], args, work: Path) -> None:
     hole_note = make_hole_svg(results, work, docs / "comparison_hole.svg")
     L.append(hole_note)
     L.append("")
+    # A hand-written section at the end survives regeneration.
+    keep = ""
+    if args.out.exists():
+        prev = args.out.read_text()
+        i = prev.find(NOTES_HEADING)
+        if i >= 0:
+            keep = prev[i:]
+    L.append(keep or f"{NOTES_HEADING}\n\n(none yet)\n")
     args.out.write_text("\n".join(L) + "\n")
     print("\n".join(L))
 
