@@ -124,4 +124,4 @@ pub type GcodeDialect = Dialect;
 
 /// The warning printed (by the CLI, on stderr) when the output holds G5.
 pub const G5_WARNING: &str = "warning: this G-code uses G5 (cubic Bezier) moves, which need Marlin built with \
-BEZIER_CURVE_SUPPORT (off by default; stock firmware silently skips them): use --dialect arcs for any other firmware";
+BEZIER_CURVE_SUPPORT (off by default; stock firmware silently skips them): use `--set dialect=arcs` (or a profile with dialect = \"arcs\") for any other firmware";

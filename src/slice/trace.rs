@@ -163,8 +163,20 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], closed_seed: bo
         }
         travelled += (np - p).magnitude();
         if closed_seed && travelled > 3.0 * l && (np - p_start).magnitude() < 0.5 * l.max((np - p).magnitude()) {
+            // The start again, its periodic parameters unwrapped next to the last point so the
+            // closing step does not run back around the surface.
+            let d = s.domain();
+            let (mut u0, mut v0) = tr.uv[0];
+            if let Some(per) = d.u_period {
+                u0 += per * ((nu - u0) / per).round();
+            }
+            if let Some(per) = d.v_period {
+                v0 += per * ((nv - v0) / per).round();
+            }
+            tr.pts.push(np);
+            tr.uv.push((nu, nv));
             tr.pts.push(p_start);
-            tr.uv.push(tr.uv[0]);
+            tr.uv.push((u0, v0));
             return Ok((tr, End::Closed));
         }
         u = nu;
@@ -360,7 +372,11 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
                 let Ok((tr, end)) = walk(cx, (cu, cv), &[], true, size) else { continue };
                 mark(&tr, &mut marked);
                 marked[i * n + j] = true;
-                if matches!(end, End::Closed) {
+                // A closed level curve belongs to the face only if it lies inside the face's
+                // boundary all the way round (the boundary does not cross this height, so a
+                // curve partly outside means the seed was outside).
+                let inside_all = tr.uv.iter().step_by((tr.uv.len() / 24).max(1)).all(|&(u, v)| uvb.contains(u, v) == Some(true));
+                if matches!(end, End::Closed) && inside_all {
                     let mut segs = Vec::new();
                     fit_trace(cx, &tr, &mut segs);
                     if !segs.is_empty() {
