@@ -46,6 +46,7 @@ struct Info {
     parts: Vec<PartInfo>,
     instances: Vec<InstanceInfo>,
     placed_solids: usize,
+    /// Faces of the distinct parts (instances not repeated) against the file's face entities.
     faces_in_file: usize,
     faces_loaded: usize,
     face_types: Vec<(String, usize)>,
@@ -70,7 +71,7 @@ fn info(model: &Model) -> Info {
             }
         }
     }
-    let all_faces = placed.iter().flat_map(|(_, s)| s.faces());
+    let all_faces = model.parts.iter().flat_map(|p| p.solids.iter().flat_map(|s| s.faces()));
     Info {
         file: model.source.clone(),
         schema: model.schema.clone(),
@@ -118,7 +119,7 @@ pub fn run(a: &InspectArgs) -> Result<()> {
     println!("{}: {} ({}), units {} (x{} to mm)", i.file, i.schema, i.originating_system, i.unit_in_file, i.mm_per_unit);
     let b = i.bbox;
     println!("bounding box (mm): x {:.4} .. {:.4}, y {:.4} .. {:.4}, z {:.4} .. {:.4}  ({:.3} x {:.3} x {:.3})", b[0], b[3], b[1], b[4], b[2], b[5], b[3] - b[0], b[4] - b[1], b[5] - b[2]);
-    println!("faces: {} in the file, {} loaded; {}", i.faces_in_file, i.faces_loaded, i.face_types.iter().map(|(k, n)| format!("{k} {n}")).collect::<Vec<_>>().join(", "));
+    println!("faces: {} in the file, {} loaded (distinct parts); {}", i.faces_in_file, i.faces_loaded, i.face_types.iter().map(|(k, n)| format!("{k} {n}")).collect::<Vec<_>>().join(", "));
     println!("parts ({}):", i.parts.len());
     for p in &i.parts {
         println!("  {:<40} #{:<8} {} solid(s), {} faces, {} instance(s)", if p.name.is_empty() { "(unnamed)" } else { &p.name }, p.step_id, p.solids, p.faces, p.instances);

@@ -163,7 +163,7 @@ pub fn run_selection(sel: &Selection, instances: usize, model_path: &Path, outpu
         bytes: stats.bytes,
         lines: stats.lines,
         commands: stats.counts,
-        placement,
+        placement: placement.map(|v| if v == 0.0 { 0.0 } else { v }),
         dialect: format!("{:?}", s.dialect).to_lowercase(),
         has_g5: stats.has_g5,
         seconds: t,
