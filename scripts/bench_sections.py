@@ -144,7 +144,8 @@ def main() -> int:
         except Exception as ex:  # noqa: BLE001
             res["error"] = f"{type(ex).__name__}: {ex}"
             results.append(res)
-            rows.append(f"| {name} | FAILED: {res['error'][:120]} | | | | | | |")
+            msg = res["error"].replace(str(p) + ": ", "").replace("RuntimeError: ", "").replace("nurbslice: error: ", "")
+            rows.append(f"| {name} | FAILED: {msg[:160].replace('|', '/')} | | | | | | |")
             print(f"{name}: {res['error']}", file=sys.stderr, flush=True)
             continue
         for o in (o1, o2):
@@ -156,7 +157,7 @@ def main() -> int:
         res["ratio_1t"], res["speedup_2t"] = ratio, speedup
         rows.append(
             f"| {name} | {o1['layers']} | {fmt(o1['ms_per_layer'])} | {fmt(o2['ms_per_layer'])} | "
-            f"{fmt(oc_res['ms_per_layer'])} | {fmt(ratio, 2)} | {fmt(speedup, 2)} | {fmt(1000 * o1['prepare_s'], 1)} |"
+            f"{fmt(oc_res['ms_per_layer'])} | {'-' if ratio is None else f'{ratio:.2g}'} | {fmt(speedup, 2)} | {fmt(1000 * o1['prepare_s'], 1)} |"
         )
         print(rows[-1], file=sys.stderr, flush=True)
     ok = [x for x in results if "error" not in x]
