@@ -339,7 +339,8 @@ def plot(results: list[dict], png: Path) -> None:
         if xs:
             ax.scatter(xs, ys, marker=marks[s], label=s, s=36, alpha=0.8)
     ax.axhline(1.0, color="grey", ls="--", lw=0.8)
-    ax.text(ax.get_xlim()[0] if ax.get_xlim()[0] > 0 else 0.01, 1.08, " 1 um target", color="grey", fontsize=8)
+    ax.text(0.01, 1.12, "1 um target", color="grey", fontsize=8, transform=ax.get_yaxis_transform())
+    ax.text(0.01, 1.2e-3, "below 0.001 um: drawn at 0.001 um", color="grey", fontsize=7, transform=ax.get_yaxis_transform())
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("G-code size, MB")
@@ -488,6 +489,7 @@ def main() -> int:
         default=None,
         help="the verify command (default: BIN verify; examples/peer_verify has the same interface)",
     )
+    ap.add_argument("--report-only", action="store_true", help="rewrite the docs from out/peers/results.json")
     ap.add_argument("--skip", default="", help="comma-separated slicers to leave out")
     args = ap.parse_args()
     py = sys.executable
@@ -496,6 +498,9 @@ def main() -> int:
     work = REPO / "out" / "peers"
     for d in ("stl", "gcode", "logs", "verify"):
         (work / d).mkdir(parents=True, exist_ok=True)
+    if args.report_only:
+        write_report(json.loads((work / "results.json").read_text()), args, work)
+        return 0
     skip = set(s for s in args.skip.split(",") if s)
     R = args.cura_resources
     cura_env = dict(os.environ, CURA_ENGINE_SEARCH_PATH=f"{PEERS}:{R}/definitions:{R}/extruders")
