@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -33,6 +34,7 @@ from bench_occt_sections import section  # noqa: E402
 from reference_sections import r, z_extent  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
+NOTES_HEADING = "## Notes (hand-written; kept when the script regenerates this file)"
 LONG_RUN_S = 20.0  # a side whose first run takes longer is run once
 
 
@@ -117,6 +119,21 @@ def fmt(x, d=3):
     return "-" if x is None else f"{x:.{d}f}"
 
 
+def row(res: dict) -> str:
+    name = Path(res["model"]).stem
+    if "error" in res:
+        msg = re.sub(r"\S+\.(?:step|stp|STEP|STP): ", "", res["error"])
+        msg = msg.replace("RuntimeError: ", "").replace("nurbslice: error: ", "")
+        return f"| {name} | FAILED: {msg[:160].replace('|', '/')} | | | | | | |"
+    o1, o2, oc_res = res["ours_1t"], res["ours_2t"], res["occt_1t"]
+    ratio, speedup = res["ratio_1t"], res["speedup_2t"]
+    return (
+        f"| {name} | {o1['layers']} | {fmt(o1['ms_per_layer'])} | {fmt(o2['ms_per_layer'])} | "
+        f"{fmt(oc_res['ms_per_layer'])} | {'-' if ratio is None else f'{ratio:.2g}'} | {fmt(speedup, 2)} | "
+        f"{fmt(1000 * o1['prepare_s'], 1)} |"
+    )
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("models", nargs="*", type=Path)
@@ -125,18 +142,34 @@ def main() -> int:
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--out", type=Path, default=REPO / "docs" / "bench_sections.md")
     ap.add_argument("--json", type=Path, default=REPO / "out" / "bench_sections.json")
+    ap.add_argument("--from-json", action="store_true", help="rewrite the table from --json, run nothing")
     args = ap.parse_args()
+    if args.from_json:
+        data = json.loads(args.json.read_text())
+        results, meta = data["results"], data.get("meta", {})
+        for r_ in results:  # older files: a model with no layers was not yet an error
+            if "error" not in r_ and not r_.get("layers"):
+                r_["error"] = "no layers: nurbslice sections reported none (empty z range)"
+    else:
+        results, meta = run_all(args)
+    write(results, meta, args)
+    return 1 if any("error" in x for x in results) else 0
+
+
+def run_all(args) -> tuple[list, dict]:
     models = args.models or sorted((REPO / "models" / "fixtures").glob("*.step")) + sorted(
         p for p in (REPO / "models" / "real").iterdir() if p.suffix.lower() in (".step", ".stp")
     )
-    rows, results = [], []
-    load0 = os.getloadavg()
+    results = []
+    meta = {"start_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "load_start": os.getloadavg()[0],
+            "runs": args.runs, "layer_height": args.layer_height}
     for p in models:
         p = p.resolve()
-        name = p.stem
         res = {"model": str(p.relative_to(REPO)) if p.is_relative_to(REPO) else str(p)}
         try:
             o1 = ours(args.bin, p, args.layer_height, 1, args.runs)
+            if not o1["layers"]:
+                raise RuntimeError("no layers: nurbslice sections reported none (empty z range)")
             o2 = ours(args.bin, p, args.layer_height, 2, args.runs)
             if o1["zs"] != o2["zs"]:
                 raise RuntimeError("1- and 2-thread runs report different z values")
@@ -144,39 +177,46 @@ def main() -> int:
         except Exception as ex:  # noqa: BLE001
             res["error"] = f"{type(ex).__name__}: {ex}"
             results.append(res)
-            msg = res["error"].replace(str(p) + ": ", "").replace("RuntimeError: ", "").replace("nurbslice: error: ", "")
-            rows.append(f"| {name} | FAILED: {msg[:160].replace('|', '/')} | | | | | | |")
-            print(f"{name}: {res['error']}", file=sys.stderr, flush=True)
+            print(row(res), file=sys.stderr, flush=True)
             continue
         for o in (o1, o2):
             o.pop("zs")
         res.update({"layers": o1["layers"], "ours_1t": o1, "ours_2t": o2, "occt_1t": oc_res})
+        res["ratio_1t"] = o1["ms_per_layer"] / oc_res["ms_per_layer"] if oc_res["ms_per_layer"] else None
+        res["speedup_2t"] = o1["slice_s"] / o2["slice_s"] if o2["slice_s"] else None
         results.append(res)
-        ratio = o1["ms_per_layer"] / oc_res["ms_per_layer"] if oc_res["ms_per_layer"] else None
-        speedup = o1["slice_s"] / o2["slice_s"] if o2["slice_s"] else None
-        res["ratio_1t"], res["speedup_2t"] = ratio, speedup
-        rows.append(
-            f"| {name} | {o1['layers']} | {fmt(o1['ms_per_layer'])} | {fmt(o2['ms_per_layer'])} | "
-            f"{fmt(oc_res['ms_per_layer'])} | {'-' if ratio is None else f'{ratio:.2g}'} | {fmt(speedup, 2)} | {fmt(1000 * o1['prepare_s'], 1)} |"
-        )
-        print(rows[-1], file=sys.stderr, flush=True)
+        print(row(res), file=sys.stderr, flush=True)
+    meta["load_end"] = os.getloadavg()[0]
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps({"generator": oc.generator_info(), "meta": meta, "results": results}, indent=1) + "\n")
+    return results, meta
+
+
+def write(results: list, meta: dict, args) -> None:
     ok = [x for x in results if "error" not in x]
     geo = lambda v: (statistics.geometric_mean(v) if v else None)  # noqa: E731
     tot1 = sum(x["ours_1t"]["slice_s"] for x in ok)
     tot2 = sum(x["ours_2t"]["slice_s"] for x in ok)
     toto = sum(x["occt_1t"]["median_s"] for x in ok)
-    met_ratio = sum(1 for x in ok if x["ratio_1t"] is not None and x["ratio_1t"] <= 0.5)
-    met_speed = sum(1 for x in ok if x["speedup_2t"] is not None and x["speedup_2t"] >= 1.8)
+    met_ratio = [Path(x["model"]).stem for x in ok if x["ratio_1t"] is not None and x["ratio_1t"] <= 0.5]
+    miss_ratio = [f"{Path(x['model']).stem} {x['ratio_1t']:.2f}" for x in ok if x["ratio_1t"] is not None and x["ratio_1t"] > 0.5]
+    met_speed = [Path(x["model"]).stem for x in ok if x["speedup_2t"] is not None and x["speedup_2t"] >= 1.8]
+    # Speedup where the work is big enough to split: at least 1 ms per layer on one thread.
+    big = [x for x in ok if x["ours_1t"]["ms_per_layer"] and x["ours_1t"]["ms_per_layer"] >= 1.0]
     head = [
-        f"# Section time per layer: nurbslice vs OCCT BRepAlgoAPI_Section",
+        "# Section time per layer: nurbslice vs OCCT BRepAlgoAPI_Section",
         "",
-        f"Generated by `scripts/bench_sections.sh` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-        f"{os.cpu_count()} CPUs (load average {load0[0]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end: "
-        "the machine is shared, so times are noisy and the 2-thread speedup is a lower bound), layer height {args.layer_height} mm, median of {args.runs} runs (one run where the first took over {LONG_RUN_S:.0f} s). "
-        "Ours: `nurbslice sections --json --threads N`, timing.slice_s / layers (load and prepare excluded; "
-        "prepare is a one-off per model, shown in the last column). OCCT: BRepAlgoAPI_Section per placed "
-        "solid, SetRunParallel(False), on the same z values (taken from our JSON), load excluded.",
-        "Targets: ours(1t) <= 0.5 x OCCT; 2 threads >= 1.8x faster than 1.",
+        f"Generated by `scripts/bench_sections.sh`, run started {meta.get('start_utc', '?')}; {os.cpu_count()} CPUs "
+        f"(load average {meta.get('load_start', float('nan')):.1f} at the start, "
+        f"{meta.get('load_end', float('nan')):.1f} at the end: the machine is shared with other builders, so "
+        "times are noisy and the 2-thread speedup is a lower bound); layer height "
+        f"{meta.get('layer_height', args.layer_height)} mm; median of {meta.get('runs', args.runs)} runs (one run "
+        f"where the first took over {LONG_RUN_S:.0f} s).",
+        "Ours: `nurbslice sections --layer-height H --json --threads N`, timing.slice_s / layers (load and prepare "
+        "excluded; prepare is a one-off per model, in the last column). OCCT: BRepAlgoAPI_Section per placed "
+        "solid (SetRunParallel(False), Approximation on, no pcurves; scripts/bench_occt_sections.py's `section`) "
+        "on exactly the z values our JSON reports, in the same run; load excluded.",
+        "Targets: ours(1t) <= 0.5 x OCCT per layer; 2 threads >= 1.8x faster than 1.",
         "",
         "| model | layers | ours 1t ms/layer | ours 2t ms/layer | OCCT 1t ms/layer | ours/OCCT | 2t speedup | prepare ms |",
         "|---|---|---|---|---|---|---|---|",
@@ -184,19 +224,25 @@ def main() -> int:
     foot = [
         "",
         f"Models sectioned: {len(ok)} of {len(results)}. Totals over them: ours 1t {tot1:.3f} s, "
-        f"ours 2t {tot2:.3f} s, OCCT {toto:.3f} s; total ratio ours/OCCT {fmt(tot1 / toto if toto else None, 2)}, "
+        f"ours 2t {tot2:.3f} s, OCCT {toto:.3f} s; total ratio ours/OCCT {fmt(tot1 / toto if toto else None, 3)}, "
         f"total 2t speedup {fmt(tot1 / tot2 if tot2 else None, 2)}; geometric mean ratio "
-        f"{fmt(geo([x['ratio_1t'] for x in ok if x['ratio_1t']]), 2)}, geometric mean speedup "
-        f"{fmt(geo([x['speedup_2t'] for x in ok if x['speedup_2t']]), 2)}.",
-        f"Ratio target (<= 0.5) met on {met_ratio} of {len(ok)}; speedup target (>= 1.8) met on {met_speed} of {len(ok)}.",
+        f"{fmt(geo([x['ratio_1t'] for x in ok if x['ratio_1t']]), 3)}.",
+        f"Ratio target (<= 0.5) met on {len(met_ratio)} of {len(ok)}; missed on: {', '.join(miss_ratio) or 'none'}.",
+        f"Speedup target (>= 1.8) met on {len(met_speed)} of {len(ok)} ({', '.join(met_speed) or 'none'}); on the "
+        f"{len(big)} models with at least 1 ms per layer the speedups are "
+        f"{', '.join(Path(x['model']).stem + ' ' + fmt(x['speedup_2t'], 2) for x in big) or '-'}.",
     ]
-    text = "\n".join(head + rows + foot) + "\n"
+    text = "\n".join(head + [row(x) for x in results] + foot) + "\n"
+    keep = ""
+    if args.out.exists():
+        prev = args.out.read_text()
+        i = prev.find(NOTES_HEADING)
+        if i >= 0:
+            keep = "\n" + prev[i:]
+    text += keep or f"\n{NOTES_HEADING}\n\n(none yet)\n"
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps({"generator": oc.generator_info(), "results": results}, indent=1) + "\n")
-    return 1 if len(ok) < len(results) else 0
 
 
 if __name__ == "__main__":
