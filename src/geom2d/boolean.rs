@@ -39,9 +39,48 @@ fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
         }
         return;
     }
+    if let (Segment::Arc(p), Segment::Arc(q)) = (a, b) {
+        let d = (q.center - p.center).hypot();
+        if d < 1e-9 && (p.radius - q.radius).abs() < 1e-9 {
+            coincident(a, b, out);
+            return;
+        }
+        if d > p.radius + q.radius + 1e-12 || d < (p.radius - q.radius).abs() - 1e-12 || d == 0.0 {
+            return;
+        }
+        let e = (q.center - p.center) / d;
+        let x = (p.radius * p.radius - q.radius * q.radius + d * d) / (2.0 * d);
+        let h = (p.radius * p.radius - x * x).max(0.0).sqrt();
+        let perp = Vec2::new(-e.y, e.x);
+        for sgn in [1.0, -1.0] {
+            let pt = p.center + e * x + perp * (h * sgn);
+            let (t, dt) = a.nearest(pt);
+            let (u, du) = b.nearest(pt);
+            if dt < 1e-7 && du < 1e-7 {
+                out.push((t, u));
+            }
+            if h == 0.0 {
+                break;
+            }
+        }
+        return;
+    }
+    // Same curve (two solids sharing a face): the ends of each on the other are the cuts.
+    let on = |s: &Segment, p: Point| s.distance(p) < 1e-7;
+    if (on(b, a.start()) || on(a, b.start())) && (on(b, a.end()) || on(a, b.end())) && (on(b, a.eval(0.5)) || on(a, b.eval(0.5))) {
+        coincident(a, b, out);
+        return;
+    }
     let mut stack = vec![(0.0, 1.0, 0.0, 1.0, 0u32)];
     let mut found: Vec<(f64, f64)> = Vec::new();
+    let mut budget = 20_000usize;
     while let Some((t0, t1, u0, u1, depth)) = stack.pop() {
+        if budget == 0 {
+            // Overlapping along a stretch: cut at the ends instead.
+            coincident(a, b, out);
+            return;
+        }
+        budget -= 1;
         let (sa, sb) = (a.subsegment(t0, t1), b.subsegment(u0, u1));
         let (ba, bb) = (sa.bbox(), sb.bbox());
         if !overlaps(&ba, &bb, 1e-9) {
@@ -83,6 +122,22 @@ fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
         stack.push((tm, t1, um, u1, depth + 1));
     }
     out.extend(found);
+}
+
+/// Cuts where two segments run along each other: every end of one that lies on the other.
+fn coincident(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
+    for (t, p) in [(0.0, a.start()), (1.0, a.end())] {
+        let (u, d) = b.nearest(p);
+        if d < 1e-7 {
+            out.push((t, u));
+        }
+    }
+    for (u, p) in [(0.0, b.start()), (1.0, b.end())] {
+        let (t, d) = a.nearest(p);
+        if d < 1e-7 {
+            out.push((t, u));
+        }
+    }
 }
 
 /// Winding number of `p` around `c`, by an exact ray cast along a direction chosen not to pass
@@ -290,6 +345,11 @@ mod tests {
         let u = union_regions(vec![l, r], 1e-3);
         assert_eq!(u.len(), 1);
         assert!((u[0].area() - 50.0).abs() < 1e-9);
+        // Identical discs (a part placed twice at the same spot) give one disc.
+        let d = || Region { outer: Contour::new(vec![Segment::Arc(Arc::circle(Point::new(1.0, 2.0), 3.0, 0.3, true))]), holes: vec![] };
+        let u = union_regions(vec![d(), d()], 1e-3);
+        assert_eq!(u.len(), 1);
+        assert!((u[0].area() - std::f64::consts::PI * 9.0).abs() < 1e-9, "{}", u[0].area());
         // Disjoint boxes stay as they are.
         let l = Region { outer: rect(0.0, 0.0, 1.0, 1.0), holes: vec![] };
         let r = Region { outer: rect(3.0, 0.0, 4.0, 1.0), holes: vec![] };

@@ -318,6 +318,28 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
         }
         st.links.push(Link { child: gc, parent: gp, transform: t, name });
     }
+    // A representation that belongs to no product and is placed nowhere, holding only solids
+    // that a product's representation holds too, describes an aspect of that product (CATIA
+    // writes "shape for solid data with which properties are associated" this way): the solids
+    // are not a second part.
+    let linked: std::collections::HashSet<usize> = st.links.iter().flat_map(|l| [l.child, l.parent]).collect();
+    let named = |g: &Group| g.reps.iter().any(|r| names.contains_key(r));
+    let mut holders: HashMap<u64, Vec<usize>> = HashMap::new();
+    for (g, grp) in st.groups.iter().enumerate() {
+        for si_ in &grp.solids {
+            holders.entry(si_.id).or_default().push(g);
+        }
+    }
+    for g in 0..st.groups.len() {
+        let grp = &st.groups[g];
+        if grp.solids.is_empty() || linked.contains(&g) || named(grp) {
+            continue;
+        }
+        let all_elsewhere = grp.solids.iter().all(|si| holders[&si.id].iter().any(|&o| o != g && (named(&st.groups[o]) || linked.contains(&o))));
+        if all_elsewhere {
+            st.groups[g].solids.clear();
+        }
+    }
     Ok(st)
 }
 
