@@ -73,7 +73,7 @@ fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
     }
     let mut stack = vec![(0.0, 1.0, 0.0, 1.0, 0u32)];
     let mut found: Vec<(f64, f64)> = Vec::new();
-    let mut budget = 20_000usize;
+    let mut budget = 4_000usize;
     while let Some((t0, t1, u0, u1, depth)) = stack.pop() {
         if budget == 0 {
             // Overlapping along a stretch: cut at the ends instead.
@@ -82,7 +82,7 @@ fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
         }
         budget -= 1;
         let (sa, sb) = (a.subsegment(t0, t1), b.subsegment(u0, u1));
-        let (ba, bb) = (sa.bbox(), sb.bbox());
+        let (ba, bb) = (hull_box(&sa), hull_box(&sb));
         if !overlaps(&ba, &bb, 1e-9) {
             continue;
         }
@@ -124,6 +124,20 @@ fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
     out.extend(found);
 }
 
+/// A box around a segment: its control points for a cubic (convex hull), exact otherwise.
+fn hull_box(s: &Segment) -> BBox {
+    match s {
+        Segment::Cubic(c) => {
+            let mut b = BBox::EMPTY;
+            for p in c.p {
+                b.add(p);
+            }
+            b
+        }
+        _ => s.bbox(),
+    }
+}
+
 /// Cuts where two segments run along each other: every end of one that lies on the other.
 fn coincident(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
     for (t, p) in [(0.0, a.start()), (1.0, a.end())] {
@@ -148,6 +162,11 @@ fn winding(c: &Contour, p: Point) -> i32 {
     let mut w = 0;
     let mut hits = Vec::new();
     for s in &c.segments {
+        // The ray runs towards +x and +y: segments wholly behind it cannot meet it.
+        let b = s.bbox();
+        if b.max.x < p.x || b.max.y < p.y {
+            continue;
+        }
         hits.clear();
         line_hits(p, far, s, &mut hits);
         for h in &hits {
@@ -223,34 +242,71 @@ pub fn union_regions(regions: Vec<Region>, tol: f64) -> Vec<Region> {
 }
 
 fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
-    // Every segment with its region.
-    let mut segs: Vec<(usize, Segment)> = Vec::new();
+    // Every segment with its region and contour.
+    let mut segs: Vec<(usize, usize, Segment)> = Vec::new();
+    let mut ncont = 0;
     for (ri, r) in rs.iter().enumerate() {
         for c in r.contours() {
             for s in &c.segments {
-                segs.push((ri, *s));
+                segs.push((ri, ncont, *s));
             }
+            ncont += 1;
         }
     }
-    let bbs: Vec<BBox> = segs.iter().map(|(_, s)| s.bbox()).collect();
+    let region_boxes: Vec<BBox> = rs.iter().map(|r| r.outer.bbox()).collect();
+    let bbs: Vec<BBox> = segs.iter().map(|(_, _, s)| s.bbox()).collect();
     let mut cuts: Vec<Vec<f64>> = vec![Vec::new(); segs.len()];
     let mut xs = Vec::new();
-    for i in 0..segs.len() {
-        for j in i + 1..segs.len() {
+    // Sweep over x for the pairs whose boxes meet.
+    let mut order: Vec<usize> = (0..segs.len()).collect();
+    order.sort_by(|&a, &b| bbs[a].min.x.total_cmp(&bbs[b].min.x));
+    for (oi, &i) in order.iter().enumerate() {
+        for &j in &order[oi + 1..] {
+            if bbs[j].min.x > bbs[i].max.x + JOIN_EPS {
+                break;
+            }
             if segs[i].0 == segs[j].0 || !overlaps(&bbs[i], &bbs[j], JOIN_EPS) {
                 continue;
             }
             xs.clear();
-            crossings(&segs[i].1, &segs[j].1, &mut xs);
+            crossings(&segs[i].2, &segs[j].2, &mut xs);
             for &(t, u) in &xs {
                 cuts[i].push(t);
                 cuts[j].push(u);
             }
         }
     }
-    // Pieces and the side tests.
+    let mut contour_cut = vec![false; ncont];
+    for (k, c) in cuts.iter().enumerate() {
+        if !c.is_empty() {
+            contour_cut[segs[k].1] = true;
+        }
+    }
+    let inside_other = |ri: usize, p: Point, below: bool| -> bool {
+        rs.iter().enumerate().any(|(rj, r)| {
+            (if below { rj < ri } else { rj != ri }) && p.x >= region_boxes[rj].min.x && p.x <= region_boxes[rj].max.x && p.y >= region_boxes[rj].min.y && p.y <= region_boxes[rj].max.y && inside(r, p)
+        })
+    };
+    // A piece is kept when its outer side is outside every other region and no earlier region
+    // holds its inner side without its outer side (the same edge kept once).
+    let keep = |ri: usize, p: &Segment| -> bool {
+        let m = p.eval(0.5);
+        let t = p.tangent(0.5);
+        let left = Vec2::new(-t.y, t.x);
+        let (right_pt, left_pt) = (m - left * SIDE_EPS, m + left * SIDE_EPS);
+        !inside_other(ri, right_pt, false) && !inside_other(ri, left_pt, true)
+    };
+    // Contours no other boundary crosses are kept or dropped whole (one test).
+    let mut whole: Vec<Option<bool>> = vec![None; ncont];
     let mut pieces: Vec<Segment> = Vec::new();
-    for (k, (ri, s)) in segs.iter().enumerate() {
+    for (k, (ri, ci, s)) in segs.iter().enumerate() {
+        if !contour_cut[*ci] {
+            let w = *whole[*ci].get_or_insert_with(|| keep(*ri, s));
+            if w {
+                pieces.push(*s);
+            }
+            continue;
+        }
         let mut ts = cuts[k].clone();
         ts.push(0.0);
         ts.push(1.0);
@@ -261,20 +317,29 @@ fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
             if p.length() < 1e-9 {
                 continue;
             }
-            let m = p.eval(0.5);
-            let t = p.tangent(0.5);
-            let left = Vec2::new(-t.y, t.x);
-            let right_pt = m - left * SIDE_EPS;
-            let left_pt = m + left * SIDE_EPS;
-            let outside_others = rs.iter().enumerate().all(|(rj, r)| rj == *ri || !inside(r, right_pt));
-            let first_owner = rs.iter().enumerate().all(|(rj, r)| rj >= *ri || !inside(r, left_pt) || inside(r, right_pt));
-            if outside_others && first_owner {
+            if keep(*ri, &p) {
                 pieces.push(p);
             }
         }
     }
-    // Chain the pieces.
+    // Chain the pieces (starts sorted by x for the look-up).
+    let mut by_x: Vec<(f64, usize)> = pieces.iter().enumerate().map(|(k, p)| (p.start().x, k)).collect();
+    by_x.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut used = vec![false; pieces.len()];
+    let next_from = |end: Point, used: &[bool]| -> Option<usize> {
+        let lo = by_x.partition_point(|e| e.0 < end.x - JOIN_EPS);
+        let mut best: Option<(f64, usize)> = None;
+        for &(x, k) in &by_x[lo..] {
+            if x > end.x + JOIN_EPS {
+                break;
+            }
+            let d = (pieces[k].start() - end).hypot();
+            if !used[k] && d < JOIN_EPS && best.is_none_or(|b| d < b.0) {
+                best = Some((d, k));
+            }
+        }
+        best.map(|b| b.1)
+    };
     let mut loops = Vec::new();
     for s in 0..pieces.len() {
         if used[s] {
@@ -283,23 +348,19 @@ fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
         used[s] = true;
         let start = pieces[s].start();
         let mut c = vec![pieces[s]];
-        let mut guard = 0;
         loop {
             let end = c.last().map(|p| p.end()).unwrap_or(start);
-            if (end - start).hypot() < JOIN_EPS && c.len() > 1 || (c.len() == 1 && matches!(c[0], Segment::Arc(a) if a.sweep.abs() > 6.283) && (end - start).hypot() < JOIN_EPS) {
+            let closed = (end - start).hypot() < JOIN_EPS;
+            if closed && (c.len() > 1 || matches!(c[0], Segment::Arc(a) if a.sweep.abs() > 6.283)) {
                 break;
             }
-            let next = (0..pieces.len()).filter(|&k| !used[k]).min_by(|&a, &b| (pieces[a].start() - end).hypot().total_cmp(&(pieces[b].start() - end).hypot()));
-            match next {
-                Some(k) if (pieces[k].start() - end).hypot() < JOIN_EPS => {
+            match next_from(end, &used) {
+                Some(k) => {
                     used[k] = true;
                     c.push(pieces[k]);
                 }
-                _ => return None,
-            }
-            guard += 1;
-            if guard > pieces.len() + 1 {
-                return None;
+                None if closed => break,
+                None => return None,
             }
         }
         loops.push(Contour::new(c));
