@@ -105,7 +105,7 @@ fn every_model_slices_and_verifies() {
         }
         let rep: serde_json::Value = serde_json::from_slice(&v.stdout).unwrap();
         let dev = rep["wall_deviation_um"].as_f64().unwrap_or(f64::NAN);
-        if !(dev <= 1.0) {
+        if dev.is_nan() || dev > 1.0 {
             failures.push(format!("{name}: outer wall deviation {dev} um"));
         }
         rows.push(format!("{name:<48} {layers:>5} layers  wall dev {dev:>7.3} um  flow {:.4}..{:.4}  {:>9} bytes  {:.2} s", rep["flow_min"].as_f64().unwrap_or(f64::NAN), rep["flow_max"].as_f64().unwrap_or(f64::NAN), summary["bytes"], t0.elapsed().as_secs_f64()));

@@ -134,6 +134,7 @@ impl Summary {
 }
 
 /// Slice, place, plan and write one selection; `t` carries load/prepare times already spent.
+#[allow(clippy::too_many_arguments)]
 pub fn run_selection(sel: &Selection, instances: usize, model_path: &Path, output: &Path, s: &Settings, at: Option<[f64; 2]>, progress: Progress, mut t: Timings, start: Instant) -> Result<(Summary, GcodeStats)> {
     let t0 = Instant::now();
     let sliced = pipeline::slice_layers(sel, s, progress)?;

@@ -108,10 +108,8 @@ fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
                 t = (t + dt).clamp(0.0, 1.0);
                 u = (u + du).clamp(0.0, 1.0);
             }
-            if ok || (a.eval(t) - b.eval(u)).hypot() < 1e-9 {
-                if !found.iter().any(|&(ft, fu)| (ft - t).abs() < 1e-9 && (fu - u).abs() < 1e-9) {
-                    found.push((t, u));
-                }
+            if (ok || (a.eval(t) - b.eval(u)).hypot() < 1e-9) && !found.iter().any(|&(ft, fu)| (ft - t).abs() < 1e-9 && (fu - u).abs() < 1e-9) {
+                found.push((t, u));
             }
             continue;
         }
@@ -157,7 +155,7 @@ fn coincident(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
 /// Winding number of `p` around `c`, by an exact ray cast along a direction chosen not to pass
 /// through segment ends.
 fn winding(c: &Contour, p: Point) -> i32 {
-    let dir = Vec2::new(0.8191520442889918, 0.5735764363510461); // 35 degrees
+    let dir = Vec2::new(0.819_152_044_288_991_8, 0.573_576_436_351_046); // 35 degrees
     let far = p + dir * 1e6;
     let mut w = 0;
     let mut hits = Vec::new();
@@ -351,7 +349,7 @@ fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
         loop {
             let end = c.last().map(|p| p.end()).unwrap_or(start);
             let closed = (end - start).hypot() < JOIN_EPS;
-            if closed && (c.len() > 1 || matches!(c[0], Segment::Arc(a) if a.sweep.abs() > 6.283)) {
+            if closed && (c.len() > 1 || matches!(c[0], Segment::Arc(a) if a.sweep.abs() > std::f64::consts::TAU - 1e-9)) {
                 break;
             }
             match next_from(end, &used) {
