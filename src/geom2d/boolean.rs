@@ -39,11 +39,50 @@ fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
         }
         return;
     }
+    if let (Segment::Arc(p), Segment::Arc(q)) = (a, b) {
+        let d = (q.center - p.center).hypot();
+        if d < 1e-9 && (p.radius - q.radius).abs() < 1e-9 {
+            coincident(a, b, out);
+            return;
+        }
+        if d > p.radius + q.radius + 1e-12 || d < (p.radius - q.radius).abs() - 1e-12 || d == 0.0 {
+            return;
+        }
+        let e = (q.center - p.center) / d;
+        let x = (p.radius * p.radius - q.radius * q.radius + d * d) / (2.0 * d);
+        let h = (p.radius * p.radius - x * x).max(0.0).sqrt();
+        let perp = Vec2::new(-e.y, e.x);
+        for sgn in [1.0, -1.0] {
+            let pt = p.center + e * x + perp * (h * sgn);
+            let (t, dt) = a.nearest(pt);
+            let (u, du) = b.nearest(pt);
+            if dt < 1e-7 && du < 1e-7 {
+                out.push((t, u));
+            }
+            if h == 0.0 {
+                break;
+            }
+        }
+        return;
+    }
+    // Same curve (two solids sharing a face): the ends of each on the other are the cuts.
+    let on = |s: &Segment, p: Point| s.distance(p) < 1e-7;
+    if (on(b, a.start()) || on(a, b.start())) && (on(b, a.end()) || on(a, b.end())) && (on(b, a.eval(0.5)) || on(a, b.eval(0.5))) {
+        coincident(a, b, out);
+        return;
+    }
     let mut stack = vec![(0.0, 1.0, 0.0, 1.0, 0u32)];
     let mut found: Vec<(f64, f64)> = Vec::new();
+    let mut budget = 4_000usize;
     while let Some((t0, t1, u0, u1, depth)) = stack.pop() {
+        if budget == 0 {
+            // Overlapping along a stretch: cut at the ends instead.
+            coincident(a, b, out);
+            return;
+        }
+        budget -= 1;
         let (sa, sb) = (a.subsegment(t0, t1), b.subsegment(u0, u1));
-        let (ba, bb) = (sa.bbox(), sb.bbox());
+        let (ba, bb) = (hull_box(&sa), hull_box(&sb));
         if !overlaps(&ba, &bb, 1e-9) {
             continue;
         }
@@ -69,10 +108,8 @@ fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
                 t = (t + dt).clamp(0.0, 1.0);
                 u = (u + du).clamp(0.0, 1.0);
             }
-            if ok || (a.eval(t) - b.eval(u)).hypot() < 1e-9 {
-                if !found.iter().any(|&(ft, fu)| (ft - t).abs() < 1e-9 && (fu - u).abs() < 1e-9) {
-                    found.push((t, u));
-                }
+            if (ok || (a.eval(t) - b.eval(u)).hypot() < 1e-9) && !found.iter().any(|&(ft, fu)| (ft - t).abs() < 1e-9 && (fu - u).abs() < 1e-9) {
+                found.push((t, u));
             }
             continue;
         }
@@ -85,14 +122,49 @@ fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
     out.extend(found);
 }
 
+/// A box around a segment: its control points for a cubic (convex hull), exact otherwise.
+fn hull_box(s: &Segment) -> BBox {
+    match s {
+        Segment::Cubic(c) => {
+            let mut b = BBox::EMPTY;
+            for p in c.p {
+                b.add(p);
+            }
+            b
+        }
+        _ => s.bbox(),
+    }
+}
+
+/// Cuts where two segments run along each other: every end of one that lies on the other.
+fn coincident(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
+    for (t, p) in [(0.0, a.start()), (1.0, a.end())] {
+        let (u, d) = b.nearest(p);
+        if d < 1e-7 {
+            out.push((t, u));
+        }
+    }
+    for (u, p) in [(0.0, b.start()), (1.0, b.end())] {
+        let (t, d) = a.nearest(p);
+        if d < 1e-7 {
+            out.push((t, u));
+        }
+    }
+}
+
 /// Winding number of `p` around `c`, by an exact ray cast along a direction chosen not to pass
 /// through segment ends.
 fn winding(c: &Contour, p: Point) -> i32 {
-    let dir = Vec2::new(0.8191520442889918, 0.5735764363510461); // 35 degrees
+    let dir = Vec2::new(0.819_152_044_288_991_8, 0.573_576_436_351_046); // 35 degrees
     let far = p + dir * 1e6;
     let mut w = 0;
     let mut hits = Vec::new();
     for s in &c.segments {
+        // The ray runs towards +x and +y: segments wholly behind it cannot meet it.
+        let b = s.bbox();
+        if b.max.x < p.x || b.max.y < p.y {
+            continue;
+        }
         hits.clear();
         line_hits(p, far, s, &mut hits);
         for h in &hits {
@@ -168,34 +240,71 @@ pub fn union_regions(regions: Vec<Region>, tol: f64) -> Vec<Region> {
 }
 
 fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
-    // Every segment with its region.
-    let mut segs: Vec<(usize, Segment)> = Vec::new();
+    // Every segment with its region and contour.
+    let mut segs: Vec<(usize, usize, Segment)> = Vec::new();
+    let mut ncont = 0;
     for (ri, r) in rs.iter().enumerate() {
         for c in r.contours() {
             for s in &c.segments {
-                segs.push((ri, *s));
+                segs.push((ri, ncont, *s));
             }
+            ncont += 1;
         }
     }
-    let bbs: Vec<BBox> = segs.iter().map(|(_, s)| s.bbox()).collect();
+    let region_boxes: Vec<BBox> = rs.iter().map(|r| r.outer.bbox()).collect();
+    let bbs: Vec<BBox> = segs.iter().map(|(_, _, s)| s.bbox()).collect();
     let mut cuts: Vec<Vec<f64>> = vec![Vec::new(); segs.len()];
     let mut xs = Vec::new();
-    for i in 0..segs.len() {
-        for j in i + 1..segs.len() {
+    // Sweep over x for the pairs whose boxes meet.
+    let mut order: Vec<usize> = (0..segs.len()).collect();
+    order.sort_by(|&a, &b| bbs[a].min.x.total_cmp(&bbs[b].min.x));
+    for (oi, &i) in order.iter().enumerate() {
+        for &j in &order[oi + 1..] {
+            if bbs[j].min.x > bbs[i].max.x + JOIN_EPS {
+                break;
+            }
             if segs[i].0 == segs[j].0 || !overlaps(&bbs[i], &bbs[j], JOIN_EPS) {
                 continue;
             }
             xs.clear();
-            crossings(&segs[i].1, &segs[j].1, &mut xs);
+            crossings(&segs[i].2, &segs[j].2, &mut xs);
             for &(t, u) in &xs {
                 cuts[i].push(t);
                 cuts[j].push(u);
             }
         }
     }
-    // Pieces and the side tests.
+    let mut contour_cut = vec![false; ncont];
+    for (k, c) in cuts.iter().enumerate() {
+        if !c.is_empty() {
+            contour_cut[segs[k].1] = true;
+        }
+    }
+    let inside_other = |ri: usize, p: Point, below: bool| -> bool {
+        rs.iter().enumerate().any(|(rj, r)| {
+            (if below { rj < ri } else { rj != ri }) && p.x >= region_boxes[rj].min.x && p.x <= region_boxes[rj].max.x && p.y >= region_boxes[rj].min.y && p.y <= region_boxes[rj].max.y && inside(r, p)
+        })
+    };
+    // A piece is kept when its outer side is outside every other region and no earlier region
+    // holds its inner side without its outer side (the same edge kept once).
+    let keep = |ri: usize, p: &Segment| -> bool {
+        let m = p.eval(0.5);
+        let t = p.tangent(0.5);
+        let left = Vec2::new(-t.y, t.x);
+        let (right_pt, left_pt) = (m - left * SIDE_EPS, m + left * SIDE_EPS);
+        !inside_other(ri, right_pt, false) && !inside_other(ri, left_pt, true)
+    };
+    // Contours no other boundary crosses are kept or dropped whole (one test).
+    let mut whole: Vec<Option<bool>> = vec![None; ncont];
     let mut pieces: Vec<Segment> = Vec::new();
-    for (k, (ri, s)) in segs.iter().enumerate() {
+    for (k, (ri, ci, s)) in segs.iter().enumerate() {
+        if !contour_cut[*ci] {
+            let w = *whole[*ci].get_or_insert_with(|| keep(*ri, s));
+            if w {
+                pieces.push(*s);
+            }
+            continue;
+        }
         let mut ts = cuts[k].clone();
         ts.push(0.0);
         ts.push(1.0);
@@ -206,20 +315,29 @@ fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
             if p.length() < 1e-9 {
                 continue;
             }
-            let m = p.eval(0.5);
-            let t = p.tangent(0.5);
-            let left = Vec2::new(-t.y, t.x);
-            let right_pt = m - left * SIDE_EPS;
-            let left_pt = m + left * SIDE_EPS;
-            let outside_others = rs.iter().enumerate().all(|(rj, r)| rj == *ri || !inside(r, right_pt));
-            let first_owner = rs.iter().enumerate().all(|(rj, r)| rj >= *ri || !inside(r, left_pt) || inside(r, right_pt));
-            if outside_others && first_owner {
+            if keep(*ri, &p) {
                 pieces.push(p);
             }
         }
     }
-    // Chain the pieces.
+    // Chain the pieces (starts sorted by x for the look-up).
+    let mut by_x: Vec<(f64, usize)> = pieces.iter().enumerate().map(|(k, p)| (p.start().x, k)).collect();
+    by_x.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut used = vec![false; pieces.len()];
+    let next_from = |end: Point, used: &[bool]| -> Option<usize> {
+        let lo = by_x.partition_point(|e| e.0 < end.x - JOIN_EPS);
+        let mut best: Option<(f64, usize)> = None;
+        for &(x, k) in &by_x[lo..] {
+            if x > end.x + JOIN_EPS {
+                break;
+            }
+            let d = (pieces[k].start() - end).hypot();
+            if !used[k] && d < JOIN_EPS && best.is_none_or(|b| d < b.0) {
+                best = Some((d, k));
+            }
+        }
+        best.map(|b| b.1)
+    };
     let mut loops = Vec::new();
     for s in 0..pieces.len() {
         if used[s] {
@@ -228,23 +346,19 @@ fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
         used[s] = true;
         let start = pieces[s].start();
         let mut c = vec![pieces[s]];
-        let mut guard = 0;
         loop {
             let end = c.last().map(|p| p.end()).unwrap_or(start);
-            if (end - start).hypot() < JOIN_EPS && c.len() > 1 || (c.len() == 1 && matches!(c[0], Segment::Arc(a) if a.sweep.abs() > 6.283) && (end - start).hypot() < JOIN_EPS) {
+            let closed = (end - start).hypot() < JOIN_EPS;
+            if closed && (c.len() > 1 || matches!(c[0], Segment::Arc(a) if a.sweep.abs() > std::f64::consts::TAU - 1e-9)) {
                 break;
             }
-            let next = (0..pieces.len()).filter(|&k| !used[k]).min_by(|&a, &b| (pieces[a].start() - end).hypot().total_cmp(&(pieces[b].start() - end).hypot()));
-            match next {
-                Some(k) if (pieces[k].start() - end).hypot() < JOIN_EPS => {
+            match next_from(end, &used) {
+                Some(k) => {
                     used[k] = true;
                     c.push(pieces[k]);
                 }
-                _ => return None,
-            }
-            guard += 1;
-            if guard > pieces.len() + 1 {
-                return None;
+                None if closed => break,
+                None => return None,
             }
         }
         loops.push(Contour::new(c));
@@ -290,6 +404,11 @@ mod tests {
         let u = union_regions(vec![l, r], 1e-3);
         assert_eq!(u.len(), 1);
         assert!((u[0].area() - 50.0).abs() < 1e-9);
+        // Identical discs (a part placed twice at the same spot) give one disc.
+        let d = || Region { outer: Contour::new(vec![Segment::Arc(Arc::circle(Point::new(1.0, 2.0), 3.0, 0.3, true))]), holes: vec![] };
+        let u = union_regions(vec![d(), d()], 1e-3);
+        assert_eq!(u.len(), 1);
+        assert!((u[0].area() - std::f64::consts::PI * 9.0).abs() < 1e-9, "{}", u[0].area());
         // Disjoint boxes stay as they are.
         let l = Region { outer: rect(0.0, 0.0, 1.0, 1.0), holes: vec![] };
         let r = Region { outer: rect(3.0, 0.0, 4.0, 1.0), holes: vec![] };
