@@ -303,6 +303,12 @@ def verify_peer(verify, make_copy, cp: Path, step: Path, log: Path, pl: list[flo
 # ---------------------------------------------------------------- report
 
 
+def short(msg: str) -> str:
+    """An error message without file paths, for a table cell."""
+    msg = re.sub(r"\S+\.(?:step|stp|STEP|STP|stl|gcode): ", "", msg).replace("nurbslice: error: ", "")
+    return msg.replace("|", "/")
+
+
 def f(x, d=2):
     if x is None:
         return "-"
@@ -640,7 +646,7 @@ def write_report(results: list[dict], args, work: Path) -> None:
             if d is None:
                 continue
             if "error" in d:
-                L.append(f"| {name} | {s} | FAILED: {d['error'][:100].replace('|', '/')} | | | | | | | | |")
+                L.append(f"| {name} | {s} | FAILED: {short(d['error'])[:140]} | | | | | | | | |")
                 continue
             c = d["gcode"]["counts"]
             v = d.get("verify", {})
@@ -671,7 +677,7 @@ def write_report(results: list[dict], args, work: Path) -> None:
         b = r["slicers"].get("PrusaSlicer", {})
         if "error" in a or "error" in b or not a or not b:
             why = a.get("error") or b.get("error") or "not run"
-            L.append(f"| {name} | no pair: {why[:80].replace('|', '/')} | | | | | | | |")
+            L.append(f"| {name} | no pair: {short(why)[:140]} | | | | | | | |")
             continue
         n_pairs += 1
         rt = ratio(a["wall_s"], b["wall_s"])
