@@ -18,31 +18,52 @@ impl<'a> Ent<'a> {
         &self.rec.name
     }
     pub fn err(&self, msg: impl Into<String>) -> StepError {
-        StepError::new(Some(self.inst.id), Some(self.inst.line), format!("{}: {}", self.inst.type_name(), msg.into()))
+        StepError::new(
+            Some(self.inst.id),
+            Some(self.inst.line),
+            format!("{}: {}", self.inst.type_name(), msg.into()),
+        )
     }
     pub fn param(&self, i: usize) -> Result<&'a Param> {
-        self.rec
-            .params
-            .get(i)
-            .ok_or_else(|| self.err(format!("has {} parameters, expected at least {}", self.rec.params.len(), i + 1)))
+        self.rec.params.get(i).ok_or_else(|| {
+            self.err(format!(
+                "has {} parameters, expected at least {}",
+                self.rec.params.len(),
+                i + 1
+            ))
+        })
     }
     pub fn len(&self) -> usize {
         self.rec.params.len()
     }
     pub fn real(&self, i: usize, what: &str) -> Result<f64> {
-        as_real(self.param(i)?).ok_or_else(|| self.err(format!("{what} (parameter {}) must be a number, found {}", i + 1, self.param(i).map(|p| p.describe()).unwrap_or_default())))
+        as_real(self.param(i)?).ok_or_else(|| {
+            self.err(format!(
+                "{what} (parameter {}) must be a number, found {}",
+                i + 1,
+                self.param(i).map(|p| p.describe()).unwrap_or_default()
+            ))
+        })
     }
     pub fn int(&self, i: usize, what: &str) -> Result<i64> {
         match self.param(i)? {
             Param::Int(v) => Ok(*v),
             Param::Real(r) if r.fract() == 0.0 && r.abs() < 1e15 => Ok(*r as i64),
-            p => Err(self.err(format!("{what} (parameter {}) must be an integer, found {}", i + 1, p.describe()))),
+            p => Err(self.err(format!(
+                "{what} (parameter {}) must be an integer, found {}",
+                i + 1,
+                p.describe()
+            ))),
         }
     }
     pub fn refr(&self, i: usize, what: &str) -> Result<u64> {
         match self.param(i)? {
             Param::Ref(r) => Ok(*r),
-            p => Err(self.err(format!("{what} (parameter {}) must be a reference, found {}", i + 1, p.describe()))),
+            p => Err(self.err(format!(
+                "{what} (parameter {}) must be a reference, found {}",
+                i + 1,
+                p.describe()
+            ))),
         }
     }
     pub fn opt_ref(&self, i: usize) -> Option<u64> {
@@ -54,7 +75,11 @@ impl<'a> Ent<'a> {
     pub fn list(&self, i: usize, what: &str) -> Result<&'a [Param]> {
         match self.param(i)? {
             Param::List(l) => Ok(l),
-            p => Err(self.err(format!("{what} (parameter {}) must be a list, found {}", i + 1, p.describe()))),
+            p => Err(self.err(format!(
+                "{what} (parameter {}) must be a list, found {}",
+                i + 1,
+                p.describe()
+            ))),
         }
     }
     pub fn refs(&self, i: usize, what: &str) -> Result<Vec<u64>> {
@@ -62,14 +87,26 @@ impl<'a> Ent<'a> {
             .iter()
             .map(|p| match p {
                 Param::Ref(r) => Ok(*r),
-                p => Err(self.err(format!("{what} (parameter {}) must hold references, found {}", i + 1, p.describe()))),
+                p => Err(self.err(format!(
+                    "{what} (parameter {}) must hold references, found {}",
+                    i + 1,
+                    p.describe()
+                ))),
             })
             .collect()
     }
     pub fn reals(&self, i: usize, what: &str) -> Result<Vec<f64>> {
         self.list(i, what)?
             .iter()
-            .map(|p| as_real(p).ok_or_else(|| self.err(format!("{what} (parameter {}) must hold numbers, found {}", i + 1, p.describe()))))
+            .map(|p| {
+                as_real(p).ok_or_else(|| {
+                    self.err(format!(
+                        "{what} (parameter {}) must hold numbers, found {}",
+                        i + 1,
+                        p.describe()
+                    ))
+                })
+            })
             .collect()
     }
     pub fn ints(&self, i: usize, what: &str) -> Result<Vec<i64>> {
@@ -77,7 +114,11 @@ impl<'a> Ent<'a> {
             .iter()
             .map(|p| match p {
                 Param::Int(v) => Ok(*v),
-                p => Err(self.err(format!("{what} (parameter {}) must hold integers, found {}", i + 1, p.describe()))),
+                p => Err(self.err(format!(
+                    "{what} (parameter {}) must hold integers, found {}",
+                    i + 1,
+                    p.describe()
+                ))),
             })
             .collect()
     }
@@ -86,7 +127,11 @@ impl<'a> Ent<'a> {
         match self.param(i)? {
             Param::Enum(e) if e == "T" || e == "TRUE" => Ok(true),
             Param::Enum(e) if e == "F" || e == "FALSE" => Ok(false),
-            p => Err(self.err(format!("{what} (parameter {}) must be .T. or .F., found {}", i + 1, p.describe()))),
+            p => Err(self.err(format!(
+                "{what} (parameter {}) must be .T. or .F., found {}",
+                i + 1,
+                p.describe()
+            ))),
         }
     }
     pub fn enumeration(&self, i: usize) -> Option<&'a str> {
@@ -137,7 +182,11 @@ impl<'a> Access<'a> {
     pub fn ent_named(&self, id: u64, name: &str, from: Option<&Ent>) -> Result<Ent<'a>> {
         let inst = self.inst(id, from)?;
         let rec = inst.record(name).ok_or_else(|| {
-            StepError::new(Some(id), Some(inst.line), format!("{} is not a {name}", inst.type_name()))
+            StepError::new(
+                Some(id),
+                Some(inst.line),
+                format!("{} is not a {name}", inst.type_name()),
+            )
         })?;
         Ok(Ent { inst, rec })
     }

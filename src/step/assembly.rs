@@ -49,10 +49,18 @@ pub struct Structure {
     pub open_shells: Vec<u64>,
 }
 
-const SOLID_ITEMS: [&str; 5] = ["MANIFOLD_SOLID_BREP", "BREP_WITH_VOIDS", "FACETED_BREP", "FACETED_BREP_AND_BREP_WITH_VOIDS", "SHELL_BASED_SURFACE_MODEL"];
+const SOLID_ITEMS: [&str; 5] = [
+    "MANIFOLD_SOLID_BREP",
+    "BREP_WITH_VOIDS",
+    "FACETED_BREP",
+    "FACETED_BREP_AND_BREP_WITH_VOIDS",
+    "SHELL_BASED_SURFACE_MODEL",
+];
 
 fn is_shape_rep(name: &str) -> bool {
-    name.ends_with("SHAPE_REPRESENTATION") && !name.starts_with("TESSELLATED") && name != "DRAUGHTING_MODEL"
+    name.ends_with("SHAPE_REPRESENTATION")
+        && !name.starts_with("TESSELLATED")
+        && name != "DRAUGHTING_MODEL"
 }
 
 struct Uf(Vec<usize>);
@@ -82,9 +90,13 @@ impl Uf {
 fn product_names(file: &StepFile, acc: &Access) -> HashMap<u64, String> {
     let mut out = HashMap::new();
     for sdr in file.all_of("SHAPE_DEFINITION_REPRESENTATION") {
-        let Some(rec) = sdr.record("SHAPE_DEFINITION_REPRESENTATION") else { continue };
+        let Some(rec) = sdr.record("SHAPE_DEFINITION_REPRESENTATION") else {
+            continue;
+        };
         let e = Ent { inst: sdr, rec };
-        let (Some(pds), Some(rep)) = (e.opt_ref(0), e.opt_ref(1)) else { continue };
+        let (Some(pds), Some(rep)) = (e.opt_ref(0), e.opt_ref(1)) else {
+            continue;
+        };
         let name = (|| -> Option<String> {
             let pds = acc.ent(pds, None).ok()?;
             let pd = acc.ent(pds.opt_ref(2)?, None).ok()?;
@@ -94,7 +106,11 @@ fn product_names(file: &StepFile, acc: &Access) -> HashMap<u64, String> {
             let pdf = acc.ent(pd.opt_ref(2)?, None).ok()?;
             let prod = acc.ent(pdf.opt_ref(2)?, None).ok()?;
             let n = prod.string(1);
-            Some(if n.trim().is_empty() { prod.string(0) } else { n })
+            Some(if n.trim().is_empty() {
+                prod.string(0)
+            } else {
+                n
+            })
         })();
         if let Some(n) = name {
             out.insert(rep, n);
@@ -115,7 +131,11 @@ fn transformation(acc: &Access, id: u64, u1: Units, u2: Units, from: &Ent) -> Re
             let f2 = g2.placement(e.refr(3, "transform item 2")?, Some(&e))?;
             Ok(Transform::from_frame(&f2).compose(&Transform::from_frame(&f1).inverse_rigid()))
         }
-        _ if e.inst.has("CARTESIAN_TRANSFORMATION_OPERATOR") || e.inst.has("CARTESIAN_TRANSFORMATION_OPERATOR_3D") => cto(acc, &e, u2),
+        _ if e.inst.has("CARTESIAN_TRANSFORMATION_OPERATOR")
+            || e.inst.has("CARTESIAN_TRANSFORMATION_OPERATOR_3D") =>
+        {
+            cto(acc, &e, u2)
+        }
         other => Err(e.err(format!("transformation type {other} is not supported"))),
     }
 }
@@ -139,8 +159,14 @@ fn cto(acc: &Access, e: &Ent, u: Units) -> Result<Transform> {
     let x = dir(off)?;
     let o = g.point(c.refr(off + 2, "local origin")?, Some(&c))?;
     let z = if !inst.complex { dir(off + 4)? } else { None };
-    let f = Frame::from_axis_ref(o, z.or(Some(truck_base::cgmath64::Vector3::new(0.0, 0.0, 1.0))), x).ok_or_else(|| c.err("degenerate axes"))?;
-    let scale = super::access::as_real(c.param(off + 3).unwrap_or(&super::part21::Param::Null)).unwrap_or(1.0);
+    let f = Frame::from_axis_ref(
+        o,
+        z.or(Some(truck_base::cgmath64::Vector3::new(0.0, 0.0, 1.0))),
+        x,
+    )
+    .ok_or_else(|| c.err("degenerate axes"))?;
+    let scale = super::access::as_real(c.param(off + 3).unwrap_or(&super::part21::Param::Null))
+        .unwrap_or(1.0);
     let mut t = Transform::from_frame(&f);
     if (scale - 1.0).abs() > 1e-12 {
         t.r = t.r * scale;
@@ -165,9 +191,17 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
     let mut items_of: Vec<Vec<u64>> = vec![Vec::new(); reps.len()];
     for (k, &rid) in reps.iter().enumerate() {
         let inst = &file.instances[&rid];
-        let rec = inst.records.iter().find(|r| is_shape_rep(&r.name) || r.name == "REPRESENTATION").unwrap_or(&inst.records[0]);
+        let rec = inst
+            .records
+            .iter()
+            .find(|r| is_shape_rep(&r.name) || r.name == "REPRESENTATION")
+            .unwrap_or(&inst.records[0]);
         // Complex reps split (name, items, context) across REPRESENTATION(...)
-        let rec = if rec.params.len() < 3 { inst.record("REPRESENTATION").unwrap_or(rec) } else { rec };
+        let rec = if rec.params.len() < 3 {
+            inst.record("REPRESENTATION").unwrap_or(rec)
+        } else {
+            rec
+        };
         let e = Ent { inst, rec };
         let units = match e.opt_ref(2) {
             Some(ctx) => context_units(&acc, ctx)?,
@@ -184,15 +218,23 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
     let nauo_child_pd: HashMap<u64, (u64, String)> = file
         .all_of("NEXT_ASSEMBLY_USAGE_OCCURRENCE")
         .filter_map(|i| {
-            let e = Ent { inst: i, rec: i.record("NEXT_ASSEMBLY_USAGE_OCCURRENCE")? };
+            let e = Ent {
+                inst: i,
+                rec: i.record("NEXT_ASSEMBLY_USAGE_OCCURRENCE")?,
+            };
             let n = e.string(1);
-            Some((i.id, (e.opt_ref(4)?, if n.is_empty() { e.string(0) } else { n })))
+            Some((
+                i.id,
+                (e.opt_ref(4)?, if n.is_empty() { e.string(0) } else { n }),
+            ))
         })
         .collect();
     // PDS -> NAUO, and PD -> its shape reps (for the reversal check).
     let mut pd_reps: HashMap<u64, Vec<u64>> = HashMap::new();
     for sdr in file.all_of("SHAPE_DEFINITION_REPRESENTATION") {
-        let Some(rec) = sdr.record("SHAPE_DEFINITION_REPRESENTATION") else { continue };
+        let Some(rec) = sdr.record("SHAPE_DEFINITION_REPRESENTATION") else {
+            continue;
+        };
         let e = Ent { inst: sdr, rec };
         if let (Some(pds), Some(rep)) = (e.opt_ref(0), e.opt_ref(1)) {
             if let Ok(p) = acc.ent(pds, None) {
@@ -204,9 +246,13 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
     }
     let mut cdsr_of_rr: HashMap<u64, (u64, String)> = HashMap::new(); // rr -> (child pd, name)
     for c in file.all_of("CONTEXT_DEPENDENT_SHAPE_REPRESENTATION") {
-        let Some(rec) = c.record("CONTEXT_DEPENDENT_SHAPE_REPRESENTATION") else { continue };
+        let Some(rec) = c.record("CONTEXT_DEPENDENT_SHAPE_REPRESENTATION") else {
+            continue;
+        };
         let e = Ent { inst: c, rec };
-        let (Some(rr), Some(pds)) = (e.opt_ref(0), e.opt_ref(1)) else { continue };
+        let (Some(rr), Some(pds)) = (e.opt_ref(0), e.opt_ref(1)) else {
+            continue;
+        };
         if let Ok(p) = acc.ent(pds, None) {
             if let Some(nauo) = p.opt_ref(2) {
                 if let Some(v) = nauo_child_pd.get(&nauo) {
@@ -217,10 +263,19 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
     }
     for id in &file.order {
         let inst = &file.instances[id];
-        let Some(rec) = inst.record("REPRESENTATION_RELATIONSHIP").or_else(|| inst.record("SHAPE_REPRESENTATION_RELATIONSHIP")) else { continue };
+        let Some(rec) = inst
+            .record("REPRESENTATION_RELATIONSHIP")
+            .or_else(|| inst.record("SHAPE_REPRESENTATION_RELATIONSHIP"))
+        else {
+            continue;
+        };
         let e = Ent { inst, rec };
-        let (Some(r1), Some(r2)) = (e.opt_ref(2), e.opt_ref(3)) else { continue };
-        let (Some(&k1), Some(&k2)) = (rep_index.get(&r1), rep_index.get(&r2)) else { continue };
+        let (Some(r1), Some(r2)) = (e.opt_ref(2), e.opt_ref(3)) else {
+            continue;
+        };
+        let (Some(&k1), Some(&k2)) = (rep_index.get(&r1), rep_index.get(&r2)) else {
+            continue;
+        };
         let tr = inst.record("REPRESENTATION_RELATIONSHIP_WITH_TRANSFORMATION");
         match tr {
             None => uf.join(k1, k2),
@@ -250,13 +305,18 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
         let rid = reps[k];
         for &it in items {
             let Ok(inst) = acc.inst(it, None) else {
-                st.warnings.push(format!("entity #{rid}: representation item #{it} is not in the file"));
+                st.warnings.push(format!(
+                    "entity #{rid}: representation item #{it} is not in the file"
+                ));
                 continue;
             };
             let name = inst.records[0].name.as_str();
             if SOLID_ITEMS.contains(&name) {
                 if name == "SHELL_BASED_SURFACE_MODEL" {
-                    let e = Ent { inst, rec: &inst.records[0] };
+                    let e = Ent {
+                        inst,
+                        rec: &inst.records[0],
+                    };
                     for sh in e.refs(1, "shells")? {
                         let si = acc.inst(sh, Some(&e))?;
                         let sname = si.records[0].name.as_str();
@@ -270,8 +330,12 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
                     solid_items.push((k, SolidItem { id: it, rep: rid }));
                 }
             } else if name == "MAPPED_ITEM" {
-                let e = Ent { inst, rec: &inst.records[0] };
-                let map = acc.ent_named(e.refr(1, "mapping source")?, "REPRESENTATION_MAP", Some(&e))?;
+                let e = Ent {
+                    inst,
+                    rec: &inst.records[0],
+                };
+                let map =
+                    acc.ent_named(e.refr(1, "mapping source")?, "REPRESENTATION_MAP", Some(&e))?;
                 let origin = map.refr(0, "mapping origin")?;
                 let mapped = map.refr(1, "mapped representation")?;
                 let target = e.refr(2, "mapping target")?;
@@ -280,10 +344,17 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
                     let g2 = GeomReader::new(Access { file }, st.units[&rid]);
                     let f1 = g1.placement(origin, Some(&map))?;
                     let t = match acc.inst(target, Some(&e))?.records[0].name.as_str() {
-                        "AXIS2_PLACEMENT_3D" => Transform::from_frame(&g2.placement(target, Some(&e))?),
+                        "AXIS2_PLACEMENT_3D" => {
+                            Transform::from_frame(&g2.placement(target, Some(&e))?)
+                        }
                         _ => cto(&acc, &acc.ent(target, Some(&e))?, st.units[&rid])?,
                     };
-                    tlinks.push((kc, k, t.compose(&Transform::from_frame(&f1).inverse_rigid()), e.string(0)));
+                    tlinks.push((
+                        kc,
+                        k,
+                        t.compose(&Transform::from_frame(&f1).inverse_rigid()),
+                        e.string(0),
+                    ));
                 }
             }
         }
@@ -313,44 +384,86 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
     for (c, p, t, name) in tlinks {
         let (gc, gp) = (gid(c, &mut uf), gid(p, &mut uf));
         if gc == gp {
-            st.warnings.push(format!("entity #{}: a representation is placed inside itself; link ignored", reps[c]));
+            st.warnings.push(format!(
+                "entity #{}: a representation is placed inside itself; link ignored",
+                reps[c]
+            ));
             continue;
         }
-        st.links.push(Link { child: gc, parent: gp, transform: t, name });
+        st.links.push(Link {
+            child: gc,
+            parent: gp,
+            transform: t,
+            name,
+        });
     }
     Ok(st)
 }
 
 /// Instances of the solid-bearing groups: (group, transform to model, path), by walking from
 /// the roots.
-pub fn instances(st: &Structure) -> std::result::Result<Vec<(usize, Transform, String)>, StepError> {
+pub fn instances(
+    st: &Structure,
+) -> std::result::Result<Vec<(usize, Transform, String)>, StepError> {
     let n = st.groups.len();
     let mut has_parent = vec![false; n];
     for l in &st.links {
         has_parent[l.child] = true;
     }
     let mut out = Vec::new();
-    fn walk(st: &Structure, g: usize, t: Transform, path: String, depth: usize, out: &mut Vec<(usize, Transform, String)>, budget: &mut usize) -> std::result::Result<(), StepError> {
+    fn walk(
+        st: &Structure,
+        g: usize,
+        t: Transform,
+        path: String,
+        depth: usize,
+        out: &mut Vec<(usize, Transform, String)>,
+        budget: &mut usize,
+    ) -> std::result::Result<(), StepError> {
         if depth > 64 {
-            return Err(StepError::new(Some(st.groups[g].reps[0]), None, "assembly structure nests deeper than 64 levels (a cycle?)"));
+            return Err(StepError::new(
+                Some(st.groups[g].reps[0]),
+                None,
+                "assembly structure nests deeper than 64 levels (a cycle?)",
+            ));
         }
         if *budget == 0 {
-            return Err(StepError::new(None, None, "assembly has more than 1,000,000 instances"));
+            return Err(StepError::new(
+                None,
+                None,
+                "assembly has more than 1,000,000 instances",
+            ));
         }
         *budget -= 1;
         if !st.groups[g].solids.is_empty() {
             out.push((g, t, path.clone()));
         }
         for l in st.links.iter().filter(|l| l.parent == g) {
-            let name = if st.groups[l.child].name.is_empty() { l.name.clone() } else { st.groups[l.child].name.clone() };
-            walk(st, l.child, t.compose(&l.transform), format!("{path}/{name}"), depth + 1, out, budget)?;
+            let name = if st.groups[l.child].name.is_empty() {
+                l.name.clone()
+            } else {
+                st.groups[l.child].name.clone()
+            };
+            walk(
+                st,
+                l.child,
+                t.compose(&l.transform),
+                format!("{path}/{name}"),
+                depth + 1,
+                out,
+                budget,
+            )?;
         }
         Ok(())
     }
     let mut budget = 1_000_000;
     for g in 0..n {
         if !has_parent[g] {
-            let name = if st.groups[g].name.is_empty() { format!("#{}", st.groups[g].reps[0]) } else { st.groups[g].name.clone() };
+            let name = if st.groups[g].name.is_empty() {
+                format!("#{}", st.groups[g].reps[0])
+            } else {
+                st.groups[g].name.clone()
+            };
             walk(st, g, Transform::IDENTITY, name, 0, &mut out, &mut budget)?;
         }
     }

@@ -11,7 +11,11 @@ pub struct StepError {
 
 impl StepError {
     pub fn new(entity: Option<u64>, line: Option<u32>, message: impl Into<String>) -> StepError {
-        StepError { entity, line, message: message.into() }
+        StepError {
+            entity,
+            line,
+            message: message.into(),
+        }
     }
 }
 

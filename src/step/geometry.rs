@@ -31,7 +31,12 @@ fn finite3(v: &[f64]) -> bool {
 
 impl<'a> GeomReader<'a> {
     pub fn new(acc: Access<'a>, units: Units) -> GeomReader<'a> {
-        GeomReader { acc, units, curves: RefCell::new(HashMap::new()), surfaces: RefCell::new(HashMap::new()) }
+        GeomReader {
+            acc,
+            units,
+            curves: RefCell::new(HashMap::new()),
+            surfaces: RefCell::new(HashMap::new()),
+        }
     }
 
     fn coords(&self, e: &Ent, idx: usize) -> Result<Vec<f64>> {
@@ -47,7 +52,11 @@ impl<'a> GeomReader<'a> {
         let e = self.acc.ent_named(id, "CARTESIAN_POINT", from)?;
         let c = self.coords(&e, 1)?;
         let s = self.units.mm;
-        Ok(Point3::new(c[0] * s, c.get(1).copied().unwrap_or(0.0) * s, c.get(2).copied().unwrap_or(0.0) * s))
+        Ok(Point3::new(
+            c[0] * s,
+            c.get(1).copied().unwrap_or(0.0) * s,
+            c.get(2).copied().unwrap_or(0.0) * s,
+        ))
     }
 
     /// DIRECTION (not normalised here).
@@ -57,7 +66,11 @@ impl<'a> GeomReader<'a> {
         if c.is_empty() || c.len() > 3 || !finite3(&c) {
             return Err(e.err("direction ratios are not 1 to 3 finite numbers"));
         }
-        let v = Vector3::new(c[0], c.get(1).copied().unwrap_or(0.0), c.get(2).copied().unwrap_or(0.0));
+        let v = Vector3::new(
+            c[0],
+            c.get(1).copied().unwrap_or(0.0),
+            c.get(2).copied().unwrap_or(0.0),
+        );
         if v.magnitude() < 1e-300 {
             return Err(e.err("zero direction"));
         }
@@ -67,7 +80,9 @@ impl<'a> GeomReader<'a> {
     /// VECTOR: unit orientation times magnitude (mm).
     pub fn vector(&self, id: u64, from: Option<&Ent>) -> Result<Vector3> {
         let e = self.acc.ent_named(id, "VECTOR", from)?;
-        let d = self.direction(e.refr(1, "orientation")?, Some(&e))?.normalize();
+        let d = self
+            .direction(e.refr(1, "orientation")?, Some(&e))?
+            .normalize();
         let m = e.real(2, "magnitude")?;
         if !m.is_finite() {
             return Err(e.err("magnitude is not finite"));
@@ -91,7 +106,8 @@ impl<'a> GeomReader<'a> {
                     Some(r) => Some(self.direction(r, Some(&e))?),
                     None => None,
                 };
-                Frame::from_axis_ref(o, axis, refd).ok_or_else(|| e.err("degenerate placement axes"))
+                Frame::from_axis_ref(o, axis, refd)
+                    .ok_or_else(|| e.err("degenerate placement axes"))
             }
             "AXIS2_PLACEMENT_2D" => {
                 let o = self.point(e.refr(1, "location")?, Some(&e))?;
@@ -99,7 +115,8 @@ impl<'a> GeomReader<'a> {
                     Some(r) => Some(self.direction(r, Some(&e))?),
                     None => None,
                 };
-                Frame::from_axis_ref(o, None, refd).ok_or_else(|| e.err("degenerate placement axes"))
+                Frame::from_axis_ref(o, None, refd)
+                    .ok_or_else(|| e.err("degenerate placement axes"))
             }
             _ => Err(e.err("is not an AXIS2_PLACEMENT_3D")),
         }
@@ -123,10 +140,19 @@ impl<'a> GeomReader<'a> {
             return Ok(c.clone());
         }
         if depth > MAX_NESTING {
-            return Err(StepError::new(Some(id), None, "curve references nest too deeply (a reference cycle?)"));
+            return Err(StepError::new(
+                Some(id),
+                None,
+                "curve references nest too deeply (a reference cycle?)",
+            ));
         }
         let inst = self.acc.inst(id, from)?;
-        let c = if inst.has("B_SPLINE_CURVE") || inst.has("B_SPLINE_CURVE_WITH_KNOTS") || inst.has("BEZIER_CURVE") || inst.has("UNIFORM_CURVE") || inst.has("QUASI_UNIFORM_CURVE") {
+        let c = if inst.has("B_SPLINE_CURVE")
+            || inst.has("B_SPLINE_CURVE_WITH_KNOTS")
+            || inst.has("BEZIER_CURVE")
+            || inst.has("UNIFORM_CURVE")
+            || inst.has("QUASI_UNIFORM_CURVE")
+        {
             Curve3::Nurbs(Arc::new(self.bspline_curve(id, from)?))
         } else {
             let e = self.acc.ent(id, from)?;
@@ -139,7 +165,10 @@ impl<'a> GeomReader<'a> {
                     }
                     Curve3::Line { o, d }
                 }
-                "CIRCLE" => Curve3::Circle { f: self.placement(e.refr(1, "position")?, Some(&e))?, r: self.positive(&e, 2, "radius")? },
+                "CIRCLE" => Curve3::Circle {
+                    f: self.placement(e.refr(1, "position")?, Some(&e))?,
+                    r: self.positive(&e, 2, "radius")?,
+                },
                 "ELLIPSE" => Curve3::Ellipse {
                     f: self.placement(e.refr(1, "position")?, Some(&e))?,
                     a: self.positive(&e, 2, "semi-axis 1")?,
@@ -150,9 +179,16 @@ impl<'a> GeomReader<'a> {
                     a: self.positive(&e, 2, "semi-axis")?,
                     b: self.positive(&e, 3, "semi imaginary axis")?,
                 },
-                "PARABOLA" => Curve3::Parabola { f: self.placement(e.refr(1, "position")?, Some(&e))?, focal: self.positive(&e, 2, "focal distance")? },
+                "PARABOLA" => Curve3::Parabola {
+                    f: self.placement(e.refr(1, "position")?, Some(&e))?,
+                    focal: self.positive(&e, 2, "focal distance")?,
+                },
                 "POLYLINE" => {
-                    let pts = e.refs(1, "points")?.into_iter().map(|p| self.point(p, Some(&e))).collect::<Result<Vec<_>>>()?;
+                    let pts = e
+                        .refs(1, "points")?
+                        .into_iter()
+                        .map(|p| self.point(p, Some(&e)))
+                        .collect::<Result<Vec<_>>>()?;
                     if pts.len() < 2 {
                         return Err(e.err("a polyline needs at least 2 points"));
                     }
@@ -169,14 +205,21 @@ impl<'a> GeomReader<'a> {
                     let t2 = self.trim_param(&e, 3, &basis)?;
                     let sense = e.boolean(4, "sense agreement")?;
                     let (t0, t1) = trimmed_range(&basis, t1, t2, sense);
-                    Curve3::Composite(Arc::new(vec![CompositePart { curve: basis, t0, t1 }]))
+                    Curve3::Composite(Arc::new(vec![CompositePart {
+                        curve: basis,
+                        t0,
+                        t1,
+                    }]))
                 }
                 "COMPOSITE_CURVE" => {
                     let mut parts = Vec::new();
                     for seg in e.refs(1, "segments")? {
-                        let se = self.acc.ent_named(seg, "COMPOSITE_CURVE_SEGMENT", Some(&e))?;
+                        let se = self
+                            .acc
+                            .ent_named(seg, "COMPOSITE_CURVE_SEGMENT", Some(&e))?;
                         let same = se.boolean(1, "same sense")?;
-                        let c = self.curve_depth(se.refr(2, "parent curve")?, Some(&se), depth + 1)?;
+                        let c =
+                            self.curve_depth(se.refr(2, "parent curve")?, Some(&se), depth + 1)?;
                         let (a, b) = c.domain();
                         if !(a.is_finite() && b.is_finite()) {
                             return Err(se.err("composite curve segment is unbounded"));
@@ -230,10 +273,22 @@ impl<'a> GeomReader<'a> {
         // Simple: B_SPLINE_CURVE_WITH_KNOTS(name, degree, pts, form, closed, self, mults, knots, spec)
         // Complex: B_SPLINE_CURVE(degree, pts, form, closed, self) B_SPLINE_CURVE_WITH_KNOTS(mults, knots, spec)
         let (base, off) = if inst.complex {
-            let rec = inst.record("B_SPLINE_CURVE").ok_or_else(|| StepError::new(Some(id), Some(inst.line), "complex B-spline curve without B_SPLINE_CURVE"))?;
+            let rec = inst.record("B_SPLINE_CURVE").ok_or_else(|| {
+                StepError::new(
+                    Some(id),
+                    Some(inst.line),
+                    "complex B-spline curve without B_SPLINE_CURVE",
+                )
+            })?;
             (Ent { inst, rec }, 0)
         } else {
-            (Ent { inst, rec: &inst.records[0] }, 1)
+            (
+                Ent {
+                    inst,
+                    rec: &inst.records[0],
+                },
+                1,
+            )
         };
         let degree = base.int(off, "degree")?;
         if degree < 1 || degree as usize > MAX_DEGREE {
@@ -244,7 +299,10 @@ impl<'a> GeomReader<'a> {
         if pts.len() < degree + 1 || pts.len() > MAX_CONTROL_POINTS {
             return Err(base.err(format!("{} control points for degree {degree}", pts.len())));
         }
-        let pts: Vec<Point3> = pts.into_iter().map(|p| self.point(p, Some(&base))).collect::<Result<_>>()?;
+        let pts: Vec<Point3> = pts
+            .into_iter()
+            .map(|p| self.point(p, Some(&base)))
+            .collect::<Result<_>>()?;
         let n = pts.len();
         let knots: Vec<f64> = if let Some(rec) = inst.record("B_SPLINE_CURVE_WITH_KNOTS") {
             let ke = Ent { inst, rec };
@@ -253,7 +311,8 @@ impl<'a> GeomReader<'a> {
             let ks = ke.reals(ko + 1, "knots")?;
             expand_knots(&ke, &mults, &ks, n + degree + 1)?
         } else if inst.has("BEZIER_CURVE") {
-            bezier_knots(n, degree).ok_or_else(|| base.err("Bezier curve: control points do not fit the degree"))?
+            bezier_knots(n, degree)
+                .ok_or_else(|| base.err("Bezier curve: control points do not fit the degree"))?
         } else if inst.has("QUASI_UNIFORM_CURVE") {
             quasi_uniform_knots(n, degree)
         } else {
@@ -265,7 +324,10 @@ impl<'a> GeomReader<'a> {
                 let wo = if inst.complex { 0 } else { 9 };
                 let w = we.reals(wo, "weights")?;
                 if w.len() != n || w.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
-                    return Err(we.err(format!("{} weights for {n} control points, or a weight not positive", w.len())));
+                    return Err(we.err(format!(
+                        "{} weights for {n} control points, or a weight not positive",
+                        w.len()
+                    )));
                 }
                 Some(w)
             }
@@ -279,7 +341,12 @@ impl<'a> GeomReader<'a> {
                 [p.x * w, p.y * w, p.z * w, w]
             })
             .collect();
-        let curve = Nurbs3 { degree, knots, ctrl, rational: weights.is_some() };
+        let curve = Nurbs3 {
+            degree,
+            knots,
+            ctrl,
+            rational: weights.is_some(),
+        };
         let (a, b) = curve.domain();
         if !(b > a) {
             return Err(base.err(format!("empty parameter domain [{a}, {b}]")));
@@ -287,7 +354,11 @@ impl<'a> GeomReader<'a> {
         // truck validates the knot vector and control points too.
         truck_geometry::prelude::BSplineCurve::try_new(
             truck_geometry::prelude::KnotVec::from(curve.knots.clone()),
-            curve.ctrl.iter().map(|c| truck_base::cgmath64::Vector4::new(c[0], c[1], c[2], c[3])).collect(),
+            curve
+                .ctrl
+                .iter()
+                .map(|c| truck_base::cgmath64::Vector4::new(c[0], c[1], c[2], c[3]))
+                .collect(),
         )
         .map_err(|err| base.err(format!("invalid B-spline: {err}")))?;
         Ok(curve)
@@ -303,26 +374,45 @@ impl<'a> GeomReader<'a> {
             return Ok(s.clone());
         }
         if depth > MAX_NESTING {
-            return Err(StepError::new(Some(id), None, "surface references nest too deeply (a reference cycle?)"));
+            return Err(StepError::new(
+                Some(id),
+                None,
+                "surface references nest too deeply (a reference cycle?)",
+            ));
         }
         let inst = self.acc.inst(id, from)?;
-        let s = if inst.has("B_SPLINE_SURFACE") || inst.has("B_SPLINE_SURFACE_WITH_KNOTS") || inst.has("BEZIER_SURFACE") || inst.has("UNIFORM_SURFACE") || inst.has("QUASI_UNIFORM_SURFACE") {
+        let s = if inst.has("B_SPLINE_SURFACE")
+            || inst.has("B_SPLINE_SURFACE_WITH_KNOTS")
+            || inst.has("BEZIER_SURFACE")
+            || inst.has("UNIFORM_SURFACE")
+            || inst.has("QUASI_UNIFORM_SURFACE")
+        {
             Surface::Nurbs(Arc::new(self.bspline_surface(id, from)?))
         } else {
             let e = self.acc.ent(id, from)?;
             match e.name() {
                 "PLANE" => Surface::Plane(self.placement(e.refr(1, "position")?, Some(&e))?),
-                "CYLINDRICAL_SURFACE" => Surface::Cylinder { f: self.placement(e.refr(1, "position")?, Some(&e))?, r: self.positive(&e, 2, "radius")? },
+                "CYLINDRICAL_SURFACE" => Surface::Cylinder {
+                    f: self.placement(e.refr(1, "position")?, Some(&e))?,
+                    r: self.positive(&e, 2, "radius")?,
+                },
                 "CONICAL_SURFACE" => {
                     let f = self.placement(e.refr(1, "position")?, Some(&e))?;
                     let r = e.real(2, "radius")? * self.units.mm;
                     let a = e.real(3, "semi-angle")? * self.units.rad;
-                    if !(r.is_finite() && r >= 0.0) || !(a.is_finite() && a > 0.0 && a < std::f64::consts::FRAC_PI_2) {
-                        return Err(e.err(format!("cone radius {r} / semi-angle {a} rad out of range")));
+                    if !(r.is_finite() && r >= 0.0)
+                        || !(a.is_finite() && a > 0.0 && a < std::f64::consts::FRAC_PI_2)
+                    {
+                        return Err(
+                            e.err(format!("cone radius {r} / semi-angle {a} rad out of range"))
+                        );
                     }
                     Surface::Cone { f, r, tan: a.tan() }
                 }
-                "SPHERICAL_SURFACE" => Surface::Sphere { f: self.placement(e.refr(1, "position")?, Some(&e))?, r: self.positive(&e, 2, "radius")? },
+                "SPHERICAL_SURFACE" => Surface::Sphere {
+                    f: self.placement(e.refr(1, "position")?, Some(&e))?,
+                    r: self.positive(&e, 2, "radius")?,
+                },
                 "TOROIDAL_SURFACE" | "DEGENERATE_TOROIDAL_SURFACE" => {
                     let f = self.placement(e.refr(1, "position")?, Some(&e))?;
                     let major = e.real(2, "major radius")? * self.units.mm;
@@ -338,28 +428,45 @@ impl<'a> GeomReader<'a> {
                     if d.magnitude() < 1e-300 {
                         return Err(e.err("zero extrusion vector"));
                     }
-                    Surface::Extrusion { curve: Arc::new(c), d }
+                    Surface::Extrusion {
+                        curve: Arc::new(c),
+                        d,
+                    }
                 }
                 "SURFACE_OF_REVOLUTION" => {
                     let c = self.curve(e.refr(1, "swept curve")?, Some(&e))?;
-                    let ax = self.acc.ent_named(e.refr(2, "axis position")?, "AXIS1_PLACEMENT", Some(&e))?;
+                    let ax = self.acc.ent_named(
+                        e.refr(2, "axis position")?,
+                        "AXIS1_PLACEMENT",
+                        Some(&e),
+                    )?;
                     let o = self.point(ax.refr(1, "location")?, Some(&ax))?;
                     let dir = match ax.opt_ref(2) {
                         Some(d) => self.direction(d, Some(&ax))?,
                         None => Vector3::new(0.0, 0.0, 1.0),
                     };
-                    let axis = Frame::from_axis_ref(o, Some(dir), None).ok_or_else(|| ax.err("degenerate axis"))?;
-                    Surface::Revolution { curve: Arc::new(c), axis }
+                    let axis = Frame::from_axis_ref(o, Some(dir), None)
+                        .ok_or_else(|| ax.err("degenerate axis"))?;
+                    Surface::Revolution {
+                        curve: Arc::new(c),
+                        axis,
+                    }
                 }
                 "OFFSET_SURFACE" => {
-                    let base = self.surface_depth(e.refr(1, "basis surface")?, Some(&e), depth + 1)?;
+                    let base =
+                        self.surface_depth(e.refr(1, "basis surface")?, Some(&e), depth + 1)?;
                     let d = e.real(2, "distance")? * self.units.mm;
                     if !d.is_finite() {
                         return Err(e.err("offset distance is not finite"));
                     }
-                    Surface::Offset { base: Arc::new(base), distance: d }
+                    Surface::Offset {
+                        base: Arc::new(base),
+                        distance: d,
+                    }
                 }
-                "RECTANGULAR_TRIMMED_SURFACE" | "CURVE_BOUNDED_SURFACE" => self.surface_depth(e.refr(1, "basis surface")?, Some(&e), depth + 1)?,
+                "RECTANGULAR_TRIMMED_SURFACE" | "CURVE_BOUNDED_SURFACE" => {
+                    self.surface_depth(e.refr(1, "basis surface")?, Some(&e), depth + 1)?
+                }
                 other => return Err(e.err(format!("surface type {other} is not supported"))),
             }
         };
@@ -370,15 +477,29 @@ impl<'a> GeomReader<'a> {
     fn bspline_surface(&self, id: u64, from: Option<&Ent>) -> Result<NurbsSurf> {
         let inst = self.acc.inst(id, from)?;
         let (base, off) = if inst.complex {
-            let rec = inst.record("B_SPLINE_SURFACE").ok_or_else(|| StepError::new(Some(id), Some(inst.line), "complex B-spline surface without B_SPLINE_SURFACE"))?;
+            let rec = inst.record("B_SPLINE_SURFACE").ok_or_else(|| {
+                StepError::new(
+                    Some(id),
+                    Some(inst.line),
+                    "complex B-spline surface without B_SPLINE_SURFACE",
+                )
+            })?;
             (Ent { inst, rec }, 0)
         } else {
-            (Ent { inst, rec: &inst.records[0] }, 1)
+            (
+                Ent {
+                    inst,
+                    rec: &inst.records[0],
+                },
+                1,
+            )
         };
         let ud = base.int(off, "u degree")?;
         let vd = base.int(off + 1, "v degree")?;
         if ud < 1 || vd < 1 || ud as usize > MAX_DEGREE || vd as usize > MAX_DEGREE {
-            return Err(base.err(format!("degrees ({ud}, {vd}) out of range 1..={MAX_DEGREE}")));
+            return Err(base.err(format!(
+                "degrees ({ud}, {vd}) out of range 1..={MAX_DEGREE}"
+            )));
         }
         let (ud, vd) = (ud as usize, vd as usize);
         let rows = base.list(off + 2, "control points")?;
@@ -392,7 +513,11 @@ impl<'a> GeomReader<'a> {
             if i == 0 {
                 nv = row.len();
             } else if row.len() != nv {
-                return Err(base.err(format!("control point row {} has {} points, row 1 has {nv}", i + 1, row.len())));
+                return Err(base.err(format!(
+                    "control point row {} has {} points, row 1 has {nv}",
+                    i + 1,
+                    row.len()
+                )));
             }
             for p in row {
                 let Param::Ref(r) = p else {
@@ -402,7 +527,9 @@ impl<'a> GeomReader<'a> {
             }
         }
         if nu < ud + 1 || nv < vd + 1 || nu * nv > MAX_CONTROL_POINTS {
-            return Err(base.err(format!("{nu} x {nv} control points for degrees ({ud}, {vd})")));
+            return Err(base.err(format!(
+                "{nu} x {nv} control points for degrees ({ud}, {vd})"
+            )));
         }
         let (uk, vk) = if let Some(rec) = inst.record("B_SPLINE_SURFACE_WITH_KNOTS") {
             let ke = Ent { inst, rec };
@@ -411,11 +538,18 @@ impl<'a> GeomReader<'a> {
             let vm = ke.ints(ko + 1, "v multiplicities")?;
             let uks = ke.reals(ko + 2, "u knots")?;
             let vks = ke.reals(ko + 3, "v knots")?;
-            (expand_knots(&ke, &um, &uks, nu + ud + 1)?, expand_knots(&ke, &vm, &vks, nv + vd + 1)?)
+            (
+                expand_knots(&ke, &um, &uks, nu + ud + 1)?,
+                expand_knots(&ke, &vm, &vks, nv + vd + 1)?,
+            )
         } else if inst.has("BEZIER_SURFACE") {
             (
-                bezier_knots(nu, ud).ok_or_else(|| base.err("Bezier surface: control points do not fit the degree"))?,
-                bezier_knots(nv, vd).ok_or_else(|| base.err("Bezier surface: control points do not fit the degree"))?,
+                bezier_knots(nu, ud).ok_or_else(|| {
+                    base.err("Bezier surface: control points do not fit the degree")
+                })?,
+                bezier_knots(nv, vd).ok_or_else(|| {
+                    base.err("Bezier surface: control points do not fit the degree")
+                })?,
             )
         } else if inst.has("QUASI_UNIFORM_SURFACE") {
             (quasi_uniform_knots(nu, ud), quasi_uniform_knots(nv, vd))
@@ -437,7 +571,10 @@ impl<'a> GeomReader<'a> {
                     }
                 }
                 if w.len() != nu * nv || w.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
-                    return Err(we.err(format!("{} weights for {nu} x {nv} control points, or a weight not positive", w.len())));
+                    return Err(we.err(format!(
+                        "{} weights for {nu} x {nv} control points, or a weight not positive",
+                        w.len()
+                    )));
                 }
                 Some(w)
             }
@@ -451,11 +588,22 @@ impl<'a> GeomReader<'a> {
                 [p.x * w, p.y * w, p.z * w, w]
             })
             .collect();
-        let s = NurbsSurf { udeg: ud, vdeg: vd, uknots: uk, vknots: vk, nu, nv, ctrl, rational: weights.is_some() };
+        let s = NurbsSurf {
+            udeg: ud,
+            vdeg: vd,
+            uknots: uk,
+            vknots: vk,
+            nu,
+            nv,
+            ctrl,
+            rational: weights.is_some(),
+        };
         let (u0, u1) = s.udomain();
         let (v0, v1) = s.vdomain();
         if !(u1 > u0 && v1 > v0) {
-            return Err(base.err(format!("empty parameter domain [{u0}, {u1}] x [{v0}, {v1}]")));
+            return Err(base.err(format!(
+                "empty parameter domain [{u0}, {u1}] x [{v0}, {v1}]"
+            )));
         }
         Ok(s)
     }
@@ -492,7 +640,11 @@ fn trimmed_range(basis: &Curve3, a: f64, b: f64, sense: bool) -> (f64, f64) {
 /// Knot vector from STEP's distinct knots and multiplicities, checked.
 fn expand_knots(e: &Ent, mults: &[i64], knots: &[f64], expected: usize) -> Result<Vec<f64>> {
     if mults.len() != knots.len() || knots.is_empty() {
-        return Err(e.err(format!("{} knot multiplicities for {} knots", mults.len(), knots.len())));
+        return Err(e.err(format!(
+            "{} knot multiplicities for {} knots",
+            mults.len(),
+            knots.len()
+        )));
     }
     let mut out = Vec::new();
     for (m, k) in mults.iter().zip(knots) {
@@ -509,7 +661,10 @@ fn expand_knots(e: &Ent, mults: &[i64], knots: &[f64], expected: usize) -> Resul
         }
     }
     if out.len() != expected {
-        return Err(e.err(format!("knot vector has {} entries, expected {expected} (control points + degree + 1)", out.len())));
+        return Err(e.err(format!(
+            "knot vector has {} entries, expected {expected} (control points + degree + 1)",
+            out.len()
+        )));
     }
     Ok(out)
 }

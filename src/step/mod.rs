@@ -26,15 +26,22 @@ const FACE_TYPES: [&str; 2] = ["ADVANCED_FACE", "FACE_SURFACE"];
 /// Load a STEP file.
 pub fn load(path: &Path) -> Result<Model, LoadError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| LoadError { path: name.clone(), error: StepError::new(None, None, format!("cannot read: {e}")) })?;
+    let bytes = std::fs::read(path).map_err(|e| LoadError {
+        path: name.clone(),
+        error: StepError::new(None, None, format!("cannot read: {e}")),
+    })?;
     let text = String::from_utf8_lossy(&bytes);
     load_str(&text, &name)
 }
 
 /// Load STEP text; `name` is used in messages.
 pub fn load_str(text: &str, name: &str) -> Result<Model, LoadError> {
-    let wrap = |error: StepError| LoadError { path: name.to_string(), error };
-    let file = part21::parse(text).map_err(|e| wrap(StepError::new(e.entity, Some(e.line), e.message)))?;
+    let wrap = |error: StepError| LoadError {
+        path: name.to_string(),
+        error,
+    };
+    let file =
+        part21::parse(text).map_err(|e| wrap(StepError::new(e.entity, Some(e.line), e.message)))?;
     let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| build(&file, name)));
     match r {
         Ok(res) => res.map_err(wrap),
@@ -44,7 +51,11 @@ pub fn load_str(text: &str, name: &str) -> Result<Model, LoadError> {
                 .map(|s| s.to_string())
                 .or_else(|| p.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown".into());
-            Err(wrap(StepError::new(None, None, format!("internal failure while building the model ({msg})"))))
+            Err(wrap(StepError::new(
+                None,
+                None,
+                format!("internal failure while building the model ({msg})"),
+            )))
         }
     }
 }
@@ -61,7 +72,9 @@ fn build(file: &part21::StepFile, name: &str) -> Result<Model, StepError> {
     };
     model.warnings.extend(st.warnings.iter().cloned());
     for sh in &st.open_shells {
-        model.warnings.push(format!("entity #{sh}: OPEN_SHELL of a surface model is not a solid; ignored"));
+        model.warnings.push(format!(
+            "entity #{sh}: OPEN_SHELL of a surface model is not a solid; ignored"
+        ));
     }
     let mut part_of_group = vec![None; st.groups.len()];
     let mut loaded_face_ids: HashSet<u64> = HashSet::new();
@@ -79,14 +92,21 @@ fn build(file: &part21::StepFile, name: &str) -> Result<Model, StepError> {
                 unit_set = true;
             }
             if !units.declared {
-                model.warnings.push(format!("entity #{}: no length unit declared; millimetres assumed", item.rep));
+                model.warnings.push(format!(
+                    "entity #{}: no length unit declared; millimetres assumed",
+                    item.rep
+                ));
             }
             let reader = GeomReader::new(Access { file }, units);
             let (solid, warnings) = topology::TopoReader::new(&reader).solid(item.id)?;
             model.warnings.extend(warnings);
             let bad = topology::unmatched_edges(&solid);
             if !bad.is_empty() {
-                let list: Vec<String> = bad.iter().take(8).map(|(i, f, b)| format!("#{} ({f} forward, {b} backward)", solid.edges[*i].id)).collect();
+                let list: Vec<String> = bad
+                    .iter()
+                    .take(8)
+                    .map(|(i, f, b)| format!("#{} ({f} forward, {b} backward)", solid.edges[*i].id))
+                    .collect();
                 model.warnings.push(format!(
                     "entity #{}: shell is not closed: {} edges not used once in each direction: {}{}",
                     item.id,
@@ -101,26 +121,45 @@ fn build(file: &part21::StepFile, name: &str) -> Result<Model, StepError> {
             solids.push(solid);
         }
         let pname = if group.name.trim().is_empty() {
-            solids.first().map(|s| s.name.clone()).filter(|n| !n.trim().is_empty()).unwrap_or_else(|| format!("part#{}", group.reps[0]))
+            solids
+                .first()
+                .map(|s| s.name.clone())
+                .filter(|n| !n.trim().is_empty())
+                .unwrap_or_else(|| format!("part#{}", group.reps[0]))
         } else {
             group.name.clone()
         };
         part_of_group[g] = Some(model.parts.len());
-        model.parts.push(Part { name: pname, rep_id: group.reps[0], solids });
+        model.parts.push(Part {
+            name: pname,
+            rep_id: group.reps[0],
+            solids,
+        });
     }
     if model.parts.is_empty() {
-        return Err(StepError::new(None, None, "no solid in the file (no MANIFOLD_SOLID_BREP, BREP_WITH_VOIDS, FACETED_BREP or closed shell)"));
+        return Err(no_solid(file, &st));
     }
     let mut seen = vec![false; model.parts.len()];
     for (g, t, path) in assembly::instances(&st)? {
         if let Some(p) = part_of_group[g] {
             seen[p] = true;
-            model.instances.push(Instance { part: p, transform: t, path });
+            model.instances.push(Instance {
+                part: p,
+                transform: t,
+                path,
+            });
         }
     }
     for (p, s) in seen.iter().enumerate() {
         if !s {
-            return Err(StepError::new(Some(model.parts[p].rep_id), None, format!("part '{}' is not reachable from any assembly root (cyclic structure)", model.parts[p].name)));
+            return Err(StepError::new(
+                Some(model.parts[p].rep_id),
+                None,
+                format!(
+                    "part '{}' is not reachable from any assembly root (cyclic structure)",
+                    model.parts[p].name
+                ),
+            ));
         }
     }
     // Nothing vanishes silently: faces in the file that no solid uses.
@@ -146,4 +185,34 @@ fn build(file: &part21::StepFile, name: &str) -> Result<Model, StepError> {
         ));
     }
     Ok(model)
+}
+
+/// The error for a file without a solid, naming where one was expected: the first shape
+/// representation, or the DATA section.
+fn no_solid(file: &part21::StepFile, st: &assembly::Structure) -> StepError {
+    const WHAT: &str = "no solid in the file (no MANIFOLD_SOLID_BREP, BREP_WITH_VOIDS, FACETED_BREP or closed shell)";
+    let reps: Vec<u64> = st
+        .groups
+        .iter()
+        .flat_map(|g| g.reps.iter().copied())
+        .collect();
+    match reps.first().and_then(|r| file.get(*r)) {
+        Some(inst) => StepError::new(
+            Some(inst.id),
+            Some(inst.line),
+            format!(
+                "{WHAT}: {} shape representation(s) hold none, the first is {}",
+                reps.len(),
+                inst.type_name()
+            ),
+        ),
+        None => StepError::new(
+            None,
+            Some(file.data_line),
+            format!(
+                "{WHAT}: the DATA section ({} entities) has no shape representation",
+                file.order.len()
+            ),
+        ),
+    }
 }

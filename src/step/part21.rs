@@ -76,7 +76,10 @@ impl Instance {
             let names: Vec<&str> = self.records.iter().map(|r| r.name.as_str()).collect();
             format!("({})", names.join(" "))
         } else {
-            self.records.first().map(|r| r.name.clone()).unwrap_or_default()
+            self.records
+                .first()
+                .map(|r| r.name.clone())
+                .unwrap_or_default()
         }
     }
 }
@@ -87,6 +90,8 @@ pub struct StepFile {
     pub instances: HashMap<u64, Instance>,
     /// Instance ids in file order.
     pub order: Vec<u64>,
+    /// Line of the (first) DATA keyword.
+    pub data_line: u32,
 }
 
 impl StepFile {
@@ -109,7 +114,11 @@ impl StepFile {
                 _ => String::new(),
             };
             let (pre, sys) = (get(4), get(5));
-            return [sys, pre].into_iter().filter(|s| !s.is_empty()).collect::<Vec<_>>().join(" / ");
+            return [sys, pre]
+                .into_iter()
+                .filter(|s| !s.is_empty())
+                .collect::<Vec<_>>()
+                .join(" / ");
         }
         String::new()
     }
@@ -216,7 +225,11 @@ impl<'a> Lexer<'a> {
                 self.pos += 1;
                 Ok(())
             }
-            Some(x) => self.err(format!("expected '{}', found '{}'", c as char, printable(x))),
+            Some(x) => self.err(format!(
+                "expected '{}', found '{}'",
+                c as char,
+                printable(x)
+            )),
             None => self.err(format!("expected '{}', found end of file", c as char)),
         }
     }
@@ -409,7 +422,9 @@ impl<'a> Lexer<'a> {
                     self.pos += 1;
                     return Ok(out);
                 }
-                Some(c) => return self.err(format!("expected ',' or ')', found '{}'", printable(c))),
+                Some(c) => {
+                    return self.err(format!("expected ',' or ')', found '{}'", printable(c)));
+                }
                 None => return self.err("unexpected end of file in a parameter list"),
             }
         }
@@ -440,7 +455,11 @@ fn decode_string(raw: &[u8]) -> String {
     let b = s.as_bytes();
     let mut out = String::new();
     let mut i = 0;
-    let hex = |h: &[u8]| std::str::from_utf8(h).ok().and_then(|t| u32::from_str_radix(t, 16).ok());
+    let hex = |h: &[u8]| {
+        std::str::from_utf8(h)
+            .ok()
+            .and_then(|t| u32::from_str_radix(t, 16).ok())
+    };
     while i < b.len() {
         if b[i] == b'\\' {
             if b[i..].starts_with(b"\\X\\") && i + 5 <= b.len() {
@@ -500,7 +519,9 @@ pub fn parse(text: &str) -> Result<StepFile, SyntaxError> {
     }
     let magic = lx.keyword()?;
     if magic != "ISO-10303-21" {
-        return lx.err(format!("not a STEP Part 21 file (starts with '{magic}', expected 'ISO-10303-21;')"));
+        return lx.err(format!(
+            "not a STEP Part 21 file (starts with '{magic}', expected 'ISO-10303-21;')"
+        ));
     }
     lx.expect(b';')?;
     let mut file = StepFile::default();
@@ -528,6 +549,9 @@ pub fn parse(text: &str) -> Result<StepFile, SyntaxError> {
                 }
             }
             "DATA" => {
+                if !saw_data {
+                    file.data_line = lx.line;
+                }
                 saw_data = true;
                 // DATA; or DATA('name', (schema));
                 if lx.peek()? == Some(b'(') {
@@ -543,7 +567,9 @@ pub fn parse(text: &str) -> Result<StepFile, SyntaxError> {
                                 lx.expect(b';')?;
                                 break;
                             }
-                            return lx.err(format!("expected an entity instance '#n = ...;' or ENDSEC, found '{kw}'"));
+                            return lx.err(format!(
+                                "expected an entity instance '#n = ...;' or ENDSEC, found '{kw}'"
+                            ));
                         }
                         None => return lx.err("missing ENDSEC at the end of the DATA section"),
                     }
@@ -562,6 +588,9 @@ pub fn parse(text: &str) -> Result<StepFile, SyntaxError> {
                             v.push(lx.record()?);
                         }
                         lx.pos += 1;
+                        if v.is_empty() {
+                            return lx.err("complex instance without any record");
+                        }
                         (v, true)
                     } else {
                         (vec![lx.record()?], false)
@@ -587,7 +616,11 @@ pub fn parse(text: &str) -> Result<StepFile, SyntaxError> {
                 lx.expect(b';')?;
                 break;
             }
-            other => return lx.err(format!("unexpected '{other}' (expected HEADER, DATA or END-ISO-10303-21)")),
+            other => {
+                return lx.err(format!(
+                    "unexpected '{other}' (expected HEADER, DATA or END-ISO-10303-21)"
+                ));
+            }
         }
     }
     if !saw_data {
@@ -608,14 +641,30 @@ mod tests {
         assert_eq!(f.instances.len(), 3);
         let p = f.get(1).unwrap();
         assert_eq!(p.line, 9);
-        assert_eq!(p.records[0].params[1], Param::List(vec![Param::Real(0.0), Param::Real(1e-3), Param::Real(-25.0)]));
+        assert_eq!(
+            p.records[0].params[1],
+            Param::List(vec![
+                Param::Real(0.0),
+                Param::Real(1e-3),
+                Param::Real(-25.0)
+            ])
+        );
         let u = f.get(2).unwrap();
         assert!(u.complex && u.has("SI_UNIT"));
-        assert_eq!(u.record("SI_UNIT").unwrap().params[0], Param::Enum("MILLI".into()));
+        assert_eq!(
+            u.record("SI_UNIT").unwrap().params[0],
+            Param::Enum("MILLI".into())
+        );
         let m = f.get(3).unwrap();
-        assert_eq!(m.records[0].params[0], Param::Typed("LENGTH_MEASURE".into(), Box::new(Param::Real(25.4))));
+        assert_eq!(
+            m.records[0].params[0],
+            Param::Typed("LENGTH_MEASURE".into(), Box::new(Param::Real(25.4)))
+        );
         assert_eq!(m.records[0].params[3], Param::Str("it's".into()));
-        assert_eq!(f.schemas(), vec!["AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }".to_string()]);
+        assert_eq!(
+            f.schemas(),
+            vec!["AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }".to_string()]
+        );
         assert_eq!(f.originating_system(), "sys / pre");
     }
 
@@ -625,11 +674,16 @@ mod tests {
         let e = parse(&bad).unwrap_err();
         assert_eq!(e.entity, Some(3));
         assert_eq!(e.line, 11);
-        let e = parse("ISO-10303-21;\nDATA;\n#5=A(1,2);\n#5=B();\nENDSEC;\nEND-ISO-10303-21;").unwrap_err();
+        let e = parse("ISO-10303-21;\nDATA;\n#5=A(1,2);\n#5=B();\nENDSEC;\nEND-ISO-10303-21;")
+            .unwrap_err();
         assert!(e.message.contains("twice"), "{e}");
         assert!(parse("hello").is_err());
         assert!(parse("").is_err());
-        let deep = format!("ISO-10303-21;\nDATA;\n#1=A({}1{});\nENDSEC;\nEND-ISO-10303-21;", "(".repeat(500), ")".repeat(500));
+        let deep = format!(
+            "ISO-10303-21;\nDATA;\n#1=A({}1{});\nENDSEC;\nEND-ISO-10303-21;",
+            "(".repeat(500),
+            ")".repeat(500)
+        );
         assert!(parse(&deep).is_err());
     }
 

@@ -23,7 +23,14 @@ pub struct TopoReader<'g, 'a> {
 
 impl<'g, 'a> TopoReader<'g, 'a> {
     pub fn new(g: &'g GeomReader<'a>) -> Self {
-        TopoReader { g, edges: Vec::new(), edge_of: HashMap::new(), poly_edge_of: HashMap::new(), warnings: Vec::new(), off_curve: Vec::new() }
+        TopoReader {
+            g,
+            edges: Vec::new(),
+            edge_of: HashMap::new(),
+            poly_edge_of: HashMap::new(),
+            warnings: Vec::new(),
+            off_curve: Vec::new(),
+        }
     }
 
     /// A MANIFOLD_SOLID_BREP, BREP_WITH_VOIDS, FACETED_BREP or a bare (ORIENTED_)CLOSED_SHELL.
@@ -48,7 +55,12 @@ impl<'g, 'a> TopoReader<'g, 'a> {
         }
         if !self.off_curve.is_empty() {
             let worst = self.off_curve.iter().map(|x| x.1).fold(0.0, f64::max);
-            let list: Vec<String> = self.off_curve.iter().take(6).map(|(i, g)| format!("#{i} ({g:.1e})")).collect();
+            let list: Vec<String> = self
+                .off_curve
+                .iter()
+                .take(6)
+                .map(|(i, g)| format!("#{i} ({g:.1e})"))
+                .collect();
             self.warnings.push(format!(
                 "entity #{id}: {} EDGE_CURVEs have vertices up to {worst:.1e} mm off their curve (the curve is used): {}{}",
                 self.off_curve.len(),
@@ -56,7 +68,12 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                 if self.off_curve.len() > 6 { ", ..." } else { "" }
             ));
         }
-        let solid = Solid { id, name, shells, edges: self.edges };
+        let solid = Solid {
+            id,
+            name,
+            shells,
+            edges: self.edges,
+        };
         Ok((solid, self.warnings))
     }
 
@@ -118,7 +135,12 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                 reverse_loop(l);
             }
         }
-        Ok(Face { id, surface, same_sense: same_sense ^ flip, loops })
+        Ok(Face {
+            id,
+            surface,
+            same_sense: same_sense ^ flip,
+            loops,
+        })
     }
 
     fn loop_(&mut self, id: u64, bound: &Ent) -> Result<Loop> {
@@ -131,16 +153,27 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                     let orient = oee.boolean(4, "orientation")?;
                     let ec = oee.refr(3, "edge element")?;
                     let idx = self.edge(ec, &oee)?;
-                    edges.push(OrientedEdge { edge: idx, forward: orient });
+                    edges.push(OrientedEdge {
+                        edge: idx,
+                        forward: orient,
+                    });
                 }
                 if edges.is_empty() {
                     return Err(e.err("edge loop without edges"));
                 }
-                Ok(Loop { id, edges, vertex: None })
+                Ok(Loop {
+                    id,
+                    edges,
+                    vertex: None,
+                })
             }
             "VERTEX_LOOP" => {
                 let v = self.vertex(e.refr(1, "loop vertex")?, &e)?;
-                Ok(Loop { id, edges: Vec::new(), vertex: Some(v) })
+                Ok(Loop {
+                    id,
+                    edges: Vec::new(),
+                    vertex: Some(v),
+                })
             }
             "POLY_LOOP" => {
                 let pids = e.refs(1, "polygon")?;
@@ -159,14 +192,28 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                             if (pb - pa).magnitude() < 1e-12 {
                                 continue;
                             }
-                            self.edges.push(Edge { id: 0, curve: Curve3::Line { o: pa, d: pb - pa }, t0: 0.0, t1: 1.0, start: pa, end: pb });
+                            self.edges.push(Edge {
+                                id: 0,
+                                curve: Curve3::Line { o: pa, d: pb - pa },
+                                t0: 0.0,
+                                t1: 1.0,
+                                start: pa,
+                                end: pb,
+                            });
                             self.poly_edge_of.insert(key, self.edges.len() - 1);
                             self.edges.len() - 1
                         }
                     };
-                    edges.push(OrientedEdge { edge: idx, forward: a == key.0 });
+                    edges.push(OrientedEdge {
+                        edge: idx,
+                        forward: a == key.0,
+                    });
                 }
-                Ok(Loop { id, edges, vertex: None })
+                Ok(Loop {
+                    id,
+                    edges,
+                    vertex: None,
+                })
             }
             other => Err(e.err(format!("{other} is not a loop"))),
         }
@@ -196,7 +243,14 @@ impl<'g, 'a> TopoReader<'g, 'a> {
         if !(t0.is_finite() && t1.is_finite()) {
             return Err(e.err("edge parameters could not be found on its curve"));
         }
-        self.edges.push(Edge { id, curve, t0, t1, start: ps, end: pe });
+        self.edges.push(Edge {
+            id,
+            curve,
+            t0,
+            t1,
+            start: ps,
+            end: pe,
+        });
         self.edge_of.insert(id, self.edges.len() - 1);
         Ok(self.edges.len() - 1)
     }
@@ -236,7 +290,11 @@ fn edge_range(curve: Curve3, vs: Point3, ve: Point3, same_sense: bool) -> (Curve
         None => {
             let (a, b) = curve.domain();
             if closed_edge && curve.is_closed(1e-7) && a.is_finite() && b.is_finite() {
-                return if same_sense { (curve, a, b) } else { (curve, b, a) };
+                return if same_sense {
+                    (curve, a, b)
+                } else {
+                    (curve, b, a)
+                };
             }
             let ts = curve.project(vs, a, b);
             let te = curve.project(ve, a, b);
@@ -244,9 +302,31 @@ fn edge_range(curve: Curve3, vs: Point3, ve: Point3, same_sense: bool) -> (Curve
             if backwards == same_sense && curve.is_closed(1e-7) && a.is_finite() && b.is_finite() {
                 // The edge runs across the seam of a closed curve: two pieces.
                 let parts = if same_sense {
-                    vec![CompositePart { curve: curve.clone(), t0: ts, t1: b }, CompositePart { curve: curve.clone(), t0: a, t1: te }]
+                    vec![
+                        CompositePart {
+                            curve: curve.clone(),
+                            t0: ts,
+                            t1: b,
+                        },
+                        CompositePart {
+                            curve: curve.clone(),
+                            t0: a,
+                            t1: te,
+                        },
+                    ]
                 } else {
-                    vec![CompositePart { curve: curve.clone(), t0: ts, t1: a }, CompositePart { curve: curve.clone(), t0: b, t1: te }]
+                    vec![
+                        CompositePart {
+                            curve: curve.clone(),
+                            t0: ts,
+                            t1: a,
+                        },
+                        CompositePart {
+                            curve: curve.clone(),
+                            t0: b,
+                            t1: te,
+                        },
+                    ]
                 };
                 return (Curve3::Composite(Arc::new(parts)), 0.0, 2.0);
             }
@@ -279,7 +359,10 @@ pub fn unmatched_edges(solid: &Solid) -> Vec<(usize, i32, i32)> {
             }
         }
     }
-    (0..solid.edges.len()).filter(|&i| !(fw[i] == 1 && bw[i] == 1)).map(|i| (i, fw[i], bw[i])).collect()
+    (0..solid.edges.len())
+        .filter(|&i| !(fw[i] == 1 && bw[i] == 1))
+        .map(|i| (i, fw[i], bw[i]))
+        .collect()
 }
 
 pub fn err_at(id: u64, msg: impl Into<String>) -> StepError {

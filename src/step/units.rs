@@ -19,7 +19,12 @@ pub struct Units {
 
 impl Default for Units {
     fn default() -> Units {
-        Units { mm: 1.0, rad: 1.0, length_name: "mm", declared: false }
+        Units {
+            mm: 1.0,
+            rad: 1.0,
+            length_name: "mm",
+            declared: false,
+        }
     }
 }
 
@@ -58,7 +63,11 @@ fn unit_factor(acc: &Access, id: u64, depth: usize) -> Result<Option<(f64, bool)
     if let Some(rec) = inst.record("SI_UNIT") {
         let e = Ent { inst, rec };
         // SI_UNIT(prefix, name) in complex form; simple form has the dimensions first.
-        let (pi, ni) = if rec.params.len() >= 3 { (1, 2) } else { (0, 1) };
+        let (pi, ni) = if rec.params.len() >= 3 {
+            (1, 2)
+        } else {
+            (0, 1)
+        };
         let prefix = e.enumeration(pi);
         let f = si_prefix(prefix).ok_or_else(|| e.err(format!("unknown SI prefix {prefix:?}")))?;
         let name = e.enumeration(ni).unwrap_or("");
@@ -115,7 +124,11 @@ pub fn context_units(acc: &Access, ctx: u64) -> Result<Units> {
     if let Some(rec) = inst.record("GLOBAL_UNIT_ASSIGNED_CONTEXT") {
         let e = Ent { inst, rec };
         // complex form: GLOBAL_UNIT_ASSIGNED_CONTEXT((units)); simple form has name, type first
-        let idx = rec.params.iter().position(|p| matches!(p, Param::List(_))).unwrap_or(0);
+        let idx = rec
+            .params
+            .iter()
+            .position(|p| matches!(p, Param::List(_)))
+            .unwrap_or(0);
         for id in e.refs(idx, "units")? {
             if let Some((f, is_len)) = unit_factor(acc, id, 0)? {
                 if is_len {
@@ -129,10 +142,18 @@ pub fn context_units(acc: &Access, ctx: u64) -> Result<Units> {
         }
     }
     if !(u.mm.is_finite() && u.mm > 0.0) {
-        return Err(super::error::StepError::new(Some(ctx), Some(inst.line), format!("length unit factor {} is not a positive number", u.mm)));
+        return Err(super::error::StepError::new(
+            Some(ctx),
+            Some(inst.line),
+            format!("length unit factor {} is not a positive number", u.mm),
+        ));
     }
     if !(u.rad.is_finite() && u.rad > 0.0) {
-        return Err(super::error::StepError::new(Some(ctx), Some(inst.line), format!("angle unit factor {} is not a positive number", u.rad)));
+        return Err(super::error::StepError::new(
+            Some(ctx),
+            Some(inst.line),
+            format!("angle unit factor {} is not a positive number", u.rad),
+        ));
     }
     Ok(u)
 }
