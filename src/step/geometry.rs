@@ -17,6 +17,20 @@ use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
 const MAX_NESTING: usize = 32;
 /// Largest B-spline control net accepted (a sanity bound against hostile sizes).
 const MAX_CONTROL_POINTS: usize = 1_000_000;
+/// Largest coordinate, radius, offset or vector length accepted, in mm after unit scaling: 10 km.
+/// Real parts stay far below (the largest in models/real is about 2 m); beyond it the slicer's
+/// squares and products lose all precision or overflow, so hostile sizes become an error here.
+pub const MAX_LENGTH_MM: f64 = 1e7;
+/// Smallest radius or semi-axis accepted (mm): a picometre.
+pub const MIN_LENGTH_MM: f64 = 1e-9;
+/// Largest |parameter| accepted for trims and knots.
+const MAX_PARAM: f64 = 1e12;
+/// Largest ratio between the weights of one rational B-spline.
+const MAX_WEIGHT_RATIO: f64 = 1e12;
+
+fn in_bounds(p: Point3) -> bool {
+    p.x.abs() <= MAX_LENGTH_MM && p.y.abs() <= MAX_LENGTH_MM && p.z.abs() <= MAX_LENGTH_MM
+}
 
 pub struct GeomReader<'a> {
     pub acc: Access<'a>,
@@ -52,11 +66,18 @@ impl<'a> GeomReader<'a> {
         let e = self.acc.ent_named(id, "CARTESIAN_POINT", from)?;
         let c = self.coords(&e, 1)?;
         let s = self.units.mm;
-        Ok(Point3::new(
+        let p = Point3::new(
             c[0] * s,
             c.get(1).copied().unwrap_or(0.0) * s,
             c.get(2).copied().unwrap_or(0.0) * s,
-        ))
+        );
+        if !in_bounds(p) {
+            return Err(e.err(format!(
+                "point ({}, {}, {}) mm is beyond the sanity bound of {MAX_LENGTH_MM:e} mm",
+                p.x, p.y, p.z
+            )));
+        }
+        Ok(p)
     }
 
     /// DIRECTION (not normalised here).
@@ -83,11 +104,13 @@ impl<'a> GeomReader<'a> {
         let d = self
             .direction(e.refr(1, "orientation")?, Some(&e))?
             .normalize();
-        let m = e.real(2, "magnitude")?;
-        if !m.is_finite() {
-            return Err(e.err("magnitude is not finite"));
+        let m = e.real(2, "magnitude")? * self.units.mm;
+        if !(m.is_finite() && m.abs() <= MAX_LENGTH_MM) {
+            return Err(e.err(format!(
+                "magnitude {m} mm is not a finite length within {MAX_LENGTH_MM:e} mm"
+            )));
         }
-        Ok(d * (m * self.units.mm))
+        Ok(d * m)
     }
 
     /// AXIS2_PLACEMENT_3D (or _2D) as a frame.
@@ -127,7 +150,11 @@ impl<'a> GeomReader<'a> {
         if !(v.is_finite() && v > 0.0) {
             return Err(e.err(format!("{what} {v} must be positive")));
         }
-        Ok(v * self.units.mm)
+        let mm = v * self.units.mm;
+        if !(MIN_LENGTH_MM..=MAX_LENGTH_MM).contains(&mm) {
+            return Err(e.err(format!("{what} {mm} mm is outside the sanity range {MIN_LENGTH_MM:e} to {MAX_LENGTH_MM:e} mm")));
+        }
+        Ok(mm)
     }
 
     /// Any curve entity, as edge geometry.
@@ -205,6 +232,12 @@ impl<'a> GeomReader<'a> {
                     let t2 = self.trim_param(&e, 3, &basis)?;
                     let sense = e.boolean(4, "sense agreement")?;
                     let (t0, t1) = trimmed_range(&basis, t1, t2, sense);
+                    for t in [t0, t1] {
+                        let p = basis.eval(t);
+                        if !in_bounds(p) {
+                            return Err(e.err(format!("trim at parameter {t} lies at ({}, {}, {}) mm, beyond the sanity bound of {MAX_LENGTH_MM:e} mm", p.x, p.y, p.z)));
+                        }
+                    }
                     Curve3::Composite(Arc::new(vec![CompositePart {
                         curve: basis,
                         t0,
@@ -252,6 +285,11 @@ impl<'a> GeomReader<'a> {
                             Curve3::Line { .. } => v, // parameter along the VECTOR, already in length units of t
                             _ => v,
                         };
+                        if !(v.is_finite() && v.abs() <= MAX_PARAM) {
+                            return Err(e.err(format!(
+                                "trim parameter {v} is not a finite number within {MAX_PARAM:e}"
+                            )));
+                        }
                         return Ok(v);
                     }
                 }
@@ -329,6 +367,7 @@ impl<'a> GeomReader<'a> {
                         w.len()
                     )));
                 }
+                check_weight_ratio(&we, &w)?;
                 Some(w)
             }
             None => None,
@@ -400,7 +439,7 @@ impl<'a> GeomReader<'a> {
                     let f = self.placement(e.refr(1, "position")?, Some(&e))?;
                     let r = e.real(2, "radius")? * self.units.mm;
                     let a = e.real(3, "semi-angle")? * self.units.rad;
-                    if !(r.is_finite() && r >= 0.0)
+                    if !(r.is_finite() && (0.0..=MAX_LENGTH_MM).contains(&r))
                         || !(a.is_finite() && a > 0.0 && a < std::f64::consts::FRAC_PI_2)
                     {
                         return Err(
@@ -417,8 +456,10 @@ impl<'a> GeomReader<'a> {
                     let f = self.placement(e.refr(1, "position")?, Some(&e))?;
                     let major = e.real(2, "major radius")? * self.units.mm;
                     let minor = self.positive(&e, 3, "minor radius")?;
-                    if !(major.is_finite() && major >= 0.0) {
-                        return Err(e.err(format!("major radius {major} must not be negative")));
+                    if !(major.is_finite() && (0.0..=MAX_LENGTH_MM).contains(&major)) {
+                        return Err(e.err(format!(
+                            "major radius {major} mm must be within 0 to {MAX_LENGTH_MM:e} mm"
+                        )));
                     }
                     Surface::Torus { f, major, minor }
                 }
@@ -456,8 +497,8 @@ impl<'a> GeomReader<'a> {
                     let base =
                         self.surface_depth(e.refr(1, "basis surface")?, Some(&e), depth + 1)?;
                     let d = e.real(2, "distance")? * self.units.mm;
-                    if !d.is_finite() {
-                        return Err(e.err("offset distance is not finite"));
+                    if !(d.is_finite() && d.abs() <= MAX_LENGTH_MM) {
+                        return Err(e.err(format!("offset distance {d} mm is not a finite length within {MAX_LENGTH_MM:e} mm")));
                     }
                     Surface::Offset {
                         base: Arc::new(base),
@@ -576,6 +617,7 @@ impl<'a> GeomReader<'a> {
                         w.len()
                     )));
                 }
+                check_weight_ratio(&we, &w)?;
                 Some(w)
             }
             None => None,
@@ -609,32 +651,34 @@ impl<'a> GeomReader<'a> {
     }
 }
 
-/// (t0, t1) of a trimmed curve in its direction of travel.
+/// (t0, t1) of a trimmed curve in its direction of travel: on a periodic curve the end is moved
+/// by whole periods into (a, a + p] (sense agreement) or [a - p, a). Closed form, not a loop: a
+/// hostile parameter of 1e12 periods must not take 1e12 steps.
 fn trimmed_range(basis: &Curve3, a: f64, b: f64, sense: bool) -> (f64, f64) {
     match basis.period() {
         Some(p) => {
-            if sense {
-                let mut b2 = b;
-                while b2 <= a {
-                    b2 += p;
-                }
-                while b2 - a > p {
-                    b2 -= p;
-                }
-                (a, b2)
+            let gap = if sense {
+                (b - a).rem_euclid(p)
             } else {
-                let mut b2 = b;
-                while b2 >= a {
-                    b2 -= p;
-                }
-                while a - b2 > p {
-                    b2 += p;
-                }
-                (a, b2)
-            }
+                (a - b).rem_euclid(p)
+            };
+            let gap = if gap > 0.0 && gap <= p { gap } else { p };
+            (a, if sense { a + gap } else { a - gap })
         }
         None => (a, b),
     }
+}
+
+fn check_weight_ratio(e: &Ent, w: &[f64]) -> Result<()> {
+    let (lo, hi) = w.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), x| {
+        (lo.min(*x), hi.max(*x))
+    });
+    if hi > lo * MAX_WEIGHT_RATIO {
+        return Err(e.err(format!(
+            "weights range from {lo} to {hi}, a ratio beyond {MAX_WEIGHT_RATIO:e}"
+        )));
+    }
+    Ok(())
 }
 
 /// Knot vector from STEP's distinct knots and multiplicities, checked.
@@ -648,7 +692,7 @@ fn expand_knots(e: &Ent, mults: &[i64], knots: &[f64], expected: usize) -> Resul
     }
     let mut out = Vec::new();
     for (m, k) in mults.iter().zip(knots) {
-        if *m < 1 || *m as usize > expected || !k.is_finite() {
+        if *m < 1 || *m as usize > expected || !(k.is_finite() && k.abs() <= MAX_PARAM) {
             return Err(e.err(format!("knot {k} with multiplicity {m}")));
         }
         if let Some(last) = out.last() {

@@ -9,6 +9,14 @@ use std::collections::HashMap;
 use std::sync::Arc;
 use truck_base::cgmath64::{InnerSpace, Point3};
 
+/// ORIENTED_FACE / ORIENTED_CLOSED_SHELL wrappers followed before giving up (cycles in hostile
+/// files would otherwise recurse until the stack overflows, which no catch_unwind can stop).
+const MAX_WRAPPERS: usize = 16;
+/// An EDGE_CURVE whose vertices lie farther than this from its curve is an error, not a warning:
+/// real exports stay below 0.01 mm (the worst in models/real is 0.005), and a section through a
+/// face whose edges miss their geometry by millimetres is meaningless (and slow to trace).
+pub const MAX_VERTEX_GAP_MM: f64 = 1.0;
+
 /// Reads the shells of one solid; edges are shared through the EDGE_CURVE ids.
 pub struct TopoReader<'g, 'a> {
     pub g: &'g GeomReader<'a>,
@@ -40,16 +48,16 @@ impl<'g, 'a> TopoReader<'g, 'a> {
         let mut shells = Vec::new();
         match e.name() {
             "MANIFOLD_SOLID_BREP" | "FACETED_BREP" => {
-                shells.push(self.shell(e.refr(1, "outer shell")?, Some(&e), false, false)?);
+                shells.push(self.shell(e.refr(1, "outer shell")?, Some(&e), false, false, 0)?);
             }
             "BREP_WITH_VOIDS" | "FACETED_BREP_AND_BREP_WITH_VOIDS" => {
-                shells.push(self.shell(e.refr(1, "outer shell")?, Some(&e), false, false)?);
+                shells.push(self.shell(e.refr(1, "outer shell")?, Some(&e), false, false, 0)?);
                 for v in e.refs(2, "voids")? {
-                    shells.push(self.shell(v, Some(&e), false, true)?);
+                    shells.push(self.shell(v, Some(&e), false, true, 0)?);
                 }
             }
             "CLOSED_SHELL" | "ORIENTED_CLOSED_SHELL" | "OPEN_SHELL" => {
-                shells.push(self.shell(id, None, false, false)?);
+                shells.push(self.shell(id, None, false, false, 0)?);
             }
             other => return Err(e.err(format!("{other} is not a solid"))),
         }
@@ -77,20 +85,32 @@ impl<'g, 'a> TopoReader<'g, 'a> {
         Ok((solid, self.warnings))
     }
 
-    fn shell(&mut self, id: u64, from: Option<&Ent>, flip: bool, void: bool) -> Result<Shell> {
+    fn shell(
+        &mut self,
+        id: u64,
+        from: Option<&Ent>,
+        flip: bool,
+        void: bool,
+        depth: usize,
+    ) -> Result<Shell> {
         let e = self.g.acc.ent(id, from)?;
         match e.name() {
             "ORIENTED_CLOSED_SHELL" | "ORIENTED_OPEN_SHELL" => {
+                if depth >= MAX_WRAPPERS {
+                    return Err(e.err(format!(
+                        "oriented shells nest more than {MAX_WRAPPERS} deep (a reference cycle?)"
+                    )));
+                }
                 let inner = e.refr(2, "shell element")?;
                 let orient = e.boolean(3, "orientation")?;
-                let mut s = self.shell(inner, Some(&e), flip ^ !orient, void)?;
+                let mut s = self.shell(inner, Some(&e), flip ^ !orient, void, depth + 1)?;
                 s.id = id;
                 Ok(s)
             }
             "CLOSED_SHELL" | "OPEN_SHELL" => {
                 let mut faces = Vec::new();
                 for f in e.refs(1, "faces")? {
-                    faces.push(self.face(f, &e, flip)?);
+                    faces.push(self.face(f, &e, flip, 0)?);
                 }
                 if faces.is_empty() {
                     return Err(e.err("shell without faces"));
@@ -101,14 +121,19 @@ impl<'g, 'a> TopoReader<'g, 'a> {
         }
     }
 
-    fn face(&mut self, id: u64, shell: &Ent, flip: bool) -> Result<Face> {
+    fn face(&mut self, id: u64, shell: &Ent, flip: bool, depth: usize) -> Result<Face> {
         let e = self.g.acc.ent(id, Some(shell))?;
         match e.name() {
             "ADVANCED_FACE" | "FACE_SURFACE" => {}
             "ORIENTED_FACE" => {
+                if depth >= MAX_WRAPPERS {
+                    return Err(e.err(format!(
+                        "oriented faces nest more than {MAX_WRAPPERS} deep (a reference cycle?)"
+                    )));
+                }
                 let inner = e.refr(2, "face element")?;
                 let orient = e.boolean(3, "orientation")?;
-                let mut f = self.face(inner, &e, flip ^ !orient)?;
+                let mut f = self.face(inner, &e, flip ^ !orient, depth + 1)?;
                 f.id = id;
                 return Ok(f);
             }
@@ -237,11 +262,16 @@ impl<'g, 'a> TopoReader<'g, 'a> {
         // Vertices far from the curve: the file is inconsistent; the curve wins, say so.
         let (ps, pe) = (curve.eval(t0), curve.eval(t1));
         let gap = (ps - vs).magnitude().max((pe - ve).magnitude());
+        if !(t0.is_finite() && t1.is_finite() && gap.is_finite()) {
+            return Err(e.err("edge parameters could not be found on its curve"));
+        }
+        if gap > MAX_VERTEX_GAP_MM {
+            return Err(e.err(format!(
+                "its vertices lie up to {gap:.3} mm off its curve (more than {MAX_VERTEX_GAP_MM} mm: the edge and its geometry disagree)"
+            )));
+        }
         if gap > 1e-3 {
             self.off_curve.push((id, gap));
-        }
-        if !(t0.is_finite() && t1.is_finite()) {
-            return Err(e.err("edge parameters could not be found on its curve"));
         }
         self.edges.push(Edge {
             id,

@@ -13,10 +13,20 @@ pub static PANICS: AtomicUsize = AtomicUsize::new(0);
 /// The last few panic messages with their locations.
 pub static PANIC_MSGS: Mutex<Vec<String>> = Mutex::new(Vec::new());
 
+thread_local! {
+    /// Set while the library runs on this thread.
+    static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 /// Count panics instead of printing them: a library that panics internally (and catches it)
 /// would otherwise spray messages on stderr, which is itself a defect to count.
+/// Panics of the test itself (its assertions) still print.
 pub fn install_quiet_hook() {
-    std::panic::set_hook(Box::new(|info| {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !QUIET.with(|q| q.get()) {
+            return default(info);
+        }
         PANICS.fetch_add(1, Ordering::SeqCst);
         let loc = info
             .location()
@@ -124,6 +134,7 @@ pub fn load_and_slice(text: &str, name: &str, layers: usize) -> Run {
         layers: 0,
         contours: 0,
     };
+    QUIET.with(|q| q.set(true));
     let r = catch_unwind(AssertUnwindSafe(|| {
         let mut vague = Vec::new();
         let mut internal = Vec::new();
@@ -177,6 +188,7 @@ pub fn load_and_slice(text: &str, name: &str, layers: usize) -> Run {
         };
         (outcome, vague, internal, sliced_layers, contours)
     }));
+    QUIET.with(|q| q.set(false));
     match r {
         Ok((o, v, i, l, c)) => {
             run.contours = c;
