@@ -1053,23 +1053,10 @@ fn step_mutations_fail_cleanly() {
                     loaded += 1;
                 }
                 *kinds.entry(d.run.outcome.clone()).or_default() += 1;
-                let mut bad = Vec::new();
-                if let Some(m) = &d.run.escaped {
-                    bad.push(format!("panic escaped: {m}"));
-                }
                 if d.run.internal_panics > 0 || !d.run.internal_failures.is_empty() {
                     internal += 1;
-                    bad.push(format!(
-                        "{} internal panic(s): {:?}",
-                        d.run.internal_panics, d.run.internal_failures
-                    ));
                 }
-                for v in &d.run.vague {
-                    bad.push(format!("names no entity or line: {v}"));
-                }
-                if d.ms > limit.as_secs_f64() * 1e3 {
-                    bad.push(format!("took {:.0} ms", d.ms));
-                }
+                let bad = step_support::problems(&d.run, d.ms);
                 if !bad.is_empty() {
                     let p = save(d.index, &text);
                     problems.push(format!(

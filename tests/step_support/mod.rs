@@ -211,3 +211,42 @@ pub fn load_and_slice(text: &str, name: &str, layers: usize) -> Run {
         PANICS.load(Ordering::SeqCst) - before - usize::from(run.escaped.is_some());
     run
 }
+
+/// `load_and_slice` on a thread of its own, given at most `limit`: Err when it runs over (the
+/// thread is left behind; the test fails anyway).
+pub fn load_and_slice_within(
+    text: String,
+    name: String,
+    layers: usize,
+    limit: std::time::Duration,
+) -> Result<(Run, f64), String> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let t = std::time::Instant::now();
+        let run = load_and_slice(&text, &name, layers);
+        let _ = tx.send((run, t.elapsed().as_secs_f64() * 1e3));
+    });
+    rx.recv_timeout(limit)
+        .map_err(|_| format!("still running after {limit:?}"))
+}
+
+/// Problems with one run: escaped or internal panics, vague messages, over 10 s.
+pub fn problems(run: &Run, ms: f64) -> Vec<String> {
+    let mut bad = Vec::new();
+    if let Some(m) = &run.escaped {
+        bad.push(format!("panic escaped: {m}"));
+    }
+    if run.internal_panics > 0 || !run.internal_failures.is_empty() {
+        bad.push(format!(
+            "{} internal panic(s): {:?}",
+            run.internal_panics, run.internal_failures
+        ));
+    }
+    for v in &run.vague {
+        bad.push(format!("names no entity or line: {v}"));
+    }
+    if ms > 10_000.0 {
+        bad.push(format!("took {ms:.0} ms"));
+    }
+    bad
+}
