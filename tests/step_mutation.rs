@@ -84,8 +84,25 @@ const NUMBERS: [&str; 24] = [
     "6.28318530718",
 ];
 
-const GARBAGE: [&str; 16] = [
-    "", "$", "*", "(", ")", ",", ";", "'", "#", "#0", "=", ".T.", ".U.", "\u{e9}", "/*", "\\X2\\",
+const GARBAGE: [&str; 18] = [
+    "",
+    "$",
+    "*",
+    "(",
+    ")",
+    ",",
+    ";",
+    "'",
+    "#",
+    "#0",
+    "=",
+    ".T.",
+    ".U.",
+    "\u{e9}",
+    "/*",
+    "\\X2\\",
+    "\\S\\\u{e9}",
+    "\\S\\",
 ];
 
 /// Byte spans of interesting tokens in the text.
@@ -864,7 +881,17 @@ fn mutate_once(b: &mut Vec<u8>, rng: &mut Rng) -> String {
                 return "no strings".into();
             }
             let &(s, e) = rng.pick(&t.strings);
-            match rng.below(3) {
+            match rng.below(4) {
+                3 => {
+                    let esc: &[u8] = *rng.pick(&[
+                        &b"\\S\\\xc3\xa9"[..],
+                        &b"\\X\\"[..],
+                        &b"\\X4\\0001F600"[..],
+                        &b"\\S\\"[..],
+                    ]);
+                    splice(b, s + 1, s + 1, esc);
+                    format!("string at {s}: escape {:?}", String::from_utf8_lossy(esc))
+                }
                 0 => {
                     b.remove(e.saturating_sub(1).min(b.len() - 1));
                     format!("string at {s}: closing quote removed")

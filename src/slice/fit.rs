@@ -20,12 +20,19 @@ const MAX_DEPTH: u32 = 24;
 
 /// Fit `src` over [0, 1] with cubics within `tol` mm (two-sided). Appends to `out`.
 pub fn fit_cubics(src: &dyn Source, tol: f64, out: &mut Vec<Segment>) {
-    fit_span(src, 0.0, 1.0, tol, MAX_DEPTH, out);
+    let mut budget = MAX_FITS;
+    fit_span(src, 0.0, 1.0, tol, MAX_DEPTH, &mut budget, out);
 }
 
-fn fit_span(src: &dyn Source, t0: f64, t1: f64, tol: f64, depth: u32, out: &mut Vec<Segment>) {
+/// Most spans fitted for one source. A source that no cubic fits (a trace that jumps because the
+/// file's geometry is inconsistent) would otherwise be halved to the full depth everywhere: 2^24
+/// spans, hours. Past the budget the remaining spans are taken as fitted, as at full depth.
+const MAX_FITS: usize = 1024;
+
+fn fit_span(src: &dyn Source, t0: f64, t1: f64, tol: f64, depth: u32, budget: &mut usize, out: &mut Vec<Segment>) {
     let (c, err) = fit_one(src, t0, t1);
-    if err <= tol || depth == 0 {
+    *budget = budget.saturating_sub(1);
+    if err <= tol || depth == 0 || *budget == 0 {
         if c.is_straight(tol * 1e-3) {
             out.push(Segment::line(c.p[0], c.p[3]));
         } else {
@@ -34,8 +41,8 @@ fn fit_span(src: &dyn Source, t0: f64, t1: f64, tol: f64, depth: u32, out: &mut 
         return;
     }
     let tm = 0.5 * (t0 + t1);
-    fit_span(src, t0, tm, tol, depth - 1, out);
-    fit_span(src, tm, t1, tol, depth - 1, out);
+    fit_span(src, t0, tm, tol, depth - 1, budget, out);
+    fit_span(src, tm, t1, tol, depth - 1, budget, out);
 }
 
 fn unit(v: Vec2) -> Vec2 {

@@ -40,17 +40,23 @@ pub fn load_str(text: &str, name: &str) -> Result<Model, LoadError> {
         path: name.to_string(),
         error,
     };
-    let file =
-        part21::parse(text).map_err(|e| wrap(StepError::new(e.entity, Some(e.line), e.message)))?;
+    // The parser is written not to panic; should it all the same, the panic is an error too.
+    let parsed = std::panic::catch_unwind(|| part21::parse(text)).map_err(|p| {
+        wrap(StepError::new(
+            None,
+            None,
+            format!(
+                "internal failure while reading the file ({})",
+                panic_text(&*p)
+            ),
+        ))
+    })?;
+    let file = parsed.map_err(|e| wrap(StepError::new(e.entity, Some(e.line), e.message)))?;
     let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| build(&file, name)));
     match r {
         Ok(res) => res.map_err(wrap),
         Err(p) => {
-            let msg = p
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown".into());
+            let msg = panic_text(&*p);
             Err(wrap(StepError::new(
                 None,
                 None,
@@ -58,6 +64,13 @@ pub fn load_str(text: &str, name: &str) -> Result<Model, LoadError> {
             )))
         }
     }
+}
+
+fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown".into())
 }
 
 fn build(file: &part21::StepFile, name: &str) -> Result<Model, StepError> {

@@ -492,8 +492,15 @@ fn decode_string(raw: &[u8]) -> String {
                 i += 2;
                 continue;
             } else if b[i..].starts_with(b"\\S\\") && i + 3 < b.len() {
-                out.push(char::from_u32(b[i + 3] as u32 + 128).unwrap_or('?'));
-                i += 4;
+                // \S\c: c + 128, for an ASCII c; before anything else (a UTF-8 character in
+                // the file) the escape is dropped and the character kept whole, so `i` stays
+                // on a character boundary.
+                if b[i + 3].is_ascii() {
+                    out.push(char::from_u32(b[i + 3] as u32 + 128).unwrap_or('?'));
+                    i += 4;
+                } else {
+                    i += 3;
+                }
                 continue;
             }
         }
@@ -691,5 +698,9 @@ mod tests {
     fn decodes_escapes() {
         assert_eq!(decode_string(b"a\\X\\E9b"), "a\u{e9}b");
         assert_eq!(decode_string(b"\\X2\\00C400D6\\X0\\"), "\u{c4}\u{d6}");
+        assert_eq!(decode_string(b"a\\S\\Db"), "a\u{c4}b");
+        // \S\ before a multi-byte character: the character survives, no panic.
+        assert_eq!(decode_string("x\\S\\\u{e9}y".as_bytes()), "x\u{e9}y");
+        assert_eq!(decode_string(b"\\S\\"), "\\S\\");
     }
 }
