@@ -22,14 +22,14 @@ use step_support::*;
 /// xorshift64*: small, seeded, no dependency.
 pub struct Rng(u64);
 impl Rng {
-    pub fn next(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.0 ^= self.0 >> 12;
         self.0 ^= self.0 << 25;
         self.0 ^= self.0 >> 27;
         self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
     }
     pub fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
+        (self.next_u64() % n.max(1) as u64) as usize
     }
     pub fn pick<'a, T>(&mut self, v: &'a [T]) -> &'a T {
         &v[self.below(v.len())]
@@ -323,10 +323,10 @@ impl Graft<'_> {
         }
     }
     fn point(&mut self) -> u64 {
-        if self.rng.below(2) == 0 {
-            if let Some(p) = self.existing(b'p') {
-                return p;
-            }
+        if self.rng.below(2) == 0
+            && let Some(p) = self.existing(b'p')
+        {
+            return p;
         }
         let (x, y, z) = (self.h(), self.h(), self.h());
         match self.rng.below(6) {
@@ -336,10 +336,10 @@ impl Graft<'_> {
         }
     }
     fn direction(&mut self) -> u64 {
-        if self.rng.below(2) == 0 {
-            if let Some(d) = self.existing(b'd') {
-                return d;
-            }
+        if self.rng.below(2) == 0
+            && let Some(d) = self.existing(b'd')
+        {
+            return d;
         }
         let (x, y, z) = (self.h(), self.h(), self.h());
         match self.rng.below(4) {
@@ -349,10 +349,10 @@ impl Graft<'_> {
         }
     }
     fn placement(&mut self) -> u64 {
-        if self.rng.below(2) == 0 {
-            if let Some(a) = self.existing(b'a') {
-                return a;
-            }
+        if self.rng.below(2) == 0
+            && let Some(a) = self.existing(b'a')
+        {
+            return a;
         }
         let p = self.point();
         let d1 = self.direction();
@@ -364,10 +364,10 @@ impl Graft<'_> {
         self.add(format!("AXIS2_PLACEMENT_3D('',#{p},#{d1},#{d2})"))
     }
     fn curve(&mut self, depth: usize) -> u64 {
-        if depth > 2 || self.rng.below(3) == 0 {
-            if let Some(c) = self.existing(b'c') {
-                return c;
-            }
+        if (depth > 2 || self.rng.below(3) == 0)
+            && let Some(c) = self.existing(b'c')
+        {
+            return c;
         }
         if depth > 2 {
             let p = self.point();
@@ -796,7 +796,7 @@ fn mutate_once(b: &mut Vec<u8>, rng: &mut Rng) -> String {
             let v = match rng.below(3) {
                 0 => b[p] ^ (1 << rng.below(8)),
                 1 => *rng.pick(b"#()',;=.$*0123456789E-"),
-                _ => rng.next() as u8,
+                _ => rng.next_u64() as u8,
             };
             b[p] = v;
             format!("byte {p} -> {v:#04x}")
@@ -883,7 +883,7 @@ fn mutate_once(b: &mut Vec<u8>, rng: &mut Rng) -> String {
             let &(s, e) = rng.pick(&t.strings);
             match rng.below(4) {
                 3 => {
-                    let esc: &[u8] = *rng.pick(&[
+                    let esc: &[u8] = rng.pick::<&[u8]>(&[
                         &b"\\S\\\xc3\xa9"[..],
                         &b"\\X\\"[..],
                         &b"\\X4\\0001F600"[..],

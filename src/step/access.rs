@@ -36,6 +36,9 @@ impl<'a> Ent<'a> {
     pub fn len(&self) -> usize {
         self.rec.params.len()
     }
+    pub fn is_empty(&self) -> bool {
+        self.rec.params.is_empty()
+    }
     pub fn real(&self, i: usize, what: &str) -> Result<f64> {
         as_real(self.param(i)?).ok_or_else(|| {
             self.err(format!(

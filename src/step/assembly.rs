@@ -169,7 +169,7 @@ fn cto(acc: &Access, e: &Ent, u: Units) -> Result<Transform> {
         .unwrap_or(1.0);
     let mut t = Transform::from_frame(&f);
     if (scale - 1.0).abs() > 1e-12 {
-        t.r = t.r * scale;
+        t.r *= scale;
     }
     Ok(t)
 }
@@ -236,12 +236,11 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
             continue;
         };
         let e = Ent { inst: sdr, rec };
-        if let (Some(pds), Some(rep)) = (e.opt_ref(0), e.opt_ref(1)) {
-            if let Ok(p) = acc.ent(pds, None) {
-                if let Some(pd) = p.opt_ref(2) {
-                    pd_reps.entry(pd).or_default().push(rep);
-                }
-            }
+        if let (Some(pds), Some(rep)) = (e.opt_ref(0), e.opt_ref(1))
+            && let Ok(p) = acc.ent(pds, None)
+            && let Some(pd) = p.opt_ref(2)
+        {
+            pd_reps.entry(pd).or_default().push(rep);
         }
     }
     let mut cdsr_of_rr: HashMap<u64, (u64, String)> = HashMap::new(); // rr -> (child pd, name)
@@ -253,12 +252,11 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
         let (Some(rr), Some(pds)) = (e.opt_ref(0), e.opt_ref(1)) else {
             continue;
         };
-        if let Ok(p) = acc.ent(pds, None) {
-            if let Some(nauo) = p.opt_ref(2) {
-                if let Some(v) = nauo_child_pd.get(&nauo) {
-                    cdsr_of_rr.insert(rr, v.clone());
-                }
-            }
+        if let Ok(p) = acc.ent(pds, None)
+            && let Some(nauo) = p.opt_ref(2)
+            && let Some(v) = nauo_child_pd.get(&nauo)
+        {
+            cdsr_of_rr.insert(rr, v.clone());
         }
     }
     for id in &file.order {
@@ -362,6 +360,7 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
     // Groups.
     let names = product_names(file, &acc);
     let mut group_of: BTreeMap<usize, usize> = BTreeMap::new();
+    #[allow(clippy::needless_range_loop)] // k indexes reps and the union-find alike
     for k in 0..reps.len() {
         let r = uf.find(k);
         let n = group_of.len();
@@ -370,10 +369,10 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
             st.groups.push(Group::default());
         }
         st.groups[g].reps.push(reps[k]);
-        if st.groups[g].name.is_empty() {
-            if let Some(n) = names.get(&reps[k]) {
-                st.groups[g].name = n.clone();
-            }
+        if st.groups[g].name.is_empty()
+            && let Some(n) = names.get(&reps[k])
+        {
+            st.groups[g].name = n.clone();
         }
     }
     let gid = |k: usize, uf: &mut Uf| group_of[&uf.find(k)];
@@ -457,15 +456,13 @@ pub fn instances(
         Ok(())
     }
     let mut budget = 1_000_000;
-    for g in 0..n {
-        if !has_parent[g] {
-            let name = if st.groups[g].name.is_empty() {
-                format!("#{}", st.groups[g].reps[0])
-            } else {
-                st.groups[g].name.clone()
-            };
-            walk(st, g, Transform::IDENTITY, name, 0, &mut out, &mut budget)?;
-        }
+    for (g, _) in has_parent.iter().enumerate().filter(|(_, p)| !**p) {
+        let name = if st.groups[g].name.is_empty() {
+            format!("#{}", st.groups[g].reps[0])
+        } else {
+            st.groups[g].name.clone()
+        };
+        walk(st, g, Transform::IDENTITY, name, 0, &mut out, &mut budget)?;
     }
     Ok(out)
 }

@@ -277,22 +277,21 @@ impl<'a> GeomReader<'a> {
         let list = e.list(i, "trim")?;
         // Prefer the parameter value when both are given (STEP's master representation default).
         for p in list {
-            if let Param::Typed(name, inner) = p {
-                if name == "PARAMETER_VALUE" {
-                    if let Some(v) = as_real(inner) {
-                        let v = match basis {
-                            Curve3::Circle { .. } | Curve3::Ellipse { .. } => v * self.units.rad,
-                            Curve3::Line { .. } => v, // parameter along the VECTOR, already in length units of t
-                            _ => v,
-                        };
-                        if !(v.is_finite() && v.abs() <= MAX_PARAM) {
-                            return Err(e.err(format!(
-                                "trim parameter {v} is not a finite number within {MAX_PARAM:e}"
-                            )));
-                        }
-                        return Ok(v);
-                    }
+            if let Param::Typed(name, inner) = p
+                && name == "PARAMETER_VALUE"
+                && let Some(v) = as_real(inner)
+            {
+                let v = match basis {
+                    Curve3::Circle { .. } | Curve3::Ellipse { .. } => v * self.units.rad,
+                    Curve3::Line { .. } => v, // parameter along the VECTOR, already in length units of t
+                    _ => v,
+                };
+                if !(v.is_finite() && v.abs() <= MAX_PARAM) {
+                    return Err(e.err(format!(
+                        "trim parameter {v} is not a finite number within {MAX_PARAM:e}"
+                    )));
                 }
+                return Ok(v);
             }
         }
         for p in list {
@@ -387,7 +386,7 @@ impl<'a> GeomReader<'a> {
             rational: weights.is_some(),
         };
         let (a, b) = curve.domain();
-        if !(b > a) {
+        if b.partial_cmp(&a) != Some(std::cmp::Ordering::Greater) {
             return Err(base.err(format!("empty parameter domain [{a}, {b}]")));
         }
         // truck validates the knot vector and control points too.
@@ -439,8 +438,11 @@ impl<'a> GeomReader<'a> {
                     let f = self.placement(e.refr(1, "position")?, Some(&e))?;
                     let r = e.real(2, "radius")? * self.units.mm;
                     let a = e.real(3, "semi-angle")? * self.units.rad;
-                    if !(r.is_finite() && (0.0..=MAX_LENGTH_MM).contains(&r))
-                        || !(a.is_finite() && a > 0.0 && a < std::f64::consts::FRAC_PI_2)
+                    if !(r.is_finite()
+                        && (0.0..=MAX_LENGTH_MM).contains(&r)
+                        && a.is_finite()
+                        && a > 0.0
+                        && a < std::f64::consts::FRAC_PI_2)
                     {
                         return Err(
                             e.err(format!("cone radius {r} / semi-angle {a} rad out of range"))
@@ -695,10 +697,10 @@ fn expand_knots(e: &Ent, mults: &[i64], knots: &[f64], expected: usize) -> Resul
         if *m < 1 || *m as usize > expected || !(k.is_finite() && k.abs() <= MAX_PARAM) {
             return Err(e.err(format!("knot {k} with multiplicity {m}")));
         }
-        if let Some(last) = out.last() {
-            if k < last {
-                return Err(e.err("knots are not increasing"));
-            }
+        if let Some(last) = out.last()
+            && k < last
+        {
+            return Err(e.err("knots are not increasing"));
         }
         for _ in 0..*m {
             out.push(*k);
@@ -715,7 +717,7 @@ fn expand_knots(e: &Ent, mults: &[i64], knots: &[f64], expected: usize) -> Resul
 
 fn bezier_knots(n: usize, d: usize) -> Option<Vec<f64>> {
     // Piecewise Bezier: (n - 1) / d segments.
-    if (n - 1) % d != 0 {
+    if !(n - 1).is_multiple_of(d) {
         return None;
     }
     let segs = (n - 1) / d;

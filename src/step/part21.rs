@@ -326,10 +326,8 @@ impl<'a> Lexer<'a> {
             }
         }
         let txt = std::str::from_utf8(&self.s[start..self.pos]).unwrap_or("");
-        if !real {
-            if let Ok(i) = txt.parse::<i64>() {
-                return Ok(Param::Int(i));
-            }
+        if !real && let Ok(i) = txt.parse::<i64>() {
+            return Ok(Param::Int(i));
         }
         // Rust does not accept "1." followed by "E": normalise "1.E-5" -> "1.0E-5".
         let fixed = txt.replace(".E", ".0E").replace(".e", ".0e");

@@ -38,10 +38,10 @@ pub fn install_quiet_hook() {
             .map(|s| s.to_string())
             .or_else(|| info.payload().downcast_ref::<String>().cloned())
             .unwrap_or_default();
-        if let Ok(mut v) = PANIC_MSGS.lock() {
-            if v.len() < 64 {
-                v.push(format!("{loc}: {msg}"));
-            }
+        if let Ok(mut v) = PANIC_MSGS.lock()
+            && v.len() < 64
+        {
+            v.push(format!("{loc}: {msg}"));
         }
     }));
 }
@@ -85,10 +85,10 @@ pub fn kind_of(msg: &str) -> String {
     let mut s = msg.to_string();
     if let Some(i) = s.find("): ") {
         s = s[i + 3..].to_string();
-    } else if let Some(i) = s.rfind("#") {
-        if let Some(j) = s[i..].find(": ") {
-            s = s[i + j + 2..].to_string();
-        }
+    } else if let Some(i) = s.rfind("#")
+        && let Some(j) = s[i..].find(": ")
+    {
+        s = s[i + j + 2..].to_string();
     }
     let mut out = String::new();
     let mut prev_space = false;
