@@ -27,7 +27,7 @@ pub fn fit_cubics(src: &dyn Source, tol: f64, out: &mut Vec<Segment>) {
 /// Most spans fitted for one source. A source that no cubic fits (a trace that jumps because the
 /// file's geometry is inconsistent) would otherwise be halved to the full depth everywhere: 2^24
 /// spans, hours. Past the budget the remaining spans are taken as fitted, as at full depth.
-const MAX_FITS: usize = 1024;
+const MAX_FITS: usize = 512;
 
 fn fit_span(src: &dyn Source, t0: f64, t1: f64, tol: f64, depth: u32, budget: &mut usize, out: &mut Vec<Segment>) {
     let (c, err) = fit_one(src, t0, t1);
