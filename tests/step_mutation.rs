@@ -1056,6 +1056,10 @@ fn step_mutations_fail_cleanly() {
     let mut slowest = String::new();
     let mut slow: Vec<(f64, usize, String)> = Vec::new();
     let mut kinds: BTreeMap<Outcome, usize> = BTreeMap::new();
+    // Loaded without error but no contour at any probed layer, per fixture (the sphere always is:
+    // a known slicer gap; elsewhere this is where silent loss would hide).
+    let mut empty_by_file: BTreeMap<String, usize> = BTreeMap::new();
+    let mut empty_cases: Vec<String> = Vec::new();
     let mut problems: Vec<String> = Vec::new();
     let mut internal = 0usize;
     let mut done = 0usize;
@@ -1080,6 +1084,19 @@ fn step_mutations_fail_cleanly() {
                     loaded += 1;
                 }
                 *kinds.entry(d.run.outcome.clone()).or_default() += 1;
+                if d.run.outcome == Outcome::Empty {
+                    let f = d.desc.split(':').next().unwrap_or("").to_string();
+                    if f != "sphere.step" {
+                        let p = save(d.index, &text);
+                        empty_cases.push(format!(
+                            "mutation {} ({}) [{}]",
+                            d.index,
+                            d.desc,
+                            p.display()
+                        ));
+                    }
+                    *empty_by_file.entry(f).or_default() += 1;
+                }
                 if d.run.internal_panics > 0 || !d.run.internal_failures.is_empty() {
                     internal += 1;
                 }
@@ -1119,6 +1136,10 @@ fn step_mutations_fail_cleanly() {
     by_count.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
     for (k, n) in &by_count {
         eprintln!("  {n:5}  {k:?}");
+    }
+    eprintln!("  loaded but empty at every probed layer, by fixture: {empty_by_file:?}");
+    for c in empty_cases.iter().take(5) {
+        eprintln!("    empty: {}", c.chars().take(300).collect::<String>());
     }
     slow.sort_by(|a, b| b.0.total_cmp(&a.0));
     for (ms, i, d) in slow.iter().take(5) {

@@ -4,6 +4,7 @@ use super::access::Ent;
 use super::error::{Result, StepError};
 use super::geometry::GeomReader;
 use crate::brep::curve::{CompositePart, Curve3};
+use crate::brep::surface::Surface;
 use crate::brep::topology::{Edge, Face, Loop, OrientedEdge, Shell, Solid};
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -160,12 +161,63 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                 reverse_loop(l);
             }
         }
+        self.check_on_surface(&e, &surface, &loops)?;
         Ok(Face {
             id,
             surface,
             same_sense: same_sense ^ flip,
             loops,
         })
+    }
+
+    /// The boundary of a face on an analytic surface must lie on it: ends and middle of every
+    /// edge, and loop vertices, within MAX_VERTEX_GAP_MM. (The distance is exact there; for
+    /// free-form surfaces it would need an iterative projection, and is not checked.) A face
+    /// whose surface was moved off its boundary otherwise slices to nothing, silently.
+    fn check_on_surface(&self, e: &Ent, surface: &Surface, loops: &[Loop]) -> Result<()> {
+        if !matches!(
+            surface,
+            Surface::Plane(_)
+                | Surface::Cylinder { .. }
+                | Surface::Cone { .. }
+                | Surface::Sphere { .. }
+                | Surface::Torus { .. }
+        ) {
+            return Ok(());
+        }
+        let off = |p: Point3| {
+            let (u, v) = surface.inverse(p, None);
+            (surface.eval(u, v) - p).magnitude()
+        };
+        for l in loops {
+            for oe in &l.edges {
+                let edge = &self.edges[oe.edge];
+                for (what, p) in [
+                    ("start", edge.start),
+                    ("middle", edge.at(0.5)),
+                    ("end", edge.end),
+                ] {
+                    let d = off(p);
+                    if !(d <= MAX_VERTEX_GAP_MM) {
+                        let eid = if edge.id == 0 {
+                            format!("of loop #{}", l.id)
+                        } else {
+                            format!("#{}", edge.id)
+                        };
+                        return Err(e.err(format!(
+                            "the {what} of edge {eid} lies {d:.3} mm off the face's surface (more than {MAX_VERTEX_GAP_MM} mm: the face and its boundary disagree)"
+                        )));
+                    }
+                }
+            }
+            if let Some(v) = l.vertex {
+                let d = off(v);
+                if !(d <= MAX_VERTEX_GAP_MM) {
+                    return Err(e.err(format!("the vertex of loop #{} lies {d:.3} mm off the face's surface (more than {MAX_VERTEX_GAP_MM} mm)", l.id)));
+                }
+            }
+        }
+        Ok(())
     }
 
     fn loop_(&mut self, id: u64, bound: &Ent) -> Result<Loop> {

@@ -4,6 +4,11 @@ use super::access::{Access, Ent, as_real};
 use super::error::Result;
 use super::part21::Param;
 
+/// Smallest and largest length unit accepted (mm): a micrometre to a kilometre. Beyond, a part is
+/// either below any printable layer (PICO metres) or beyond the geometry sanity bounds.
+pub const MIN_UNIT_MM: f64 = 1e-3;
+pub const MAX_UNIT_MM: f64 = 1e6;
+
 /// Units in which a representation's numbers are written.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Units {
@@ -140,6 +145,16 @@ pub fn context_units(acc: &Access, ctx: u64) -> Result<Units> {
                 }
             }
         }
+    }
+    if u.mm.is_finite() && u.mm > 0.0 && !(MIN_UNIT_MM..=MAX_UNIT_MM).contains(&u.mm) {
+        return Err(super::error::StepError::new(
+            Some(ctx),
+            Some(inst.line),
+            format!(
+                "length unit of {} mm is outside {MIN_UNIT_MM} mm to {MAX_UNIT_MM:e} mm (a corrupt unit? a part in it would not slice)",
+                u.mm
+            ),
+        ));
     }
     if !(u.mm.is_finite() && u.mm > 0.0) {
         return Err(super::error::StepError::new(
