@@ -6,18 +6,26 @@
 
 mod step_support;
 
-use std::time::Duration;
 use step_support::*;
 
 #[test]
 fn fuzz_regressions_fail_cleanly() {
     install_quiet_hook();
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_regressions");
+    // FUZZ_REGRESSIONS_DIR=fuzz/corpus/load_and_slice replays a whole fuzzing corpus the same way
+    // (libFuzzer only notices crashes and timeouts; this also checks the messages).
+    let dir = match std::env::var_os("FUZZ_REGRESSIONS_DIR") {
+        Some(d) => std::path::PathBuf::from(d),
+        None => std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_regressions"),
+    };
     let mut files: Vec<_> = std::fs::read_dir(&dir)
         .expect("tests/fuzz_regressions")
         .filter_map(|e| e.ok())
         .map(|e| e.path())
-        .filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "step"))
+        .filter(|p| {
+            p.is_file()
+                && (std::env::var_os("FUZZ_REGRESSIONS_DIR").is_some()
+                    || p.extension().is_some_and(|x| x == "step"))
+        })
         .collect();
     files.sort();
     assert!(
@@ -29,10 +37,12 @@ fn fuzz_regressions_fail_cleanly() {
     for f in &files {
         let name = f.file_name().unwrap().to_string_lossy().into_owned();
         let text = String::from_utf8_lossy(&std::fs::read(f).unwrap()).into_owned();
-        match load_and_slice_within(text, name.clone(), 3, Duration::from_secs(10)) {
+        match load_and_slice_within(text, name.clone(), 3, LIMIT) {
             Err(e) => bad.push(format!("{name}: {e}")),
             Ok((run, ms)) => {
-                eprintln!("{name}: {:?} in {ms:.1} ms", run.outcome);
+                if files.len() < 100 || ms > 500.0 {
+                    eprintln!("{name}: {:?} in {ms:.1} ms", run.outcome);
+                }
                 for p in problems(&run, ms) {
                     bad.push(format!("{name}: {p}"));
                 }

@@ -1,22 +1,32 @@
 //! Seeded mutation test of the STEP loader and the slicer behind it: thousands of damaged copies
 //! of the small fixtures (bytes flipped, lines cut, deleted, duplicated or swapped, references
-//! renumbered, made dangling or cyclic, numbers made NaN, huge, negative or zero, strings broken,
-//! entity names changed, lists truncated, the file cut short). Each goes through `load_str` and,
-//! if it loads, through the slicer at a few heights.
+//! renumbered, made dangling or cyclic, numbers made NaN, huge, negative or zero, strings and
+//! escapes broken, entity names changed, lists truncated, the file cut short), and "grafts": a
+//! reference replaced by hostile entities of the same role appended to the DATA section (trims at
+//! 1e300, self-referencing ORIENTED_FACE / ORIENTED_CLOSED_SHELL / SURFACE_CURVE / OFFSET_SURFACE,
+//! B-splines with impossible degrees, knots, weights and nets, degenerate placements and
+//! directions, extreme units and transformation scales). Each goes through `load_str` and, if it
+//! loads, through the slicer at three heights.
 //!
 //! Asserted for every mutation: no panic escapes; the library raises no panic internally either
-//! (its own catch_unwind would turn one into an "internal failure" error, counted and reported);
-//! no mutation takes more than 10 s (a watchdog thread catches hangs); every error names an
-//! entity (`#n`) or a line.
+//! (its own catch_unwind would turn one into an "internal failure" error; such mutations are
+//! counted and printed); no mutation takes more than 10 s in release (a watchdog thread catches
+//! hangs; 100 s in unoptimised builds); every error and warning names an entity (`#n`) or a line.
+//! Printed: counts by outcome and error kind, the slowest mutations, and the mutations that loaded
+//! without error but gave no contour (where silent loss would hide; the sphere fixture always does,
+//! a known slicer gap).
 //!
 //! `STEP_MUTATIONS=n` overrides the count (default 3000 in release, 400 in debug builds);
-//! `STEP_MUTATION_SEED=s` the seed. A failing mutation is written to the temp directory.
+//! `STEP_MUTATION_SEED=s` the seed. A failing or slow mutation is written to the temp directory
+//! (and the running one to `step_mutation_current.step` there, for crashes no test can catch);
+//! `STEP_REPLAY=file cargo test --release --test step_mutation replay -- --ignored --nocapture`
+//! replays one file.
 
 mod step_support;
 
 use std::collections::{BTreeMap, HashMap};
 use std::sync::mpsc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 use step_support::*;
 
 /// xorshift64*: small, seeded, no dependency.
@@ -1044,7 +1054,7 @@ fn step_mutations_fail_cleanly() {
         }
     });
 
-    let limit = Duration::from_secs(10);
+    let limit = LIMIT;
     let save = |index: usize, text: &str| {
         let p = std::env::temp_dir().join(format!("step_mutation_{index}.step"));
         let _ = std::fs::write(&p, text);

@@ -8,6 +8,11 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+/// Longest one input may take: 10 s in release builds (what the suite is sized for); an
+/// unoptimised build is given ten times as long.
+pub const LIMIT: std::time::Duration =
+    std::time::Duration::from_secs(if cfg!(debug_assertions) { 100 } else { 10 });
+
 /// Panics raised anywhere in the process since the hook was installed (caught or not).
 pub static PANICS: AtomicUsize = AtomicUsize::new(0);
 /// The last few panic messages with their locations.
@@ -245,8 +250,8 @@ pub fn problems(run: &Run, ms: f64) -> Vec<String> {
     for v in &run.vague {
         bad.push(format!("names no entity or line: {v}"));
     }
-    if ms > 10_000.0 {
-        bad.push(format!("took {ms:.0} ms"));
+    if ms > LIMIT.as_secs_f64() * 1e3 {
+        bad.push(format!("took {ms:.0} ms (limit {LIMIT:?})"));
     }
     bad
 }
