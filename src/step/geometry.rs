@@ -17,6 +17,20 @@ use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
 const MAX_NESTING: usize = 32;
 /// Largest B-spline control net accepted (a sanity bound against hostile sizes).
 const MAX_CONTROL_POINTS: usize = 1_000_000;
+/// Largest coordinate, radius, offset or vector length accepted, in mm after unit scaling: 10 km.
+/// Real parts stay far below (the largest in models/real is about 2 m); beyond it the slicer's
+/// squares and products lose all precision or overflow, so hostile sizes become an error here.
+pub const MAX_LENGTH_MM: f64 = 1e7;
+/// Smallest radius or semi-axis accepted (mm): a picometre.
+pub const MIN_LENGTH_MM: f64 = 1e-9;
+/// Largest |parameter| accepted for trims and knots.
+const MAX_PARAM: f64 = 1e12;
+/// Largest ratio between the weights of one rational B-spline.
+const MAX_WEIGHT_RATIO: f64 = 1e12;
+
+fn in_bounds(p: Point3) -> bool {
+    p.x.abs() <= MAX_LENGTH_MM && p.y.abs() <= MAX_LENGTH_MM && p.z.abs() <= MAX_LENGTH_MM
+}
 
 pub struct GeomReader<'a> {
     pub acc: Access<'a>,
@@ -31,7 +45,12 @@ fn finite3(v: &[f64]) -> bool {
 
 impl<'a> GeomReader<'a> {
     pub fn new(acc: Access<'a>, units: Units) -> GeomReader<'a> {
-        GeomReader { acc, units, curves: RefCell::new(HashMap::new()), surfaces: RefCell::new(HashMap::new()) }
+        GeomReader {
+            acc,
+            units,
+            curves: RefCell::new(HashMap::new()),
+            surfaces: RefCell::new(HashMap::new()),
+        }
     }
 
     fn coords(&self, e: &Ent, idx: usize) -> Result<Vec<f64>> {
@@ -47,7 +66,18 @@ impl<'a> GeomReader<'a> {
         let e = self.acc.ent_named(id, "CARTESIAN_POINT", from)?;
         let c = self.coords(&e, 1)?;
         let s = self.units.mm;
-        Ok(Point3::new(c[0] * s, c.get(1).copied().unwrap_or(0.0) * s, c.get(2).copied().unwrap_or(0.0) * s))
+        let p = Point3::new(
+            c[0] * s,
+            c.get(1).copied().unwrap_or(0.0) * s,
+            c.get(2).copied().unwrap_or(0.0) * s,
+        );
+        if !in_bounds(p) {
+            return Err(e.err(format!(
+                "point ({}, {}, {}) mm is beyond the sanity bound of {MAX_LENGTH_MM:e} mm",
+                p.x, p.y, p.z
+            )));
+        }
+        Ok(p)
     }
 
     /// DIRECTION (not normalised here).
@@ -57,7 +87,11 @@ impl<'a> GeomReader<'a> {
         if c.is_empty() || c.len() > 3 || !finite3(&c) {
             return Err(e.err("direction ratios are not 1 to 3 finite numbers"));
         }
-        let v = Vector3::new(c[0], c.get(1).copied().unwrap_or(0.0), c.get(2).copied().unwrap_or(0.0));
+        let v = Vector3::new(
+            c[0],
+            c.get(1).copied().unwrap_or(0.0),
+            c.get(2).copied().unwrap_or(0.0),
+        );
         if v.magnitude() < 1e-300 {
             return Err(e.err("zero direction"));
         }
@@ -67,12 +101,16 @@ impl<'a> GeomReader<'a> {
     /// VECTOR: unit orientation times magnitude (mm).
     pub fn vector(&self, id: u64, from: Option<&Ent>) -> Result<Vector3> {
         let e = self.acc.ent_named(id, "VECTOR", from)?;
-        let d = self.direction(e.refr(1, "orientation")?, Some(&e))?.normalize();
-        let m = e.real(2, "magnitude")?;
-        if !m.is_finite() {
-            return Err(e.err("magnitude is not finite"));
+        let d = self
+            .direction(e.refr(1, "orientation")?, Some(&e))?
+            .normalize();
+        let m = e.real(2, "magnitude")? * self.units.mm;
+        if !(m.is_finite() && m.abs() <= MAX_LENGTH_MM) {
+            return Err(e.err(format!(
+                "magnitude {m} mm is not a finite length within {MAX_LENGTH_MM:e} mm"
+            )));
         }
-        Ok(d * (m * self.units.mm))
+        Ok(d * m)
     }
 
     /// AXIS2_PLACEMENT_3D (or _2D) as a frame.
@@ -91,7 +129,8 @@ impl<'a> GeomReader<'a> {
                     Some(r) => Some(self.direction(r, Some(&e))?),
                     None => None,
                 };
-                Frame::from_axis_ref(o, axis, refd).ok_or_else(|| e.err("degenerate placement axes"))
+                Frame::from_axis_ref(o, axis, refd)
+                    .ok_or_else(|| e.err("degenerate placement axes"))
             }
             "AXIS2_PLACEMENT_2D" => {
                 let o = self.point(e.refr(1, "location")?, Some(&e))?;
@@ -99,7 +138,8 @@ impl<'a> GeomReader<'a> {
                     Some(r) => Some(self.direction(r, Some(&e))?),
                     None => None,
                 };
-                Frame::from_axis_ref(o, None, refd).ok_or_else(|| e.err("degenerate placement axes"))
+                Frame::from_axis_ref(o, None, refd)
+                    .ok_or_else(|| e.err("degenerate placement axes"))
             }
             _ => Err(e.err("is not an AXIS2_PLACEMENT_3D")),
         }
@@ -110,7 +150,11 @@ impl<'a> GeomReader<'a> {
         if !(v.is_finite() && v > 0.0) {
             return Err(e.err(format!("{what} {v} must be positive")));
         }
-        Ok(v * self.units.mm)
+        let mm = v * self.units.mm;
+        if !(MIN_LENGTH_MM..=MAX_LENGTH_MM).contains(&mm) {
+            return Err(e.err(format!("{what} {mm} mm is outside the sanity range {MIN_LENGTH_MM:e} to {MAX_LENGTH_MM:e} mm")));
+        }
+        Ok(mm)
     }
 
     /// Any curve entity, as edge geometry.
@@ -123,10 +167,19 @@ impl<'a> GeomReader<'a> {
             return Ok(c.clone());
         }
         if depth > MAX_NESTING {
-            return Err(StepError::new(Some(id), None, "curve references nest too deeply (a reference cycle?)"));
+            return Err(StepError::new(
+                Some(id),
+                None,
+                "curve references nest too deeply (a reference cycle?)",
+            ));
         }
         let inst = self.acc.inst(id, from)?;
-        let c = if inst.has("B_SPLINE_CURVE") || inst.has("B_SPLINE_CURVE_WITH_KNOTS") || inst.has("BEZIER_CURVE") || inst.has("UNIFORM_CURVE") || inst.has("QUASI_UNIFORM_CURVE") {
+        let c = if inst.has("B_SPLINE_CURVE")
+            || inst.has("B_SPLINE_CURVE_WITH_KNOTS")
+            || inst.has("BEZIER_CURVE")
+            || inst.has("UNIFORM_CURVE")
+            || inst.has("QUASI_UNIFORM_CURVE")
+        {
             Curve3::Nurbs(Arc::new(self.bspline_curve(id, from)?))
         } else {
             let e = self.acc.ent(id, from)?;
@@ -139,7 +192,10 @@ impl<'a> GeomReader<'a> {
                     }
                     Curve3::Line { o, d }
                 }
-                "CIRCLE" => Curve3::Circle { f: self.placement(e.refr(1, "position")?, Some(&e))?, r: self.positive(&e, 2, "radius")? },
+                "CIRCLE" => Curve3::Circle {
+                    f: self.placement(e.refr(1, "position")?, Some(&e))?,
+                    r: self.positive(&e, 2, "radius")?,
+                },
                 "ELLIPSE" => Curve3::Ellipse {
                     f: self.placement(e.refr(1, "position")?, Some(&e))?,
                     a: self.positive(&e, 2, "semi-axis 1")?,
@@ -150,9 +206,16 @@ impl<'a> GeomReader<'a> {
                     a: self.positive(&e, 2, "semi-axis")?,
                     b: self.positive(&e, 3, "semi imaginary axis")?,
                 },
-                "PARABOLA" => Curve3::Parabola { f: self.placement(e.refr(1, "position")?, Some(&e))?, focal: self.positive(&e, 2, "focal distance")? },
+                "PARABOLA" => Curve3::Parabola {
+                    f: self.placement(e.refr(1, "position")?, Some(&e))?,
+                    focal: self.positive(&e, 2, "focal distance")?,
+                },
                 "POLYLINE" => {
-                    let pts = e.refs(1, "points")?.into_iter().map(|p| self.point(p, Some(&e))).collect::<Result<Vec<_>>>()?;
+                    let pts = e
+                        .refs(1, "points")?
+                        .into_iter()
+                        .map(|p| self.point(p, Some(&e)))
+                        .collect::<Result<Vec<_>>>()?;
                     if pts.len() < 2 {
                         return Err(e.err("a polyline needs at least 2 points"));
                     }
@@ -169,14 +232,27 @@ impl<'a> GeomReader<'a> {
                     let t2 = self.trim_param(&e, 3, &basis)?;
                     let sense = e.boolean(4, "sense agreement")?;
                     let (t0, t1) = trimmed_range(&basis, t1, t2, sense);
-                    Curve3::Composite(Arc::new(vec![CompositePart { curve: basis, t0, t1 }]))
+                    for t in [t0, t1] {
+                        let p = basis.eval(t);
+                        if !in_bounds(p) {
+                            return Err(e.err(format!("trim at parameter {t} lies at ({}, {}, {}) mm, beyond the sanity bound of {MAX_LENGTH_MM:e} mm", p.x, p.y, p.z)));
+                        }
+                    }
+                    Curve3::Composite(Arc::new(vec![CompositePart {
+                        curve: basis,
+                        t0,
+                        t1,
+                    }]))
                 }
                 "COMPOSITE_CURVE" => {
                     let mut parts = Vec::new();
                     for seg in e.refs(1, "segments")? {
-                        let se = self.acc.ent_named(seg, "COMPOSITE_CURVE_SEGMENT", Some(&e))?;
+                        let se = self
+                            .acc
+                            .ent_named(seg, "COMPOSITE_CURVE_SEGMENT", Some(&e))?;
                         let same = se.boolean(1, "same sense")?;
-                        let c = self.curve_depth(se.refr(2, "parent curve")?, Some(&se), depth + 1)?;
+                        let c =
+                            self.curve_depth(se.refr(2, "parent curve")?, Some(&se), depth + 1)?;
                         let (a, b) = c.domain();
                         if !(a.is_finite() && b.is_finite()) {
                             return Err(se.err("composite curve segment is unbounded"));
@@ -201,17 +277,21 @@ impl<'a> GeomReader<'a> {
         let list = e.list(i, "trim")?;
         // Prefer the parameter value when both are given (STEP's master representation default).
         for p in list {
-            if let Param::Typed(name, inner) = p {
-                if name == "PARAMETER_VALUE" {
-                    if let Some(v) = as_real(inner) {
-                        let v = match basis {
-                            Curve3::Circle { .. } | Curve3::Ellipse { .. } => v * self.units.rad,
-                            Curve3::Line { .. } => v, // parameter along the VECTOR, already in length units of t
-                            _ => v,
-                        };
-                        return Ok(v);
-                    }
+            if let Param::Typed(name, inner) = p
+                && name == "PARAMETER_VALUE"
+                && let Some(v) = as_real(inner)
+            {
+                let v = match basis {
+                    Curve3::Circle { .. } | Curve3::Ellipse { .. } => v * self.units.rad,
+                    Curve3::Line { .. } => v, // parameter along the VECTOR, already in length units of t
+                    _ => v,
+                };
+                if !(v.is_finite() && v.abs() <= MAX_PARAM) {
+                    return Err(e.err(format!(
+                        "trim parameter {v} is not a finite number within {MAX_PARAM:e}"
+                    )));
                 }
+                return Ok(v);
             }
         }
         for p in list {
@@ -230,10 +310,22 @@ impl<'a> GeomReader<'a> {
         // Simple: B_SPLINE_CURVE_WITH_KNOTS(name, degree, pts, form, closed, self, mults, knots, spec)
         // Complex: B_SPLINE_CURVE(degree, pts, form, closed, self) B_SPLINE_CURVE_WITH_KNOTS(mults, knots, spec)
         let (base, off) = if inst.complex {
-            let rec = inst.record("B_SPLINE_CURVE").ok_or_else(|| StepError::new(Some(id), Some(inst.line), "complex B-spline curve without B_SPLINE_CURVE"))?;
+            let rec = inst.record("B_SPLINE_CURVE").ok_or_else(|| {
+                StepError::new(
+                    Some(id),
+                    Some(inst.line),
+                    "complex B-spline curve without B_SPLINE_CURVE",
+                )
+            })?;
             (Ent { inst, rec }, 0)
         } else {
-            (Ent { inst, rec: &inst.records[0] }, 1)
+            (
+                Ent {
+                    inst,
+                    rec: &inst.records[0],
+                },
+                1,
+            )
         };
         let degree = base.int(off, "degree")?;
         if degree < 1 || degree as usize > MAX_DEGREE {
@@ -244,7 +336,10 @@ impl<'a> GeomReader<'a> {
         if pts.len() < degree + 1 || pts.len() > MAX_CONTROL_POINTS {
             return Err(base.err(format!("{} control points for degree {degree}", pts.len())));
         }
-        let pts: Vec<Point3> = pts.into_iter().map(|p| self.point(p, Some(&base))).collect::<Result<_>>()?;
+        let pts: Vec<Point3> = pts
+            .into_iter()
+            .map(|p| self.point(p, Some(&base)))
+            .collect::<Result<_>>()?;
         let n = pts.len();
         let knots: Vec<f64> = if let Some(rec) = inst.record("B_SPLINE_CURVE_WITH_KNOTS") {
             let ke = Ent { inst, rec };
@@ -253,7 +348,8 @@ impl<'a> GeomReader<'a> {
             let ks = ke.reals(ko + 1, "knots")?;
             expand_knots(&ke, &mults, &ks, n + degree + 1)?
         } else if inst.has("BEZIER_CURVE") {
-            bezier_knots(n, degree).ok_or_else(|| base.err("Bezier curve: control points do not fit the degree"))?
+            bezier_knots(n, degree)
+                .ok_or_else(|| base.err("Bezier curve: control points do not fit the degree"))?
         } else if inst.has("QUASI_UNIFORM_CURVE") {
             quasi_uniform_knots(n, degree)
         } else {
@@ -265,8 +361,12 @@ impl<'a> GeomReader<'a> {
                 let wo = if inst.complex { 0 } else { 9 };
                 let w = we.reals(wo, "weights")?;
                 if w.len() != n || w.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
-                    return Err(we.err(format!("{} weights for {n} control points, or a weight not positive", w.len())));
+                    return Err(we.err(format!(
+                        "{} weights for {n} control points, or a weight not positive",
+                        w.len()
+                    )));
                 }
+                check_weight_ratio(&we, &w)?;
                 Some(w)
             }
             None => None,
@@ -279,15 +379,24 @@ impl<'a> GeomReader<'a> {
                 [p.x * w, p.y * w, p.z * w, w]
             })
             .collect();
-        let curve = Nurbs3 { degree, knots, ctrl, rational: weights.is_some() };
+        let curve = Nurbs3 {
+            degree,
+            knots,
+            ctrl,
+            rational: weights.is_some(),
+        };
         let (a, b) = curve.domain();
-        if !(b > a) {
+        if b.partial_cmp(&a) != Some(std::cmp::Ordering::Greater) {
             return Err(base.err(format!("empty parameter domain [{a}, {b}]")));
         }
         // truck validates the knot vector and control points too.
         truck_geometry::prelude::BSplineCurve::try_new(
             truck_geometry::prelude::KnotVec::from(curve.knots.clone()),
-            curve.ctrl.iter().map(|c| truck_base::cgmath64::Vector4::new(c[0], c[1], c[2], c[3])).collect(),
+            curve
+                .ctrl
+                .iter()
+                .map(|c| truck_base::cgmath64::Vector4::new(c[0], c[1], c[2], c[3]))
+                .collect(),
         )
         .map_err(|err| base.err(format!("invalid B-spline: {err}")))?;
         Ok(curve)
@@ -303,32 +412,56 @@ impl<'a> GeomReader<'a> {
             return Ok(s.clone());
         }
         if depth > MAX_NESTING {
-            return Err(StepError::new(Some(id), None, "surface references nest too deeply (a reference cycle?)"));
+            return Err(StepError::new(
+                Some(id),
+                None,
+                "surface references nest too deeply (a reference cycle?)",
+            ));
         }
         let inst = self.acc.inst(id, from)?;
-        let s = if inst.has("B_SPLINE_SURFACE") || inst.has("B_SPLINE_SURFACE_WITH_KNOTS") || inst.has("BEZIER_SURFACE") || inst.has("UNIFORM_SURFACE") || inst.has("QUASI_UNIFORM_SURFACE") {
+        let s = if inst.has("B_SPLINE_SURFACE")
+            || inst.has("B_SPLINE_SURFACE_WITH_KNOTS")
+            || inst.has("BEZIER_SURFACE")
+            || inst.has("UNIFORM_SURFACE")
+            || inst.has("QUASI_UNIFORM_SURFACE")
+        {
             Surface::Nurbs(Arc::new(self.bspline_surface(id, from)?))
         } else {
             let e = self.acc.ent(id, from)?;
             match e.name() {
                 "PLANE" => Surface::Plane(self.placement(e.refr(1, "position")?, Some(&e))?),
-                "CYLINDRICAL_SURFACE" => Surface::Cylinder { f: self.placement(e.refr(1, "position")?, Some(&e))?, r: self.positive(&e, 2, "radius")? },
+                "CYLINDRICAL_SURFACE" => Surface::Cylinder {
+                    f: self.placement(e.refr(1, "position")?, Some(&e))?,
+                    r: self.positive(&e, 2, "radius")?,
+                },
                 "CONICAL_SURFACE" => {
                     let f = self.placement(e.refr(1, "position")?, Some(&e))?;
                     let r = e.real(2, "radius")? * self.units.mm;
                     let a = e.real(3, "semi-angle")? * self.units.rad;
-                    if !(r.is_finite() && r >= 0.0) || !(a.is_finite() && a > 0.0 && a < std::f64::consts::FRAC_PI_2) {
-                        return Err(e.err(format!("cone radius {r} / semi-angle {a} rad out of range")));
+                    if !(r.is_finite()
+                        && (0.0..=MAX_LENGTH_MM).contains(&r)
+                        && a.is_finite()
+                        && a > 0.0
+                        && a < std::f64::consts::FRAC_PI_2)
+                    {
+                        return Err(
+                            e.err(format!("cone radius {r} / semi-angle {a} rad out of range"))
+                        );
                     }
                     Surface::Cone { f, r, tan: a.tan() }
                 }
-                "SPHERICAL_SURFACE" => Surface::Sphere { f: self.placement(e.refr(1, "position")?, Some(&e))?, r: self.positive(&e, 2, "radius")? },
+                "SPHERICAL_SURFACE" => Surface::Sphere {
+                    f: self.placement(e.refr(1, "position")?, Some(&e))?,
+                    r: self.positive(&e, 2, "radius")?,
+                },
                 "TOROIDAL_SURFACE" | "DEGENERATE_TOROIDAL_SURFACE" => {
                     let f = self.placement(e.refr(1, "position")?, Some(&e))?;
                     let major = e.real(2, "major radius")? * self.units.mm;
                     let minor = self.positive(&e, 3, "minor radius")?;
-                    if !(major.is_finite() && major >= 0.0) {
-                        return Err(e.err(format!("major radius {major} must not be negative")));
+                    if !(major.is_finite() && (0.0..=MAX_LENGTH_MM).contains(&major)) {
+                        return Err(e.err(format!(
+                            "major radius {major} mm must be within 0 to {MAX_LENGTH_MM:e} mm"
+                        )));
                     }
                     Surface::Torus { f, major, minor }
                 }
@@ -338,28 +471,45 @@ impl<'a> GeomReader<'a> {
                     if d.magnitude() < 1e-300 {
                         return Err(e.err("zero extrusion vector"));
                     }
-                    Surface::Extrusion { curve: Arc::new(c), d }
+                    Surface::Extrusion {
+                        curve: Arc::new(c),
+                        d,
+                    }
                 }
                 "SURFACE_OF_REVOLUTION" => {
                     let c = self.curve(e.refr(1, "swept curve")?, Some(&e))?;
-                    let ax = self.acc.ent_named(e.refr(2, "axis position")?, "AXIS1_PLACEMENT", Some(&e))?;
+                    let ax = self.acc.ent_named(
+                        e.refr(2, "axis position")?,
+                        "AXIS1_PLACEMENT",
+                        Some(&e),
+                    )?;
                     let o = self.point(ax.refr(1, "location")?, Some(&ax))?;
                     let dir = match ax.opt_ref(2) {
                         Some(d) => self.direction(d, Some(&ax))?,
                         None => Vector3::new(0.0, 0.0, 1.0),
                     };
-                    let axis = Frame::from_axis_ref(o, Some(dir), None).ok_or_else(|| ax.err("degenerate axis"))?;
-                    Surface::Revolution { curve: Arc::new(c), axis }
+                    let axis = Frame::from_axis_ref(o, Some(dir), None)
+                        .ok_or_else(|| ax.err("degenerate axis"))?;
+                    Surface::Revolution {
+                        curve: Arc::new(c),
+                        axis,
+                    }
                 }
                 "OFFSET_SURFACE" => {
-                    let base = self.surface_depth(e.refr(1, "basis surface")?, Some(&e), depth + 1)?;
+                    let base =
+                        self.surface_depth(e.refr(1, "basis surface")?, Some(&e), depth + 1)?;
                     let d = e.real(2, "distance")? * self.units.mm;
-                    if !d.is_finite() {
-                        return Err(e.err("offset distance is not finite"));
+                    if !(d.is_finite() && d.abs() <= MAX_LENGTH_MM) {
+                        return Err(e.err(format!("offset distance {d} mm is not a finite length within {MAX_LENGTH_MM:e} mm")));
                     }
-                    Surface::Offset { base: Arc::new(base), distance: d }
+                    Surface::Offset {
+                        base: Arc::new(base),
+                        distance: d,
+                    }
                 }
-                "RECTANGULAR_TRIMMED_SURFACE" | "CURVE_BOUNDED_SURFACE" => self.surface_depth(e.refr(1, "basis surface")?, Some(&e), depth + 1)?,
+                "RECTANGULAR_TRIMMED_SURFACE" | "CURVE_BOUNDED_SURFACE" => {
+                    self.surface_depth(e.refr(1, "basis surface")?, Some(&e), depth + 1)?
+                }
                 other => return Err(e.err(format!("surface type {other} is not supported"))),
             }
         };
@@ -370,15 +520,29 @@ impl<'a> GeomReader<'a> {
     fn bspline_surface(&self, id: u64, from: Option<&Ent>) -> Result<NurbsSurf> {
         let inst = self.acc.inst(id, from)?;
         let (base, off) = if inst.complex {
-            let rec = inst.record("B_SPLINE_SURFACE").ok_or_else(|| StepError::new(Some(id), Some(inst.line), "complex B-spline surface without B_SPLINE_SURFACE"))?;
+            let rec = inst.record("B_SPLINE_SURFACE").ok_or_else(|| {
+                StepError::new(
+                    Some(id),
+                    Some(inst.line),
+                    "complex B-spline surface without B_SPLINE_SURFACE",
+                )
+            })?;
             (Ent { inst, rec }, 0)
         } else {
-            (Ent { inst, rec: &inst.records[0] }, 1)
+            (
+                Ent {
+                    inst,
+                    rec: &inst.records[0],
+                },
+                1,
+            )
         };
         let ud = base.int(off, "u degree")?;
         let vd = base.int(off + 1, "v degree")?;
         if ud < 1 || vd < 1 || ud as usize > MAX_DEGREE || vd as usize > MAX_DEGREE {
-            return Err(base.err(format!("degrees ({ud}, {vd}) out of range 1..={MAX_DEGREE}")));
+            return Err(base.err(format!(
+                "degrees ({ud}, {vd}) out of range 1..={MAX_DEGREE}"
+            )));
         }
         let (ud, vd) = (ud as usize, vd as usize);
         let rows = base.list(off + 2, "control points")?;
@@ -392,7 +556,11 @@ impl<'a> GeomReader<'a> {
             if i == 0 {
                 nv = row.len();
             } else if row.len() != nv {
-                return Err(base.err(format!("control point row {} has {} points, row 1 has {nv}", i + 1, row.len())));
+                return Err(base.err(format!(
+                    "control point row {} has {} points, row 1 has {nv}",
+                    i + 1,
+                    row.len()
+                )));
             }
             for p in row {
                 let Param::Ref(r) = p else {
@@ -402,7 +570,9 @@ impl<'a> GeomReader<'a> {
             }
         }
         if nu < ud + 1 || nv < vd + 1 || nu * nv > MAX_CONTROL_POINTS {
-            return Err(base.err(format!("{nu} x {nv} control points for degrees ({ud}, {vd})")));
+            return Err(base.err(format!(
+                "{nu} x {nv} control points for degrees ({ud}, {vd})"
+            )));
         }
         let (uk, vk) = if let Some(rec) = inst.record("B_SPLINE_SURFACE_WITH_KNOTS") {
             let ke = Ent { inst, rec };
@@ -411,11 +581,18 @@ impl<'a> GeomReader<'a> {
             let vm = ke.ints(ko + 1, "v multiplicities")?;
             let uks = ke.reals(ko + 2, "u knots")?;
             let vks = ke.reals(ko + 3, "v knots")?;
-            (expand_knots(&ke, &um, &uks, nu + ud + 1)?, expand_knots(&ke, &vm, &vks, nv + vd + 1)?)
+            (
+                expand_knots(&ke, &um, &uks, nu + ud + 1)?,
+                expand_knots(&ke, &vm, &vks, nv + vd + 1)?,
+            )
         } else if inst.has("BEZIER_SURFACE") {
             (
-                bezier_knots(nu, ud).ok_or_else(|| base.err("Bezier surface: control points do not fit the degree"))?,
-                bezier_knots(nv, vd).ok_or_else(|| base.err("Bezier surface: control points do not fit the degree"))?,
+                bezier_knots(nu, ud).ok_or_else(|| {
+                    base.err("Bezier surface: control points do not fit the degree")
+                })?,
+                bezier_knots(nv, vd).ok_or_else(|| {
+                    base.err("Bezier surface: control points do not fit the degree")
+                })?,
             )
         } else if inst.has("QUASI_UNIFORM_SURFACE") {
             (quasi_uniform_knots(nu, ud), quasi_uniform_knots(nv, vd))
@@ -437,8 +614,12 @@ impl<'a> GeomReader<'a> {
                     }
                 }
                 if w.len() != nu * nv || w.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
-                    return Err(we.err(format!("{} weights for {nu} x {nv} control points, or a weight not positive", w.len())));
+                    return Err(we.err(format!(
+                        "{} weights for {nu} x {nv} control points, or a weight not positive",
+                        w.len()
+                    )));
                 }
+                check_weight_ratio(&we, &w)?;
                 Some(w)
             }
             None => None,
@@ -451,72 +632,92 @@ impl<'a> GeomReader<'a> {
                 [p.x * w, p.y * w, p.z * w, w]
             })
             .collect();
-        let s = NurbsSurf { udeg: ud, vdeg: vd, uknots: uk, vknots: vk, nu, nv, ctrl, rational: weights.is_some() };
+        let s = NurbsSurf {
+            udeg: ud,
+            vdeg: vd,
+            uknots: uk,
+            vknots: vk,
+            nu,
+            nv,
+            ctrl,
+            rational: weights.is_some(),
+        };
         let (u0, u1) = s.udomain();
         let (v0, v1) = s.vdomain();
         if !(u1 > u0 && v1 > v0) {
-            return Err(base.err(format!("empty parameter domain [{u0}, {u1}] x [{v0}, {v1}]")));
+            return Err(base.err(format!(
+                "empty parameter domain [{u0}, {u1}] x [{v0}, {v1}]"
+            )));
         }
         Ok(s)
     }
 }
 
-/// (t0, t1) of a trimmed curve in its direction of travel.
+/// (t0, t1) of a trimmed curve in its direction of travel: on a periodic curve the end is moved
+/// by whole periods into (a, a + p] (sense agreement) or [a - p, a). Closed form, not a loop: a
+/// hostile parameter of 1e12 periods must not take 1e12 steps.
 fn trimmed_range(basis: &Curve3, a: f64, b: f64, sense: bool) -> (f64, f64) {
     match basis.period() {
         Some(p) => {
-            if sense {
-                let mut b2 = b;
-                while b2 <= a {
-                    b2 += p;
-                }
-                while b2 - a > p {
-                    b2 -= p;
-                }
-                (a, b2)
+            let gap = if sense {
+                (b - a).rem_euclid(p)
             } else {
-                let mut b2 = b;
-                while b2 >= a {
-                    b2 -= p;
-                }
-                while a - b2 > p {
-                    b2 += p;
-                }
-                (a, b2)
-            }
+                (a - b).rem_euclid(p)
+            };
+            let gap = if gap > 0.0 && gap <= p { gap } else { p };
+            (a, if sense { a + gap } else { a - gap })
         }
         None => (a, b),
     }
 }
 
+fn check_weight_ratio(e: &Ent, w: &[f64]) -> Result<()> {
+    let (lo, hi) = w.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), x| {
+        (lo.min(*x), hi.max(*x))
+    });
+    if hi > lo * MAX_WEIGHT_RATIO {
+        return Err(e.err(format!(
+            "weights range from {lo} to {hi}, a ratio beyond {MAX_WEIGHT_RATIO:e}"
+        )));
+    }
+    Ok(())
+}
+
 /// Knot vector from STEP's distinct knots and multiplicities, checked.
 fn expand_knots(e: &Ent, mults: &[i64], knots: &[f64], expected: usize) -> Result<Vec<f64>> {
     if mults.len() != knots.len() || knots.is_empty() {
-        return Err(e.err(format!("{} knot multiplicities for {} knots", mults.len(), knots.len())));
+        return Err(e.err(format!(
+            "{} knot multiplicities for {} knots",
+            mults.len(),
+            knots.len()
+        )));
     }
     let mut out = Vec::new();
     for (m, k) in mults.iter().zip(knots) {
-        if *m < 1 || *m as usize > expected || !k.is_finite() {
+        if *m < 1 || *m as usize > expected || !(k.is_finite() && k.abs() <= MAX_PARAM) {
             return Err(e.err(format!("knot {k} with multiplicity {m}")));
         }
-        if let Some(last) = out.last() {
-            if k < last {
-                return Err(e.err("knots are not increasing"));
-            }
+        if let Some(last) = out.last()
+            && k < last
+        {
+            return Err(e.err("knots are not increasing"));
         }
         for _ in 0..*m {
             out.push(*k);
         }
     }
     if out.len() != expected {
-        return Err(e.err(format!("knot vector has {} entries, expected {expected} (control points + degree + 1)", out.len())));
+        return Err(e.err(format!(
+            "knot vector has {} entries, expected {expected} (control points + degree + 1)",
+            out.len()
+        )));
     }
     Ok(out)
 }
 
 fn bezier_knots(n: usize, d: usize) -> Option<Vec<f64>> {
     // Piecewise Bezier: (n - 1) / d segments.
-    if (n - 1) % d != 0 {
+    if !(n - 1).is_multiple_of(d) {
         return None;
     }
     let segs = (n - 1) / d;

@@ -4,10 +4,19 @@ use super::access::Ent;
 use super::error::{Result, StepError};
 use super::geometry::GeomReader;
 use crate::brep::curve::{CompositePart, Curve3};
+use crate::brep::surface::Surface;
 use crate::brep::topology::{Edge, Face, Loop, OrientedEdge, Shell, Solid};
 use std::collections::HashMap;
 use std::sync::Arc;
 use truck_base::cgmath64::{InnerSpace, Point3};
+
+/// ORIENTED_FACE / ORIENTED_CLOSED_SHELL wrappers followed before giving up (cycles in hostile
+/// files would otherwise recurse until the stack overflows, which no catch_unwind can stop).
+const MAX_WRAPPERS: usize = 16;
+/// An EDGE_CURVE whose vertices lie farther than this from its curve is an error, not a warning:
+/// real exports stay below 0.01 mm (the worst in models/real is 0.005), and a section through a
+/// face whose edges miss their geometry by millimetres is meaningless (and slow to trace).
+pub const MAX_VERTEX_GAP_MM: f64 = 1.0;
 
 /// Reads the shells of one solid; edges are shared through the EDGE_CURVE ids.
 pub struct TopoReader<'g, 'a> {
@@ -23,7 +32,14 @@ pub struct TopoReader<'g, 'a> {
 
 impl<'g, 'a> TopoReader<'g, 'a> {
     pub fn new(g: &'g GeomReader<'a>) -> Self {
-        TopoReader { g, edges: Vec::new(), edge_of: HashMap::new(), poly_edge_of: HashMap::new(), warnings: Vec::new(), off_curve: Vec::new() }
+        TopoReader {
+            g,
+            edges: Vec::new(),
+            edge_of: HashMap::new(),
+            poly_edge_of: HashMap::new(),
+            warnings: Vec::new(),
+            off_curve: Vec::new(),
+        }
     }
 
     /// A MANIFOLD_SOLID_BREP, BREP_WITH_VOIDS, FACETED_BREP or a bare (ORIENTED_)CLOSED_SHELL.
@@ -33,22 +49,27 @@ impl<'g, 'a> TopoReader<'g, 'a> {
         let mut shells = Vec::new();
         match e.name() {
             "MANIFOLD_SOLID_BREP" | "FACETED_BREP" => {
-                shells.push(self.shell(e.refr(1, "outer shell")?, Some(&e), false, false)?);
+                shells.push(self.shell(e.refr(1, "outer shell")?, Some(&e), false, false, 0)?);
             }
             "BREP_WITH_VOIDS" | "FACETED_BREP_AND_BREP_WITH_VOIDS" => {
-                shells.push(self.shell(e.refr(1, "outer shell")?, Some(&e), false, false)?);
+                shells.push(self.shell(e.refr(1, "outer shell")?, Some(&e), false, false, 0)?);
                 for v in e.refs(2, "voids")? {
-                    shells.push(self.shell(v, Some(&e), false, true)?);
+                    shells.push(self.shell(v, Some(&e), false, true, 0)?);
                 }
             }
             "CLOSED_SHELL" | "ORIENTED_CLOSED_SHELL" | "OPEN_SHELL" => {
-                shells.push(self.shell(id, None, false, false)?);
+                shells.push(self.shell(id, None, false, false, 0)?);
             }
             other => return Err(e.err(format!("{other} is not a solid"))),
         }
         if !self.off_curve.is_empty() {
             let worst = self.off_curve.iter().map(|x| x.1).fold(0.0, f64::max);
-            let list: Vec<String> = self.off_curve.iter().take(6).map(|(i, g)| format!("#{i} ({g:.1e})")).collect();
+            let list: Vec<String> = self
+                .off_curve
+                .iter()
+                .take(6)
+                .map(|(i, g)| format!("#{i} ({g:.1e})"))
+                .collect();
             self.warnings.push(format!(
                 "entity #{id}: {} EDGE_CURVEs have vertices up to {worst:.1e} mm off their curve (the curve is used): {}{}",
                 self.off_curve.len(),
@@ -56,24 +77,41 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                 if self.off_curve.len() > 6 { ", ..." } else { "" }
             ));
         }
-        let solid = Solid { id, name, shells, edges: self.edges };
+        let solid = Solid {
+            id,
+            name,
+            shells,
+            edges: self.edges,
+        };
         Ok((solid, self.warnings))
     }
 
-    fn shell(&mut self, id: u64, from: Option<&Ent>, flip: bool, void: bool) -> Result<Shell> {
+    fn shell(
+        &mut self,
+        id: u64,
+        from: Option<&Ent>,
+        flip: bool,
+        void: bool,
+        depth: usize,
+    ) -> Result<Shell> {
         let e = self.g.acc.ent(id, from)?;
         match e.name() {
             "ORIENTED_CLOSED_SHELL" | "ORIENTED_OPEN_SHELL" => {
+                if depth >= MAX_WRAPPERS {
+                    return Err(e.err(format!(
+                        "oriented shells nest more than {MAX_WRAPPERS} deep (a reference cycle?)"
+                    )));
+                }
                 let inner = e.refr(2, "shell element")?;
                 let orient = e.boolean(3, "orientation")?;
-                let mut s = self.shell(inner, Some(&e), flip ^ !orient, void)?;
+                let mut s = self.shell(inner, Some(&e), flip ^ !orient, void, depth + 1)?;
                 s.id = id;
                 Ok(s)
             }
             "CLOSED_SHELL" | "OPEN_SHELL" => {
                 let mut faces = Vec::new();
                 for f in e.refs(1, "faces")? {
-                    faces.push(self.face(f, &e, flip)?);
+                    faces.push(self.face(f, &e, flip, 0)?);
                 }
                 if faces.is_empty() {
                     return Err(e.err("shell without faces"));
@@ -84,14 +122,19 @@ impl<'g, 'a> TopoReader<'g, 'a> {
         }
     }
 
-    fn face(&mut self, id: u64, shell: &Ent, flip: bool) -> Result<Face> {
+    fn face(&mut self, id: u64, shell: &Ent, flip: bool, depth: usize) -> Result<Face> {
         let e = self.g.acc.ent(id, Some(shell))?;
         match e.name() {
             "ADVANCED_FACE" | "FACE_SURFACE" => {}
             "ORIENTED_FACE" => {
+                if depth >= MAX_WRAPPERS {
+                    return Err(e.err(format!(
+                        "oriented faces nest more than {MAX_WRAPPERS} deep (a reference cycle?)"
+                    )));
+                }
                 let inner = e.refr(2, "face element")?;
                 let orient = e.boolean(3, "orientation")?;
-                let mut f = self.face(inner, &e, flip ^ !orient)?;
+                let mut f = self.face(inner, &e, flip ^ !orient, depth + 1)?;
                 f.id = id;
                 return Ok(f);
             }
@@ -118,7 +161,63 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                 reverse_loop(l);
             }
         }
-        Ok(Face { id, surface, same_sense: same_sense ^ flip, loops })
+        self.check_on_surface(&e, &surface, &loops)?;
+        Ok(Face {
+            id,
+            surface,
+            same_sense: same_sense ^ flip,
+            loops,
+        })
+    }
+
+    /// The boundary of a face on an analytic surface must lie on it: ends and middle of every
+    /// edge, and loop vertices, within MAX_VERTEX_GAP_MM. (The distance is exact there; for
+    /// free-form surfaces it would need an iterative projection, and is not checked.) A face
+    /// whose surface was moved off its boundary otherwise slices to nothing, silently.
+    fn check_on_surface(&self, e: &Ent, surface: &Surface, loops: &[Loop]) -> Result<()> {
+        if !matches!(
+            surface,
+            Surface::Plane(_)
+                | Surface::Cylinder { .. }
+                | Surface::Cone { .. }
+                | Surface::Sphere { .. }
+                | Surface::Torus { .. }
+        ) {
+            return Ok(());
+        }
+        let off = |p: Point3| {
+            let (u, v) = surface.inverse(p, None);
+            (surface.eval(u, v) - p).magnitude()
+        };
+        for l in loops {
+            for oe in &l.edges {
+                let edge = &self.edges[oe.edge];
+                for (what, p) in [
+                    ("start", edge.start),
+                    ("middle", edge.at(0.5)),
+                    ("end", edge.end),
+                ] {
+                    let d = off(p);
+                    if !(d <= MAX_VERTEX_GAP_MM) {
+                        let eid = if edge.id == 0 {
+                            format!("of loop #{}", l.id)
+                        } else {
+                            format!("#{}", edge.id)
+                        };
+                        return Err(e.err(format!(
+                            "the {what} of edge {eid} lies {d:.3} mm off the face's surface (more than {MAX_VERTEX_GAP_MM} mm: the face and its boundary disagree)"
+                        )));
+                    }
+                }
+            }
+            if let Some(v) = l.vertex {
+                let d = off(v);
+                if !(d <= MAX_VERTEX_GAP_MM) {
+                    return Err(e.err(format!("the vertex of loop #{} lies {d:.3} mm off the face's surface (more than {MAX_VERTEX_GAP_MM} mm)", l.id)));
+                }
+            }
+        }
+        Ok(())
     }
 
     fn loop_(&mut self, id: u64, bound: &Ent) -> Result<Loop> {
@@ -131,16 +230,27 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                     let orient = oee.boolean(4, "orientation")?;
                     let ec = oee.refr(3, "edge element")?;
                     let idx = self.edge(ec, &oee)?;
-                    edges.push(OrientedEdge { edge: idx, forward: orient });
+                    edges.push(OrientedEdge {
+                        edge: idx,
+                        forward: orient,
+                    });
                 }
                 if edges.is_empty() {
                     return Err(e.err("edge loop without edges"));
                 }
-                Ok(Loop { id, edges, vertex: None })
+                Ok(Loop {
+                    id,
+                    edges,
+                    vertex: None,
+                })
             }
             "VERTEX_LOOP" => {
                 let v = self.vertex(e.refr(1, "loop vertex")?, &e)?;
-                Ok(Loop { id, edges: Vec::new(), vertex: Some(v) })
+                Ok(Loop {
+                    id,
+                    edges: Vec::new(),
+                    vertex: Some(v),
+                })
             }
             "POLY_LOOP" => {
                 let pids = e.refs(1, "polygon")?;
@@ -159,14 +269,28 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                             if (pb - pa).magnitude() < 1e-12 {
                                 continue;
                             }
-                            self.edges.push(Edge { id: 0, curve: Curve3::Line { o: pa, d: pb - pa }, t0: 0.0, t1: 1.0, start: pa, end: pb });
+                            self.edges.push(Edge {
+                                id: 0,
+                                curve: Curve3::Line { o: pa, d: pb - pa },
+                                t0: 0.0,
+                                t1: 1.0,
+                                start: pa,
+                                end: pb,
+                            });
                             self.poly_edge_of.insert(key, self.edges.len() - 1);
                             self.edges.len() - 1
                         }
                     };
-                    edges.push(OrientedEdge { edge: idx, forward: a == key.0 });
+                    edges.push(OrientedEdge {
+                        edge: idx,
+                        forward: a == key.0,
+                    });
                 }
-                Ok(Loop { id, edges, vertex: None })
+                Ok(Loop {
+                    id,
+                    edges,
+                    vertex: None,
+                })
             }
             other => Err(e.err(format!("{other} is not a loop"))),
         }
@@ -190,13 +314,25 @@ impl<'g, 'a> TopoReader<'g, 'a> {
         // Vertices far from the curve: the file is inconsistent; the curve wins, say so.
         let (ps, pe) = (curve.eval(t0), curve.eval(t1));
         let gap = (ps - vs).magnitude().max((pe - ve).magnitude());
+        if !(t0.is_finite() && t1.is_finite() && gap.is_finite()) {
+            return Err(e.err("edge parameters could not be found on its curve"));
+        }
+        if gap > MAX_VERTEX_GAP_MM {
+            return Err(e.err(format!(
+                "its vertices lie up to {gap:.3} mm off its curve (more than {MAX_VERTEX_GAP_MM} mm: the edge and its geometry disagree)"
+            )));
+        }
         if gap > 1e-3 {
             self.off_curve.push((id, gap));
         }
-        if !(t0.is_finite() && t1.is_finite()) {
-            return Err(e.err("edge parameters could not be found on its curve"));
-        }
-        self.edges.push(Edge { id, curve, t0, t1, start: ps, end: pe });
+        self.edges.push(Edge {
+            id,
+            curve,
+            t0,
+            t1,
+            start: ps,
+            end: pe,
+        });
         self.edge_of.insert(id, self.edges.len() - 1);
         Ok(self.edges.len() - 1)
     }
@@ -236,7 +372,11 @@ fn edge_range(curve: Curve3, vs: Point3, ve: Point3, same_sense: bool) -> (Curve
         None => {
             let (a, b) = curve.domain();
             if closed_edge && curve.is_closed(1e-7) && a.is_finite() && b.is_finite() {
-                return if same_sense { (curve, a, b) } else { (curve, b, a) };
+                return if same_sense {
+                    (curve, a, b)
+                } else {
+                    (curve, b, a)
+                };
             }
             let ts = curve.project(vs, a, b);
             let te = curve.project(ve, a, b);
@@ -244,9 +384,31 @@ fn edge_range(curve: Curve3, vs: Point3, ve: Point3, same_sense: bool) -> (Curve
             if backwards == same_sense && curve.is_closed(1e-7) && a.is_finite() && b.is_finite() {
                 // The edge runs across the seam of a closed curve: two pieces.
                 let parts = if same_sense {
-                    vec![CompositePart { curve: curve.clone(), t0: ts, t1: b }, CompositePart { curve: curve.clone(), t0: a, t1: te }]
+                    vec![
+                        CompositePart {
+                            curve: curve.clone(),
+                            t0: ts,
+                            t1: b,
+                        },
+                        CompositePart {
+                            curve: curve.clone(),
+                            t0: a,
+                            t1: te,
+                        },
+                    ]
                 } else {
-                    vec![CompositePart { curve: curve.clone(), t0: ts, t1: a }, CompositePart { curve: curve.clone(), t0: b, t1: te }]
+                    vec![
+                        CompositePart {
+                            curve: curve.clone(),
+                            t0: ts,
+                            t1: a,
+                        },
+                        CompositePart {
+                            curve: curve.clone(),
+                            t0: b,
+                            t1: te,
+                        },
+                    ]
                 };
                 return (Curve3::Composite(Arc::new(parts)), 0.0, 2.0);
             }
@@ -279,7 +441,10 @@ pub fn unmatched_edges(solid: &Solid) -> Vec<(usize, i32, i32)> {
             }
         }
     }
-    (0..solid.edges.len()).filter(|&i| !(fw[i] == 1 && bw[i] == 1)).map(|i| (i, fw[i], bw[i])).collect()
+    (0..solid.edges.len())
+        .filter(|&i| !(fw[i] == 1 && bw[i] == 1))
+        .map(|i| (i, fw[i], bw[i]))
+        .collect()
 }
 
 pub fn err_at(id: u64, msg: impl Into<String>) -> StepError {

@@ -4,6 +4,11 @@ use super::access::{Access, Ent, as_real};
 use super::error::Result;
 use super::part21::Param;
 
+/// Smallest and largest length unit accepted (mm): a micrometre to a kilometre. Beyond, a part is
+/// either below any printable layer (PICO metres) or beyond the geometry sanity bounds.
+pub const MIN_UNIT_MM: f64 = 1e-3;
+pub const MAX_UNIT_MM: f64 = 1e6;
+
 /// Units in which a representation's numbers are written.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Units {
@@ -19,7 +24,12 @@ pub struct Units {
 
 impl Default for Units {
     fn default() -> Units {
-        Units { mm: 1.0, rad: 1.0, length_name: "mm", declared: false }
+        Units {
+            mm: 1.0,
+            rad: 1.0,
+            length_name: "mm",
+            declared: false,
+        }
     }
 }
 
@@ -58,7 +68,11 @@ fn unit_factor(acc: &Access, id: u64, depth: usize) -> Result<Option<(f64, bool)
     if let Some(rec) = inst.record("SI_UNIT") {
         let e = Ent { inst, rec };
         // SI_UNIT(prefix, name) in complex form; simple form has the dimensions first.
-        let (pi, ni) = if rec.params.len() >= 3 { (1, 2) } else { (0, 1) };
+        let (pi, ni) = if rec.params.len() >= 3 {
+            (1, 2)
+        } else {
+            (0, 1)
+        };
         let prefix = e.enumeration(pi);
         let f = si_prefix(prefix).ok_or_else(|| e.err(format!("unknown SI prefix {prefix:?}")))?;
         let name = e.enumeration(ni).unwrap_or("");
@@ -115,7 +129,11 @@ pub fn context_units(acc: &Access, ctx: u64) -> Result<Units> {
     if let Some(rec) = inst.record("GLOBAL_UNIT_ASSIGNED_CONTEXT") {
         let e = Ent { inst, rec };
         // complex form: GLOBAL_UNIT_ASSIGNED_CONTEXT((units)); simple form has name, type first
-        let idx = rec.params.iter().position(|p| matches!(p, Param::List(_))).unwrap_or(0);
+        let idx = rec
+            .params
+            .iter()
+            .position(|p| matches!(p, Param::List(_)))
+            .unwrap_or(0);
         for id in e.refs(idx, "units")? {
             if let Some((f, is_len)) = unit_factor(acc, id, 0)? {
                 if is_len {
@@ -128,11 +146,29 @@ pub fn context_units(acc: &Access, ctx: u64) -> Result<Units> {
             }
         }
     }
+    if u.mm.is_finite() && u.mm > 0.0 && !(MIN_UNIT_MM..=MAX_UNIT_MM).contains(&u.mm) {
+        return Err(super::error::StepError::new(
+            Some(ctx),
+            Some(inst.line),
+            format!(
+                "length unit of {} mm is outside {MIN_UNIT_MM} mm to {MAX_UNIT_MM:e} mm (a corrupt unit? a part in it would not slice)",
+                u.mm
+            ),
+        ));
+    }
     if !(u.mm.is_finite() && u.mm > 0.0) {
-        return Err(super::error::StepError::new(Some(ctx), Some(inst.line), format!("length unit factor {} is not a positive number", u.mm)));
+        return Err(super::error::StepError::new(
+            Some(ctx),
+            Some(inst.line),
+            format!("length unit factor {} is not a positive number", u.mm),
+        ));
     }
     if !(u.rad.is_finite() && u.rad > 0.0) {
-        return Err(super::error::StepError::new(Some(ctx), Some(inst.line), format!("angle unit factor {} is not a positive number", u.rad)));
+        return Err(super::error::StepError::new(
+            Some(ctx),
+            Some(inst.line),
+            format!("angle unit factor {} is not a positive number", u.rad),
+        ));
     }
     Ok(u)
 }
