@@ -1,0 +1,718 @@
+//! The slicing kernel against OCCT (kernel-tests/reference/*.json, see kernel-tests/README.md).
+//!
+//! `reference_sections`: every model of models/fixtures and models/real is sliced at every
+//! reference layer with tolerance 0.001 mm and compared with OCCT's sections:
+//! - grid layers where OCCT's section of a solid is a clean set of closed loops (`consistent`,
+//!   `max_node_degree <= 2`, every loop closed): the same number of closed contours per solid, each
+//!   matched to one loop; two-sided Hausdorff distance <= 0.001 + 1e-5 mm; loop area within
+//!   `max(1e-6 * area, area_tolerance)`; outer loops counter-clockwise and holes clockwise;
+//!   OCCT circles come back as our arcs (centre and radius within [`ARC_BOUND`]), OCCT lines as our
+//!   lines; net area per solid.
+//! - any other section (degenerate plane, inconsistent or non-manifold OCCT answer): our net
+//!   area against OCCT's region area or its areas just below / above the plane.
+//!
+//! `real_files_every_layer`: every file of models/real sliced at 0.15 mm layers over its whole
+//! height, every contour closed, no error.
+//!
+//! Both print a table and fail, listing every mismatch, when anything is wrong.
+
+mod measure;
+mod reference;
+
+use measure::{Index, one_sided, points_to};
+use nurbslice::geom2d::{Contour, Point, Segment};
+use nurbslice::slice::{PreparedSolid, SliceOptions, Slicer};
+use rayon::prelude::*;
+use reference::{RefEdge, RefLayer, RefLoop, RefSection, Reference};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Slicing tolerance (mm).
+const TOL: f64 = 0.001;
+/// Spacing bound of OCCT's sampled edges: chords within 1e-5 of the curve.
+const SAMPLE_DEV: f64 = 1e-5;
+/// Two-sided Hausdorff bound.
+const HAUSDORFF: f64 = TOL + SAMPLE_DEV;
+/// Arc centre / radius bound. The reference stores every number rounded to 1e-9, so a centre is
+/// known to 0.5e-9 per coordinate (0.71e-9 in distance) and a radius to 0.5e-9; both OCCT and
+/// we compute them in doubles from the same STEP numbers (placements composed: relative error
+/// ~1e-15 of coordinates below 1e3 mm, i.e. ~1e-12 mm). 1e-8 is ten times the rounding bound:
+/// any real difference in how the circle is computed (a wrong axis point, a radius taken from a
+/// point on the section) shows far above it.
+const ARC_BOUND: f64 = 1e-8;
+/// Sample spacing along segments for the Hausdorff distance (local maxima are then refined).
+const SPACING: f64 = 0.05;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn references() -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(root().join("kernel-tests/reference"))
+        .expect("kernel-tests/reference")
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[derive(Default)]
+struct Stats {
+    layers: usize,
+    loops: usize,
+    region_checks: usize,
+    worst_h: f64,
+    worst_area_rel: f64,
+    failures: Vec<String>,
+}
+
+impl Stats {
+    fn merge(&mut self, o: Stats) {
+        self.layers += o.layers;
+        self.loops += o.loops;
+        self.region_checks += o.region_checks;
+        self.worst_h = self.worst_h.max(o.worst_h);
+        self.worst_area_rel = self.worst_area_rel.max(o.worst_area_rel);
+        self.failures.extend(o.failures);
+    }
+}
+
+/// x/y/z box of a prepared solid: x, y from points along its edges, z from its prepared range.
+fn solid_bbox(ps: &PreparedSolid) -> [f64; 6] {
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        ps.zmin,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+        ps.zmax,
+    ];
+    for e in &ps.solid.edges {
+        for i in 0..=32 {
+            let p = e.at(i as f64 / 32.0);
+            b[0] = b[0].min(p.x);
+            b[1] = b[1].min(p.y);
+            b[3] = b[3].max(p.x);
+            b[4] = b[4].max(p.y);
+        }
+    }
+    b
+}
+
+/// Match our solids to the reference solids (kind "solid") by placed bounding box, greedily,
+/// closest first, ties in order. Returns for each reference solid index our solid index.
+fn match_solids(r: &Reference, ours: &[[f64; 6]], fails: &mut Vec<String>) -> Vec<Option<usize>> {
+    let refs: Vec<usize> = r
+        .solids
+        .iter()
+        .filter(|s| s.kind == "solid")
+        .map(|s| s.index)
+        .collect();
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for &i in &refs {
+        for (j, b) in ours.iter().enumerate() {
+            let rb = &r.solids[i].bbox;
+            let cost = (0..6).map(|k| (rb[k] - b[k]).abs()).fold(0.0, f64::max);
+            pairs.push((cost, i, j));
+        }
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let mut of_ref = vec![None; r.solids.len()];
+    let mut used = vec![false; ours.len()];
+    for (cost, i, j) in pairs {
+        if of_ref[i].is_some() || used[j] {
+            continue;
+        }
+        let rb = &r.solids[i].bbox;
+        let size = (rb[3] - rb[0]).max(rb[4] - rb[1]).max(rb[5] - rb[2]);
+        // x, y of ours come from edge points (a curved face may bulge a little past them).
+        if cost > 0.02 * size + 0.05 {
+            continue;
+        }
+        of_ref[i] = Some(j);
+        used[j] = true;
+    }
+    for &i in &refs {
+        if of_ref[i].is_none() {
+            fails.push(format!(
+                "reference solid {} ('{}', bbox {:?}) has no solid of ours at its placed position",
+                i, r.solids[i].instance, r.solids[i].bbox
+            ));
+        }
+    }
+    for (j, u) in used.iter().enumerate() {
+        if !u {
+            fails.push(format!(
+                "our solid {j} (bbox {:?}) matches no reference solid",
+                ours[j]
+            ));
+        }
+    }
+    of_ref
+}
+
+fn sample_edges(l: &RefLoop) -> (Vec<Segment>, Vec<Point>) {
+    // Exact edges (lines, arcs) are sampled like our segments; polylines by their points and
+    // chord midpoints (within SAMPLE_DEV of the curve).
+    let mut exact = Vec::new();
+    let mut pts = Vec::new();
+    for e in &l.edges {
+        match e {
+            RefEdge::Sampled { points } => {
+                for w in points.windows(2) {
+                    pts.push(w[0]);
+                    pts.push(w[0].midpoint(w[1]));
+                }
+                pts.extend(points.last());
+            }
+            _ => exact.extend(e.segments()),
+        }
+    }
+    (exact, pts)
+}
+
+/// Full comparison of one solid's section on a clean grid layer.
+fn compare_loops(ctx: &str, sec: &RefSection, ours: &[Contour], st: &mut Stats) {
+    let refs: Vec<&RefLoop> = sec.loops.iter().filter(|l| l.closed).collect();
+    if refs.len() != ours.len() {
+        st.failures.push(format!(
+            "{ctx}: {} contours, OCCT has {} closed loops (areas ours {:?}, OCCT {:?})",
+            ours.len(),
+            refs.len(),
+            areas(ours),
+            refs.iter()
+                .map(|l| l.area.unwrap_or(0.0))
+                .collect::<Vec<_>>()
+        ));
+    }
+    // Greedy match by bounding box.
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (i, c) in ours.iter().enumerate() {
+        let b = c.bbox();
+        let ob = [b.min.x, b.min.y, b.max.x, b.max.y];
+        for (j, l) in refs.iter().enumerate() {
+            let cost = (0..4)
+                .map(|k| (ob[k] - l.bbox[k]).abs())
+                .fold(0.0, f64::max)
+                + (c.area() - l.area.unwrap_or(0.0)).abs() * 1e-9;
+            pairs.push((cost, i, j));
+        }
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (mut used_o, mut used_r) = (vec![false; ours.len()], vec![false; refs.len()]);
+    // Extra area allowance of the solid's net area: the loops' fitted-curve allowances.
+    let mut fit_allow = 0.0;
+    for (cost, i, j) in pairs {
+        if used_o[i] || used_r[j] {
+            continue;
+        }
+        used_o[i] = true;
+        used_r[j] = true;
+        let (c, l) = (&ours[i], refs[j]);
+        let lctx = format!(
+            "{ctx} loop bbox [{:.4}, {:.4}, {:.4}, {:.4}]",
+            l.bbox[0], l.bbox[1], l.bbox[2], l.bbox[3]
+        );
+        if cost > 1.0 {
+            st.failures.push(format!(
+                "{lctx}: nearest contour of ours is {cost:.3} mm off in bbox"
+            ));
+        }
+        st.loops += 1;
+        // Hausdorff, both ways.
+        let ref_segs: Vec<Segment> = l.edges.iter().flat_map(|e| e.segments()).collect();
+        let ref_idx = Index::new(ref_segs);
+        let our_idx = Index::new(c.segments.clone());
+        let (d1, p1) = one_sided(&c.segments, &ref_idx, SPACING, 0.3 * HAUSDORFF);
+        let (exact, pts) = sample_edges(l);
+        let (d2a, p2a) = one_sided(&exact, &our_idx, SPACING, 0.3 * HAUSDORFF);
+        let (d2b, p2b) = points_to(&pts, &our_idx);
+        let (d2, p2) = if d2a >= d2b { (d2a, p2a) } else { (d2b, p2b) };
+        let h = d1.max(d2);
+        st.worst_h = st.worst_h.max(h);
+        if !(h <= HAUSDORFF) {
+            let (d, p, dir) = if d1 >= d2 {
+                (d1, p1, "ours -> OCCT")
+            } else {
+                (d2, p2, "OCCT -> ours")
+            };
+            st.failures.push(format!(
+                "{lctx}: Hausdorff {:.3} um > {:.3} um ({dir}, at ({:.5}, {:.5}))",
+                d * 1e3,
+                HAUSDORFF * 1e3,
+                p.x,
+                p.y
+            ));
+        }
+        // Area and orientation.
+        let ra = l.area.unwrap_or(0.0);
+        let da = (c.area() - ra).abs();
+        // Our fitted cubics are within TOL of the exact curve, not exact: the area between two
+        // curves that stay within h of each other along a length L is at most h * L. The measured
+        // two-sided distance h of this loop bounds it; loops of our lines and arcs get nothing.
+        let cubic_len = cubic_length(c);
+        let allow = (1e-6 * ra).max(l.area_tolerance) + h * cubic_len;
+        fit_allow += h * cubic_len;
+        if ra > 0.0 {
+            st.worst_area_rel = st.worst_area_rel.max(da / ra);
+        }
+        if !(da <= allow) {
+            st.failures.push(format!(
+                "{lctx}: area {:.9}, OCCT {:.9} (diff {:.3e} > {:.3e})",
+                c.area(),
+                ra,
+                da,
+                allow
+            ));
+        }
+        // Length: exact for loops of lines and arcs; a fitted curve within TOL may be longer.
+        let fitted = l.edges.iter().any(|e| matches!(e, RefEdge::Sampled { .. }));
+        let dl = (c.length() - l.length).abs();
+        let allow_l = if fitted {
+            1e-4 * l.length
+        } else {
+            1e-6 * l.length + 1e-8 * l.edges.len() as f64
+        };
+        if !(dl <= allow_l) {
+            st.failures.push(format!(
+                "{lctx}: length {:.9}, OCCT {:.9} (diff {:.3e} > {:.3e})",
+                c.length(),
+                l.length,
+                dl,
+                allow_l
+            ));
+        }
+        if (c.signed_area() > 0.0) != (l.depth % 2 == 0) {
+            st.failures.push(format!(
+                "{lctx}: oriented {} but it is {} (depth {})",
+                if c.is_ccw() { "CCW" } else { "CW" },
+                if l.depth % 2 == 0 {
+                    "an outer boundary"
+                } else {
+                    "a hole"
+                },
+                l.depth
+            ));
+        }
+        // Exact forms.
+        for e in &l.edges {
+            match e {
+                RefEdge::Circle { center, radius, .. } => {
+                    let arc = e.segments()[0];
+                    for t in [0.25, 0.5, 0.75] {
+                        let (si, _, _) = our_idx.nearest(arc.eval(t));
+                        match &c.segments[si] {
+                            Segment::Arc(a) if (a.center - *center).hypot() <= ARC_BOUND && (a.radius - radius).abs() <= ARC_BOUND => {}
+                            Segment::Arc(a) => st.failures.push(format!(
+                                "{lctx}: OCCT circle centre ({:.9}, {:.9}) r {:.9} is our arc centre ({:.9}, {:.9}) r {:.9} (off {:.2e}, {:.2e})",
+                                center.x,
+                                center.y,
+                                radius,
+                                a.center.x,
+                                a.center.y,
+                                a.radius,
+                                (a.center - *center).hypot(),
+                                (a.radius - radius).abs()
+                            )),
+                            s => st.failures.push(format!("{lctx}: OCCT circle centre ({:.6}, {:.6}) r {:.6} is a {} of ours", center.x, center.y, radius, s.kind())),
+                        }
+                    }
+                }
+                RefEdge::Line { from, to } => {
+                    let (si, _, _) = our_idx.nearest(from.midpoint(*to));
+                    if !matches!(c.segments[si], Segment::Line(_)) {
+                        st.failures.push(format!(
+                            "{lctx}: OCCT line ({:.6}, {:.6}) -> ({:.6}, {:.6}) is a {} of ours",
+                            from.x,
+                            from.y,
+                            to.x,
+                            to.y,
+                            c.segments[si].kind()
+                        ));
+                    }
+                }
+                RefEdge::Sampled { .. } => {}
+            }
+        }
+    }
+    // Net area of the solid's section.
+    let net: f64 = ours.iter().map(|c| c.signed_area()).sum();
+    // Unmatched contours of ours (count mismatch, reported above) get the full TOL allowance.
+    let unmatched_fit: f64 = ours
+        .iter()
+        .zip(&used_o)
+        .filter(|(_, u)| !**u)
+        .map(|(c, _)| cubic_length(c) * TOL)
+        .sum();
+    let allow = (1e-6 * sec.area.abs()).max(refs.iter().map(|l| l.area_tolerance).sum())
+        + fit_allow
+        + unmatched_fit;
+    if !((net - sec.area).abs() <= allow) {
+        st.failures.push(format!(
+            "{ctx}: net area {net:.9}, OCCT {:.9} (diff {:.3e} > {:.3e})",
+            sec.area,
+            (net - sec.area).abs(),
+            allow
+        ));
+    }
+}
+
+/// Length of the fitted (cubic) segments of a contour.
+fn cubic_length(c: &Contour) -> f64 {
+    c.segments
+        .iter()
+        .filter(|s| matches!(s, Segment::Cubic(_)))
+        .map(|s| s.length())
+        .sum()
+}
+
+fn areas(cs: &[Contour]) -> Vec<f64> {
+    cs.iter()
+        .map(|c| (c.signed_area() * 1e6).round() / 1e6)
+        .collect()
+}
+
+/// Region comparison where OCCT's loops are not a clean answer.
+fn compare_region(ctx: &str, layer: &RefLayer, sec: &RefSection, ours: &[Contour], st: &mut Stats) {
+    st.region_checks += 1;
+    let net: f64 = ours.iter().map(|c| c.signed_area()).sum();
+    let loop_tol: f64 = sec.loops.iter().map(|l| l.area_tolerance).sum();
+    // Fitted curves of ours are within TOL: their area is known to TOL * length.
+    let fit: f64 = ours.iter().map(|c| cubic_length(c) * TOL).sum();
+    let tol = |a: f64| (1e-6 * a.abs()).max(loop_tol).max(1e-9) + fit;
+    let mut cands: Vec<(String, f64, f64)> =
+        vec![("region".into(), sec.region_area, sec.region_area)];
+    if sec.loops.iter().all(|l| l.closed) {
+        cands.push(("loops".into(), sec.area, sec.area));
+    }
+    // OCCT's side values are 1e-6 mm off the plane, ours 2e-6 (slice::Z_EPS): the area there lies
+    // between the 1e-6 value and its linear extrapolation to 2e-6 from the region at the plane.
+    for (name, side) in [("below", sec.area_below), ("above", sec.area_above)] {
+        if let Some(a) = side {
+            let ext = sec.region_area + 2.0 * (a - sec.region_area);
+            cands.push((name.into(), a.min(ext), a.max(ext)));
+        }
+    }
+    let ok = cands
+        .iter()
+        .any(|(_, lo, hi)| net >= lo - tol(*lo) && net <= hi + tol(*hi));
+    if !ok {
+        let list: Vec<String> = cands
+            .iter()
+            .map(|(n, lo, hi)| {
+                if lo == hi {
+                    format!("{n} {lo:.6}")
+                } else {
+                    format!("{n} {lo:.6}..{hi:.6}")
+                }
+            })
+            .collect();
+        st.failures.push(format!(
+            "{ctx} ({} layer): net area {net:.6} matches none of OCCT's {}",
+            layer.kind,
+            list.join(", ")
+        ));
+    }
+}
+
+struct ModelRow {
+    stem: String,
+    solids: usize,
+    prep_ms: f64,
+    ms: f64,
+    stats: Stats,
+}
+
+fn check_model(path: &Path) -> ModelRow {
+    let t0 = Instant::now();
+    let r = reference::load(path);
+    let mut st = Stats::default();
+    let model = match nurbslice::step::load(&root().join(&r.model)) {
+        Ok(m) => m,
+        Err(e) => {
+            st.failures.push(format!("{}: load failed: {e}", r.stem));
+            return ModelRow {
+                stem: r.stem,
+                solids: 0,
+                prep_ms: 0.0,
+                ms: t0.elapsed().as_secs_f64() * 1e3,
+                stats: st,
+            };
+        }
+    };
+    let slicer = Slicer::new(&model);
+    let prep_ms = t0.elapsed().as_secs_f64() * 1e3;
+    for s in r.solids.iter().filter(|s| s.kind == "shell") {
+        // A free shell is not a solid: the loader must say that it left it out.
+        if !model.warnings.iter().any(|w| w.contains("OPEN_SHELL")) {
+            st.failures.push(format!("{}: reference solid {} is a free shell and the loader reports no ignored OPEN_SHELL", r.stem, s.index));
+        }
+    }
+    let (z0, z1) = slicer.z_range();
+    if !((z0 - r.zmin).abs() <= 1e-6 && (z1 - r.zmax).abs() <= 1e-6) {
+        st.failures.push(format!(
+            "{}: z range {z0:.9}..{z1:.9}, OCCT {:.9}..{:.9}",
+            r.stem, r.zmin, r.zmax
+        ));
+    }
+    let bbs: Vec<[f64; 6]> = slicer.solids.iter().map(solid_bbox).collect();
+    let of_ref = match_solids(&r, &bbs, &mut st.failures);
+    let ours_of: Vec<Option<usize>> = {
+        let mut v = vec![None; slicer.solids.len()];
+        for (i, j) in of_ref.iter().enumerate() {
+            if let Some(j) = j {
+                v[*j] = Some(i);
+            }
+        }
+        v
+    };
+    let opts = SliceOptions { tolerance: TOL };
+    let per_layer: Vec<Stats> = r
+        .layers
+        .par_iter()
+        .map(|layer| {
+            let mut st = Stats { layers: 1, ..Default::default() };
+            let z = layer.z;
+            let mut ours: Vec<Vec<Contour>> = vec![Vec::new(); slicer.solids.len()];
+            for (j, ps) in slicer.solids.iter().enumerate() {
+                match ps.section(z, &opts) {
+                    Ok(c) => {
+                        for (k, cc) in c.iter().enumerate() {
+                            if !cc.is_closed() {
+                                st.failures.push(format!("{} z={z}: solid #{} contour {k} is not closed (gap {:.3e})", r.stem, ps.solid.id, cc.max_gap()));
+                            }
+                        }
+                        ours[j] = c;
+                    }
+                    Err(e) => st.failures.push(format!("{} z={z}: {e}", r.stem)),
+                }
+            }
+            for sec in &layer.sections {
+                let rs = &r.solids[sec.solid];
+                if rs.kind != "solid" {
+                    continue; // free shell: reported above
+                }
+                let Some(j) = of_ref[sec.solid] else { continue }; // reported by match_solids
+                let ctx = format!("{} z={} solid {} (#{})", r.stem, z, sec.solid, slicer.solids[j].solid.id);
+                if let Some(e) = &sec.error {
+                    st.failures.push(format!("{ctx}: OCCT failed here ({e}); nothing to compare"));
+                    continue;
+                }
+                let clean = layer.kind == "grid" && sec.consistent && sec.max_node_degree <= 2 && sec.loops.iter().all(|l| l.closed);
+                if clean {
+                    compare_loops(&ctx, sec, &ours[j], &mut st);
+                } else {
+                    compare_region(&ctx, layer, sec, &ours[j], &mut st);
+                }
+            }
+            // Sections of ours where OCCT has none.
+            for (j, c) in ours.iter().enumerate() {
+                let has_ref = ours_of[j].is_some_and(|i| layer.sections.iter().any(|s| s.solid == i));
+                let a: f64 = c.iter().map(|c| c.signed_area()).sum();
+                if !has_ref && !c.is_empty() && a.abs() > 1e-9 {
+                    st.failures.push(format!("{} z={z}: our solid #{} has {} contours (area {a:.6}) where OCCT has no section", r.stem, slicer.solids[j].solid.id, c.len()));
+                }
+            }
+            st
+        })
+        .collect();
+    for s in per_layer {
+        st.merge(s);
+    }
+    ModelRow {
+        stem: r.stem,
+        solids: slicer.solids.len(),
+        prep_ms,
+        ms: t0.elapsed().as_secs_f64() * 1e3,
+        stats: st,
+    }
+}
+
+#[test]
+fn reference_sections() {
+    let paths = references();
+    assert!(
+        paths.len() >= 33,
+        "expected a reference for every fixture and real model, found {}",
+        paths.len()
+    );
+    // Every model has a reference.
+    for dir in ["models/fixtures", "models/real"] {
+        for e in std::fs::read_dir(root().join(dir)).unwrap() {
+            let p = e.unwrap().path();
+            let ext = p
+                .extension()
+                .map(|e| e.to_string_lossy().to_lowercase())
+                .unwrap_or_default();
+            if ext == "step" || ext == "stp" {
+                let stem = p.file_stem().unwrap().to_string_lossy().to_string();
+                assert!(
+                    paths
+                        .iter()
+                        .any(|r| r.file_stem().unwrap().to_string_lossy() == stem),
+                    "no reference for {}",
+                    p.display()
+                );
+            }
+        }
+    }
+    // KERNEL_ONLY=stem1,stem2 restricts the run (for debugging; the full run checks everything).
+    let only = std::env::var("KERNEL_ONLY").ok();
+    let paths: Vec<PathBuf> = paths
+        .into_iter()
+        .filter(|p| {
+            only.as_deref().is_none_or(|o| {
+                o.split(',')
+                    .any(|s| p.file_stem().unwrap().to_string_lossy() == s)
+            })
+        })
+        .collect();
+    let rows: Vec<ModelRow> = paths
+        .par_iter()
+        .map(|p| {
+            let row = check_model(p);
+            eprintln!(
+                "  {} done: {:.0} ms, {} failures",
+                row.stem,
+                row.ms,
+                row.stats.failures.len()
+            );
+            row
+        })
+        .collect();
+    let mut out = String::new();
+    writeln!(
+        out,
+        "{:<48} {:>6} {:>6} {:>6} {:>6} {:>10} {:>12} {:>9} {:>9} {:>6}",
+        "model",
+        "solids",
+        "layers",
+        "loops",
+        "region",
+        "worst H um",
+        "worst dA rel",
+        "prep ms",
+        "total ms",
+        "fails"
+    )
+    .unwrap();
+    let mut fails = Vec::new();
+    for row in &rows {
+        let s = &row.stats;
+        writeln!(
+            out,
+            "{:<48} {:>6} {:>6} {:>6} {:>6} {:>10.4} {:>12.3e} {:>9.0} {:>9.0} {:>6}",
+            row.stem,
+            row.solids,
+            s.layers,
+            s.loops,
+            s.region_checks,
+            s.worst_h * 1e3,
+            s.worst_area_rel,
+            row.prep_ms,
+            row.ms,
+            s.failures.len()
+        )
+        .unwrap();
+        fails.extend(s.failures.iter().cloned());
+    }
+    println!("{out}");
+    if !fails.is_empty() {
+        for f in fails.iter().take(200) {
+            println!("FAIL {f}");
+        }
+        panic!(
+            "{} mismatches against OCCT (first: {})",
+            fails.len(),
+            fails[0]
+        );
+    }
+}
+
+#[test]
+fn real_files_every_layer() {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(root().join("models/real"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("step") || e.eq_ignore_ascii_case("stp"))
+        })
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 18, "models/real should hold 18 STEP files");
+    let opts = SliceOptions { tolerance: TOL };
+    let mut out = String::new();
+    let mut fails: Vec<String> = Vec::new();
+    writeln!(
+        out,
+        "{:<48} {:>7} {:>7} {:>9} {:>9}",
+        "file", "layers", "failed", "prep ms", "slice ms"
+    )
+    .unwrap();
+    for f in &files {
+        let name = f.file_name().unwrap().to_string_lossy().to_string();
+        let t0 = Instant::now();
+        let model = match nurbslice::step::load(f) {
+            Ok(m) => m,
+            Err(e) => {
+                fails.push(format!("{name}: load failed: {e}"));
+                continue;
+            }
+        };
+        let slicer = Slicer::new(&model);
+        let prep = t0.elapsed().as_secs_f64() * 1e3;
+        let (z0, z1) = slicer.z_range();
+        let n = ((z1 - z0) / 0.15).floor() as usize + 1;
+        let zs: Vec<f64> = (0..n)
+            .map(|k| z0 + 0.15 * (k as f64 + 0.5))
+            .filter(|z| *z < z1)
+            .collect();
+        let t1 = Instant::now();
+        let bad: Vec<String> = zs
+            .par_iter()
+            .filter_map(|&z| match slicer.section(z, &opts) {
+                Err(e) => Some(format!("{name} z={z}: {e}")),
+                Ok(secs) => {
+                    let open: Vec<String> =
+                        secs.iter()
+                            .flat_map(|s| {
+                                s.contours.iter().filter(|c| !c.is_closed()).map(move |c| {
+                                    format!("solid #{} gap {:.3e}", s.solid, c.max_gap())
+                                })
+                            })
+                            .collect();
+                    if open.is_empty() {
+                        None
+                    } else {
+                        Some(format!(
+                            "{name} z={z}: {} contours not closed: {}",
+                            open.len(),
+                            open.join(", ")
+                        ))
+                    }
+                }
+            })
+            .collect();
+        writeln!(
+            out,
+            "{:<48} {:>7} {:>7} {:>9.0} {:>9.0}",
+            name,
+            zs.len(),
+            bad.len(),
+            prep,
+            t1.elapsed().as_secs_f64() * 1e3
+        )
+        .unwrap();
+        fails.extend(bad);
+    }
+    println!("{out}");
+    if !fails.is_empty() {
+        for f in fails.iter().take(300) {
+            println!("FAIL {f}");
+        }
+        panic!("{} failing layers (first: {})", fails.len(), fails[0]);
+    }
+}
