@@ -114,7 +114,19 @@ fn match_solids(r: &Reference, ours: &[[f64; 6]], fails: &mut Vec<String>) -> Ve
     for &i in &refs {
         for (j, b) in ours.iter().enumerate() {
             let rb = &r.solids[i].bbox;
-            let cost = (0..6).map(|k| (rb[k] - b[k]).abs()).fold(0.0, f64::max);
+            // z is exact on both sides; x, y of ours come from edge points only (a revolved or
+            // spherical face bulges past its edges; a sphere may have no edge at all): they count
+            // where they are known, as a box that must lie inside the reference box.
+            let dz = (rb[2] - b[2]).abs().max((rb[5] - b[5]).abs());
+            let outside = [rb[0] - b[0], rb[1] - b[1], b[3] - rb[3], b[4] - rb[4]]
+                .iter()
+                .filter(|d| d.is_finite())
+                .fold(0.0f64, |a, d| a.max(*d));
+            let inside = [b[0] - rb[0], b[1] - rb[1], rb[3] - b[3], rb[4] - b[4]]
+                .iter()
+                .filter(|d| d.is_finite())
+                .fold(0.0f64, |a, d| a.max(*d));
+            let cost = dz.max(outside) + 1e-3 * inside;
             pairs.push((cost, i, j));
         }
     }
@@ -127,8 +139,7 @@ fn match_solids(r: &Reference, ours: &[[f64; 6]], fails: &mut Vec<String>) -> Ve
         }
         let rb = &r.solids[i].bbox;
         let size = (rb[3] - rb[0]).max(rb[4] - rb[1]).max(rb[5] - rb[2]);
-        // x, y of ours come from edge points (a curved face may bulge a little past them).
-        if cost > 0.02 * size + 0.05 {
+        if cost > 1e-3 * size + 0.01 {
             continue;
         }
         of_ref[i] = Some(j);
@@ -225,10 +236,21 @@ fn compare_loops(ctx: &str, sec: &RefSection, ours: &[Contour], st: &mut Stats) 
         let ref_segs: Vec<Segment> = l.edges.iter().flat_map(|e| e.segments()).collect();
         let ref_idx = Index::new(ref_segs);
         let our_idx = Index::new(c.segments.clone());
-        let (d1, p1) = one_sided(&c.segments, &ref_idx, SPACING, 0.3 * HAUSDORFF);
+        // OCCT's section edges may miss each other at a joint by up to its vertex tolerance (real
+        // files: up to ~0.07 mm, see `max_joint_gap`): the reference is unknown within such a gap,
+        // so within 2 gaps + 10 um of a joint the distance is counted less that gap.
+        let joints: Vec<(Point, f64)> = joint_gaps(l);
+        let slack = |p: Point| {
+            joints
+                .iter()
+                .filter(|(q, g)| (p - *q).hypot() <= 2.0 * g + 0.01)
+                .map(|(_, g)| *g)
+                .fold(0.0, f64::max)
+        };
+        let (d1, p1) = one_sided(&c.segments, &ref_idx, SPACING, 0.3 * HAUSDORFF, &slack);
         let (exact, pts) = sample_edges(l);
-        let (d2a, p2a) = one_sided(&exact, &our_idx, SPACING, 0.3 * HAUSDORFF);
-        let (d2b, p2b) = points_to(&pts, &our_idx);
+        let (d2a, p2a) = one_sided(&exact, &our_idx, SPACING, 0.3 * HAUSDORFF, &slack);
+        let (d2b, p2b) = points_to(&pts, &our_idx, &slack);
         let (d2, p2) = if d2a >= d2b { (d2a, p2a) } else { (d2b, p2b) };
         let h = d1.max(d2);
         st.worst_h = st.worst_h.max(h);
@@ -270,11 +292,10 @@ fn compare_loops(ctx: &str, sec: &RefSection, ours: &[Contour], st: &mut Stats) 
         // Length: exact for loops of lines and arcs; a fitted curve within TOL may be longer.
         let fitted = l.edges.iter().any(|e| matches!(e, RefEdge::Sampled { .. }));
         let dl = (c.length() - l.length).abs();
-        let allow_l = if fitted {
-            1e-4 * l.length
-        } else {
-            1e-6 * l.length + 1e-8 * l.edges.len() as f64
-        };
+        // A fit within TOL may wiggle: its length is known to ~1e-3 relative of the fitted part.
+        let allow_l = 1e-6 * l.length
+            + 1e-8 * l.edges.len() as f64
+            + if fitted { 1e-3 * cubic_length(c) } else { 0.0 };
         if !(dl <= allow_l) {
             st.failures.push(format!(
                 "{lctx}: length {:.9}, OCCT {:.9} (diff {:.3e} > {:.3e})",
@@ -357,6 +378,27 @@ fn compare_loops(ctx: &str, sec: &RefSection, ours: &[Contour], st: &mut Stats) 
             allow
         ));
     }
+}
+
+/// Joints of a reference loop where consecutive edges (and the closure) miss each other by more
+/// than the 1e-9 rounding: (midpoint, gap).
+fn joint_gaps(l: &RefLoop) -> Vec<(Point, f64)> {
+    let ends: Vec<(Point, Point)> = l
+        .edges
+        .iter()
+        .map(|e| {
+            let s = e.segments();
+            (s[0].start(), s.last().unwrap().end())
+        })
+        .collect();
+    let n = ends.len();
+    (0..n)
+        .filter_map(|i| {
+            let (a, b) = (ends[i].1, ends[(i + 1) % n].0);
+            let g = (a - b).hypot();
+            (g > 1e-8).then(|| (a.midpoint(b), g))
+        })
+        .collect()
 }
 
 /// Length of the fitted (cubic) segments of a contour.

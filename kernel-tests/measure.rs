@@ -82,28 +82,38 @@ impl Index {
         }
         let cx = ((p.x - self.origin.x) / self.cell).floor() as i64;
         let cy = ((p.y - self.origin.y) / self.cell).floor() as i64;
-        // Rings of cells around the query cell; ring r holds nothing nearer than (r - 1) cells.
-        let rmax = self.span.0.max(self.span.1) + cx.abs().max(cy.abs()) + 2;
-        for r in 0..=rmax {
+        // Rings of cells around the query cell, clamped to the grid; ring r holds nothing nearer
+        // than (r - 1) cells. Rings before the grid starts are skipped.
+        let (sx, sy) = self.span;
+        let r0 = 0.max(-cx).max(cx - sx).max(-cy).max(cy - sy);
+        let rmax = cx
+            .abs()
+            .max((cx - sx).abs())
+            .max(cy.abs())
+            .max((cy - sy).abs())
+            + 1;
+        let cell = |x: i64, y: i64, best: &mut (usize, f64, f64)| {
+            if let Some(v) = self.grid.get(&(x, y)) {
+                for &i in v {
+                    visit(i, best);
+                }
+            }
+        };
+        for r in r0..=rmax {
             if (r - 1) as f64 * self.cell > best.2 {
                 break;
             }
-            let cell = |x: i64, y: i64, best: &mut (usize, f64, f64)| {
-                if let Some(v) = self.grid.get(&(x, y)) {
-                    for &i in v {
-                        visit(i, best);
-                    }
-                }
-            };
             if r == 0 {
                 cell(cx, cy, &mut best);
                 continue;
             }
-            for x in cx - r..=cx + r {
+            let (x0, x1) = ((cx - r).max(-1), (cx + r).min(sx + 1));
+            for x in x0..=x1 {
                 cell(x, cy - r, &mut best);
                 cell(x, cy + r, &mut best);
             }
-            for y in cy - r + 1..=cy + r - 1 {
+            let (y0, y1) = ((cy - r + 1).max(-1), (cy + r - 1).min(sy + 1));
+            for y in y0..=y1 {
                 cell(cx - r, y, &mut best);
                 cell(cx + r, y, &mut best);
             }
@@ -112,15 +122,25 @@ impl Index {
     }
 }
 
-/// Largest distance from points of `from` to the curve indexed by `to`, with the point where it
-/// is reached. Each segment is sampled at about `spacing` (at least 8 steps) and every local
+/// Largest distance from points of `from` to the curve indexed by `to`, less `slack(point)`, with
+/// the point where it is reached. Each segment is sampled at about `spacing` (at least 8 steps) and every local
 /// maximum above `refine_above` is refined by golden-section search between its neighbours.
-pub fn one_sided(from: &[Segment], to: &Index, spacing: f64, refine_above: f64) -> (f64, Point) {
+pub fn one_sided(
+    from: &[Segment],
+    to: &Index,
+    spacing: f64,
+    refine_above: f64,
+    slack: &dyn Fn(Point) -> f64,
+) -> (f64, Point) {
     let mut worst = (0.0f64, Point::ORIGIN);
     for s in from {
         let n = ((s.length() / spacing).ceil() as usize).clamp(8, 20_000);
         let ts: Vec<f64> = (0..=n).map(|i| i as f64 / n as f64).collect();
-        let ds: Vec<f64> = ts.iter().map(|&t| to.nearest(s.eval(t)).2).collect();
+        let d_at = |t: f64| {
+            let p = s.eval(t);
+            to.nearest(p).2 - slack(p)
+        };
+        let ds: Vec<f64> = ts.iter().map(|&t| d_at(t)).collect();
         for i in 0..=n {
             let d = ds[i];
             if d > worst.0 {
@@ -130,7 +150,7 @@ pub fn one_sided(from: &[Segment], to: &Index, spacing: f64, refine_above: f64) 
             let right = if i < n { ds[i + 1] } else { f64::NEG_INFINITY };
             if d > refine_above && d >= left && d >= right {
                 let (a, b) = (ts[i.saturating_sub(1)], ts[(i + 1).min(n)]);
-                let (d, t) = golden_max(|t| to.nearest(s.eval(t)).2, a, b);
+                let (d, t) = golden_max(d_at, a, b);
                 if d > worst.0 {
                     worst = (d, s.eval(t));
                 }
@@ -142,10 +162,10 @@ pub fn one_sided(from: &[Segment], to: &Index, spacing: f64, refine_above: f64) 
 
 /// Same as [`one_sided`] for points given directly (a reference polyline's vertices and chord
 /// midpoints).
-pub fn points_to(points: &[Point], to: &Index) -> (f64, Point) {
+pub fn points_to(points: &[Point], to: &Index, slack: &dyn Fn(Point) -> f64) -> (f64, Point) {
     let mut worst = (0.0f64, Point::ORIGIN);
     for &p in points {
-        let d = to.nearest(p).2;
+        let d = to.nearest(p).2 - slack(p);
         if d > worst.0 {
             worst = (d, p);
         }

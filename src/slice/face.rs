@@ -156,6 +156,7 @@ impl PreparedFace {
         let sign = if face.same_sense { 1.0 } else { -1.0 };
         let kind = classify(&face.surface, sign);
         let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
+        let uv = OnceLock::new();
         for l in &face.loops {
             for oe in &l.edges {
                 let (a, b) = edge_ranges[oe.edge];
@@ -195,8 +196,8 @@ impl PreparedFace {
                 }
             }
             _ => {
-                // Extrusions, revolutions, offsets: sample the face's uv box.
-                let uvb = UvBoundary::new(solid, face);
+                // Extrusions, revolutions, offsets: sample the face's uv box (kept for slicing).
+                let uvb = uv.get_or_init(|| UvBoundary::new(solid, face));
                 let (u0, v0, u1, v1) = uvb.bbox;
                 if u0.is_finite() && v0.is_finite() {
                     for i in 0..=16 {
@@ -212,7 +213,7 @@ impl PreparedFace {
                 zmax += pad;
             }
         }
-        PreparedFace { index, kind, zmin, zmax, sign, uv: OnceLock::new() }
+        PreparedFace { index, kind, zmin, zmax, sign, uv }
     }
 
     pub fn uv<'a>(&'a self, solid: &Solid, face: &Face) -> &'a UvBoundary {

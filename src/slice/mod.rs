@@ -73,9 +73,10 @@ impl PreparedSolid {
         let zmin = faces.iter().map(|f| f.zmin).fold(f64::INFINITY, f64::min);
         let zmax = faces.iter().map(|f| f.zmax).fold(f64::NEG_INFINITY, f64::max);
         let critical = critical_heights(&solid);
-        // Tight z range from the vertices and surfaces that bound the solid.
-        let (zlo, zhi) = tight_z_range(&solid);
-        PreparedSolid { instance, solid, faces, profiles, critical, zmin: zlo.max(zmin), zmax: zhi.min(zmax) }
+        // Tight z range from the edges, vertices and the faces' interior extremes.
+        let (zlo, zhi) = tight_z_range(&solid, &faces, &profiles);
+        let (zlo, zhi) = if zlo <= zhi { (zlo.max(zmin), zhi.min(zmax)) } else { (zmin, zmax) };
+        PreparedSolid { instance, solid, faces, profiles, critical, zmin: zlo, zmax: zhi }
     }
 
     fn near_critical(&self, h: f64) -> Option<f64> {
@@ -194,44 +195,181 @@ fn face_crossings(face: &Face, crossings: &[Crossing], first_of_edge: &[(usize, 
     out
 }
 
-/// z range of a solid from its vertices and the z extremes of its curved faces.
-fn tight_z_range(solid: &Solid) -> (f64, f64) {
-    let mut lo = f64::INFINITY;
-    let mut hi = f64::NEG_INFINITY;
-    for e in &solid.edges {
-        let n = 16;
-        for i in 0..=n {
-            let p: Point3 = e.at(i as f64 / n as f64);
-            lo = lo.min(p.z);
-            hi = hi.max(p.z);
-        }
-    }
-    // Curved faces may bulge past their edges (a sphere's pole): widen by a sampled look.
-    for f in solid.faces() {
-        let uvb = uvtest::UvBoundary::new(solid, f);
-        let (u0, v0, u1, v1) = uvb.bbox;
-        if !(u0.is_finite() && v0.is_finite() && u1.is_finite() && v1.is_finite()) {
-            continue;
-        }
-        let n = 12;
-        for i in 0..=n {
-            for j in 0..=n {
-                let (u, v) = (u0 + (u1 - u0) * i as f64 / n as f64, v0 + (v1 - v0) * j as f64 / n as f64);
-                if uvb.contains(u, v) == Some(true) {
-                    let p = f.surface.eval(u, v);
-                    lo = lo.min(p.z);
-                    hi = hi.max(p.z);
+/// Exact z range of one edge: conics in closed form, lines at their ends, other curves from their
+/// z samples refined at the extreme samples.
+fn edge_z_range(e: &crate::brep::topology::Edge, prof: &ZProfile) -> (f64, f64) {
+    use crate::brep::curve::Curve3;
+    let (mut lo, mut hi) = (e.start.z.min(e.end.z), e.start.z.max(e.end.z));
+    match &e.curve {
+        Curve3::Line { .. } => {}
+        Curve3::Circle { .. } | Curve3::Ellipse { .. } => {
+            let (f, a, b) = match &e.curve {
+                Curve3::Circle { f, r } => (f, *r, *r),
+                Curve3::Ellipse { f, a, b } => (f, *a, *b),
+                _ => unreachable!(),
+            };
+            // z(t) = oz + ca cos t + cb sin t: extremes at phi and phi + pi, where on the edge.
+            let (ca, cb) = (a * f.x.z, b * f.y.z);
+            let amp = ca.hypot(cb);
+            let phi = cb.atan2(ca);
+            let (t0, t1) = if e.t1 >= e.t0 { (e.t0, e.t1) } else { (e.t1, e.t0) };
+            let tau = std::f64::consts::TAU;
+            for (base, z) in [(phi, f.o.z + amp), (phi + std::f64::consts::PI, f.o.z - amp)] {
+                let t = base + ((t0 - base) / tau).ceil() * tau;
+                if t <= t1 {
+                    lo = lo.min(z);
+                    hi = hi.max(z);
                 }
             }
         }
-        if let crate::brep::surface::Surface::Sphere { f: fr, r } = &f.surface {
+        _ => {
+            let zs = &prof.zs;
+            let n = zs.len();
+            for z in zs {
+                lo = lo.min(*z);
+                hi = hi.max(*z);
+            }
+            let z_at = |t: f64| e.curve.eval(t).z;
+            let imax = (0..n).max_by(|a, b| zs[*a].total_cmp(&zs[*b]));
+            let imin = (0..n).min_by(|a, b| zs[*a].total_cmp(&zs[*b]));
+            if let Some(i) = imax.filter(|i| *i > 0 && *i + 1 < n) {
+                hi = hi.max(golden_max(z_at, prof.ts[i - 1], prof.ts[i + 1]));
+            }
+            if let Some(i) = imin.filter(|i| *i > 0 && *i + 1 < n) {
+                lo = lo.min(-golden_max(|t| -z_at(t), prof.ts[i - 1], prof.ts[i + 1]));
+            }
+        }
+    }
+    (lo, hi)
+}
+
+/// Largest value of f on [a, b] (either order), by golden-section search.
+fn golden_max(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
+    let (mut a, mut b) = (a.min(b), a.max(b));
+    let g = 0.618_033_988_749_895;
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..80 {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+        if b - a <= 1e-14 * (1.0 + a.abs()) {
+            break;
+        }
+    }
+    fc.max(fd)
+}
+
+/// Exact z range of a solid: the z extremes of its edges and vertices and, only for the faces
+/// whose bounding range reaches past those, the face's interior extremes (a sphere's pole, the
+/// top of a torus or of a free-form dome), searched in its (u, v) domain. The faces' uv boundaries
+/// are built only for those faces (and kept for slicing).
+fn tight_z_range(solid: &Solid, faces: &[PreparedFace], profiles: &[ZProfile]) -> (f64, f64) {
+    use crate::brep::surface::Surface;
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for (e, p) in solid.edges.iter().zip(profiles) {
+        let (a, b) = edge_z_range(e, p);
+        lo = lo.min(a);
+        hi = hi.max(b);
+    }
+    for f in solid.faces() {
+        for l in &f.loops {
+            if let Some(p) = l.vertex {
+                lo = lo.min(p.z);
+                hi = hi.max(p.z);
+            }
+        }
+    }
+    let (elo, ehi) = (lo, hi);
+    for (pf, f) in faces.iter().zip(solid.faces()) {
+        let below = pf.zmin < elo - 1e-12;
+        let above = pf.zmax > ehi + 1e-12;
+        if !below && !above {
+            continue;
+        }
+        // Planes, cones and non-horizontal cylinders have no interior z extremes (a cone's apex
+        // is a vertex of its face or outside it).
+        match (&f.surface, &pf.kind) {
+            (Surface::Plane(_), _) | (Surface::Cone { .. }, _) => continue,
+            (Surface::Cylinder { .. }, k) if !matches!(k, FaceKind::HorizontalCylinder) => continue,
+            _ => {}
+        }
+        let uvb = pf.uv(solid, f);
+        let inside = |u: f64, v: f64| uvb.contains(u, v) == Some(true);
+        if let Surface::Sphere { f: fr, r } = &f.surface {
             for s in [1.0, -1.0] {
                 let pole = Point3::new(fr.o.x, fr.o.y, fr.o.z + s * r);
                 let (u, v) = f.surface.inverse(pole, None);
-                if uvb.contains(u, v) == Some(true) {
+                if uvb.loops.is_empty() || inside(u, v) {
                     lo = lo.min(pole.z);
                     hi = hi.max(pole.z);
                 }
+            }
+            continue;
+        }
+        let (u0, v0, u1, v1) = uvb.bbox;
+        if !(u0.is_finite() && v0.is_finite() && u1.is_finite() && v1.is_finite()) {
+            // No usable boundary: the face's bounding range.
+            lo = lo.min(pf.zmin);
+            hi = hi.max(pf.zmax);
+            continue;
+        }
+        let z = |u: f64, v: f64| f.surface.eval(u, v).z;
+        for (want, sign) in [(below, -1.0), (above, 1.0)] {
+            if !want {
+                continue;
+            }
+            // A grid over the uv box, then a pattern search from the best sample inside the face.
+            let n = 16;
+            let mut best: Option<(f64, f64, f64)> = None;
+            for i in 0..=n {
+                for j in 0..=n {
+                    let (u, v) = (u0 + (u1 - u0) * i as f64 / n as f64, v0 + (v1 - v0) * j as f64 / n as f64);
+                    if inside(u, v) {
+                        let val = sign * z(u, v);
+                        if best.is_none_or(|b| val > b.2) {
+                            best = Some((u, v, val));
+                        }
+                    }
+                }
+            }
+            let Some((mut u, mut v, mut val)) = best else { continue };
+            let (mut du, mut dv) = ((u1 - u0) / n as f64, (v1 - v0) / n as f64);
+            for _ in 0..400 {
+                let mut moved = false;
+                for (a, b) in [(du, 0.0), (-du, 0.0), (0.0, dv), (0.0, -dv)] {
+                    let (uu, vv) = (u + a, v + b);
+                    if uu < u0 || uu > u1 || vv < v0 || vv > v1 || !inside(uu, vv) {
+                        continue;
+                    }
+                    let w = sign * z(uu, vv);
+                    if w > val {
+                        (u, v, val, moved) = (uu, vv, w, true);
+                    }
+                }
+                if !moved {
+                    du *= 0.5;
+                    dv *= 0.5;
+                    if du.abs() < 1e-13 * (1.0 + u.abs()) && dv.abs() < 1e-13 * (1.0 + v.abs()) {
+                        break;
+                    }
+                }
+            }
+            if sign > 0.0 {
+                hi = hi.max(val);
+            } else {
+                lo = lo.min(-val);
             }
         }
     }

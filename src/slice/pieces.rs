@@ -49,8 +49,14 @@ pub struct FaceCtx<'a> {
 impl FaceCtx<'_> {
     /// Point-in-face test of a point on the surface at the section height.
     pub fn inside(&self, p: Point3, hint: Option<(f64, f64)>) -> Option<bool> {
+        let uvb = self.pf.uv(self.solid, self.face);
+        // A face bounded by no edge loop (a whole sphere or torus, at most a VERTEX_LOOP) is its
+        // whole surface.
+        if uvb.loops.is_empty() {
+            return Some(true);
+        }
         let (u, v) = self.face.surface.inverse(p, hint);
-        self.pf.uv(self.solid, self.face).contains(u, v)
+        uvb.contains(u, v)
     }
     /// Outward normal at a surface point.
     pub fn normal_at(&self, p: Point3) -> Vector3 {
