@@ -14,6 +14,7 @@ use super::geometry::GeomReader;
 use super::part21::StepFile;
 use super::units::{Units, context_units};
 use crate::brep::frame::{Frame, Transform};
+use std::collections::HashSet;
 use std::collections::{BTreeMap, HashMap};
 
 /// A solid-bearing item of a representation.
@@ -306,8 +307,30 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
         }
     }
     let gid = |k: usize, uf: &mut Uf| group_of[&uf.find(k)];
+    // A representation that only carries a PROPERTY_DEFINITION (validation properties: "centroid
+    // of #22", CATIA's "shape for solid data ...") lists a solid of a product shape again: that is
+    // the same solid, not a second part.
+    let mut prop_reps: HashSet<u64> = HashSet::new();
+    for sdr in file.all_of("SHAPE_DEFINITION_REPRESENTATION") {
+        let Some(rec) = sdr.record("SHAPE_DEFINITION_REPRESENTATION") else { continue };
+        let e = Ent { inst: sdr, rec };
+        if let (Some(def), Some(rep)) = (e.opt_ref(0), e.opt_ref(1)) {
+            if acc.inst(def, None).is_ok_and(|d| d.records[0].name == "PROPERTY_DEFINITION") {
+                prop_reps.insert(rep);
+            }
+        }
+    }
+    let owned: HashSet<u64> = solid_items.iter().filter(|(k, _)| !prop_reps.contains(&reps[*k])).map(|(_, s)| s.id).collect();
+    let mut placed: HashSet<(usize, u64)> = HashSet::new();
     for (k, s) in solid_items {
+        if prop_reps.contains(&reps[k]) && owned.contains(&s.id) {
+            continue;
+        }
         let g = gid(k, &mut uf);
+        // Listed by two representations of one part: one solid.
+        if !placed.insert((g, s.id)) {
+            continue;
+        }
         st.groups[g].solids.push(s);
     }
     for (c, p, t, name) in tlinks {
