@@ -67,6 +67,7 @@ pub struct PreparedSolid {
 
 impl PreparedSolid {
     pub fn new(instance: usize, solid: Solid) -> PreparedSolid {
+        let solid = orient_voids(solid);
         let profiles: Vec<ZProfile> = solid.edges.iter().map(ZProfile::new).collect();
         let ranges: Vec<(f64, f64)> = profiles.iter().map(|p| (p.zmin, p.zmax)).collect();
         let faces: Vec<PreparedFace> = solid.faces().enumerate().map(|(i, f)| PreparedFace::new(&solid, i, f, &ranges)).collect();
@@ -193,6 +194,62 @@ fn face_crossings(face: &Face, crossings: &[Crossing], first_of_edge: &[(usize, 
         }
     }
     out
+}
+
+/// Void shells (BREP_WITH_VOIDS) must have their normals pointing into the void, away from the
+/// material. Writers disagree on whether the void's CLOSED_SHELL or the ORIENTED_CLOSED_SHELL
+/// .F. around it carries that turn (some turn twice), so decide it geometrically: at the point of
+/// the shell with the largest x (sampled inside its faces), the direction into the void is -x;
+/// a shell whose normal points +x there is turned around.
+fn orient_voids(mut solid: Solid) -> Solid {
+    let mut flip = vec![false; solid.shells.len()];
+    for (k, sh) in solid.shells.iter().enumerate() {
+        if !sh.void {
+            continue;
+        }
+        let mut best: Option<(f64, f64)> = None; // (x, outward normal x)
+        for f in &sh.faces {
+            let uvb = uvtest::UvBoundary::new(&solid, f);
+            let (u0, v0, u1, v1) = uvb.bbox;
+            if !(u0.is_finite() && v0.is_finite() && u1.is_finite() && v1.is_finite()) {
+                continue;
+            }
+            let sign = if f.same_sense { 1.0 } else { -1.0 };
+            let n = 10;
+            for i in 0..=n {
+                for j in 0..=n {
+                    // Slightly inside the uv box: boundary samples are ambiguous at edges.
+                    let (a, b) = ((i as f64 + 0.05) / (n as f64 + 0.1), (j as f64 + 0.05) / (n as f64 + 0.1));
+                    let (u, v) = (u0 + (u1 - u0) * a, v0 + (v1 - v0) * b);
+                    if uvb.contains(u, v) != Some(true) {
+                        continue;
+                    }
+                    let p = f.surface.eval(u, v);
+                    let nx = f.surface.unit_normal(u, v).x * sign;
+                    if best.is_none_or(|b| p.x > b.0) {
+                        best = Some((p.x, nx));
+                    }
+                }
+            }
+        }
+        if let Some((_, nx)) = best {
+            flip[k] = nx > 0.0;
+        }
+    }
+    for (k, sh) in solid.shells.iter_mut().enumerate() {
+        if flip[k] {
+            for f in sh.faces.iter_mut() {
+                f.same_sense = !f.same_sense;
+                for l in f.loops.iter_mut() {
+                    l.edges.reverse();
+                    for oe in l.edges.iter_mut() {
+                        oe.forward = !oe.forward;
+                    }
+                }
+            }
+        }
+    }
+    solid
 }
 
 /// Exact z range of one edge: conics in closed form, lines at their ends, other curves from their
