@@ -673,6 +673,36 @@ fn reference_sections() {
     }
 }
 
+fn layer_result(
+    name: &str,
+    z: f64,
+    r: Result<Vec<nurbslice::slice::SolidSection>, nurbslice::slice::SliceError>,
+) -> Option<String> {
+    match r {
+        Err(e) => Some(format!("{name} z={z}: {e}")),
+        Ok(secs) => {
+            let open: Vec<String> = secs
+                .iter()
+                .flat_map(|s| {
+                    s.contours
+                        .iter()
+                        .filter(|c| !c.is_closed())
+                        .map(move |c| format!("solid #{} gap {:.3e}", s.solid, c.max_gap()))
+                })
+                .collect();
+            if open.is_empty() {
+                None
+            } else {
+                Some(format!(
+                    "{name} z={z}: {} contours not closed: {}",
+                    open.len(),
+                    open.join(", ")
+                ))
+            }
+        }
+    }
+}
+
 #[test]
 fn real_files_every_layer() {
     let mut files: Vec<PathBuf> = std::fs::read_dir(root().join("models/real"))
@@ -694,6 +724,11 @@ fn real_files_every_layer() {
         "file", "layers", "failed", "prep ms", "slice ms"
     )
     .unwrap();
+    // Seconds of slicing per file before its remaining layers count as failures.
+    let budget: f64 = std::env::var("KERNEL_LAYER_BUDGET_S")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(240.0);
     for f in &files {
         let name = f.file_name().unwrap().to_string_lossy().to_string();
         let t0 = Instant::now();
@@ -715,27 +750,12 @@ fn real_files_every_layer() {
         let t1 = Instant::now();
         let bad: Vec<String> = zs
             .par_iter()
-            .filter_map(|&z| match slicer.section(z, &opts) {
-                Err(e) => Some(format!("{name} z={z}: {e}")),
-                Ok(secs) => {
-                    let open: Vec<String> =
-                        secs.iter()
-                            .flat_map(|s| {
-                                s.contours.iter().filter(|c| !c.is_closed()).map(move |c| {
-                                    format!("solid #{} gap {:.3e}", s.solid, c.max_gap())
-                                })
-                            })
-                            .collect();
-                    if open.is_empty() {
-                        None
-                    } else {
-                        Some(format!(
-                            "{name} z={z}: {} contours not closed: {}",
-                            open.len(),
-                            open.join(", ")
-                        ))
-                    }
+            .filter_map(|&z| {
+                // A file slower than its budget fails on the layers it did not reach (CI time).
+                if t1.elapsed().as_secs_f64() > budget {
+                    return Some(format!("{name} z={z}: not sliced: the file exceeded its {budget:.0} s budget (KERNEL_LAYER_BUDGET_S)"));
                 }
+                layer_result(&name, z, slicer.section(z, &opts))
             })
             .collect();
         writeln!(
