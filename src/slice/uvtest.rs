@@ -155,7 +155,17 @@ impl UvBoundary {
             let n = poly.len();
             for i in 0..n {
                 let (a0, b0) = if along_v { poly[i] } else { (poly[i].1, poly[i].0) };
-                let (a1, b1) = if along_v { poly[(i + 1) % n] } else { (poly[(i + 1) % n].1, poly[(i + 1) % n].0) };
+                let (mut a1, mut b1) = if along_v { poly[(i + 1) % n] } else { (poly[(i + 1) % n].1, poly[(i + 1) % n].0) };
+                if i + 1 == n {
+                    // The closing step of a loop that wraps around a periodic direction (a circle
+                    // bounding a cylinder or torus band) goes on across the period, not back.
+                    if let Some(p) = pa {
+                        a1 += ((a0 - a1) / p).round() * p;
+                    }
+                    if let Some(p) = pb {
+                        b1 += ((b0 - b1) / p).round() * p;
+                    }
+                }
                 if a0 == a1 {
                     continue;
                 }
