@@ -729,6 +729,7 @@ fn real_files_every_layer() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(240.0);
+    let mut shown: Vec<String> = Vec::new();
     for f in &files {
         let name = f.file_name().unwrap().to_string_lossy().to_string();
         let t0 = Instant::now();
@@ -768,11 +769,26 @@ fn real_files_every_layer() {
             t1.elapsed().as_secs_f64() * 1e3
         )
         .unwrap();
+        // Per file: the first failing layers in full, the budget overrun as one line.
+        let (late, errs): (Vec<String>, Vec<String>) =
+            bad.iter().cloned().partition(|m| m.contains("not sliced:"));
+        for m in errs.iter().take(12) {
+            shown.push(m.clone());
+        }
+        if errs.len() > 12 {
+            shown.push(format!(
+                "{name}: ... and {} more failing layers",
+                errs.len() - 12
+            ));
+        }
+        if !late.is_empty() {
+            shown.push(format!("{name}: {} layers not sliced: the file exceeded its {budget:.0} s budget (KERNEL_LAYER_BUDGET_S)", late.len()));
+        }
         fails.extend(bad);
     }
     println!("{out}");
     if !fails.is_empty() {
-        for f in fails.iter().take(300) {
+        for f in &shown {
             println!("FAIL {f}");
         }
         panic!("{} failing layers (first: {})", fails.len(), fails[0]);

@@ -119,7 +119,7 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], closed_seed: bo
             l = (l * 0.5).max(l_min);
         };
         let Some((nu, nv, np, nsu, nsv, turn)) = next else {
-            return Err(format!("trace stalled at ({:.6}, {:.6}, {:.6})", p.x, p.y, p.z));
+            return Err(format!("trace stalled at ({:.6}, {:.6}, {:.6}), (u, v) = ({u:.9}, {v:.9}) in [{:.6}, {:.6}] x [{:.6}, {:.6}], |Su| = {:.3e}, |Sv| = {:.3e}", p.x, p.y, p.z, dom.u.0, dom.u.1, dom.v.0, dom.v.1, su.magnitude(), sv.magnitude()));
         };
         // Left the parameter domain?
         let out_u = !dom.up && (nu < dom.u.0 || nu > dom.u.1);

@@ -1,0 +1,35 @@
+use truck_base::cgmath64::Point3;
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let m = nurbslice::step::load(std::path::Path::new(&a[1])).unwrap();
+    let fid: u64 = a[2].parse().unwrap();
+    let p = Point3::new(
+        a[3].parse().unwrap(),
+        a[4].parse().unwrap(),
+        a[5].parse().unwrap(),
+    );
+    for (_, s) in m.placed_solids() {
+        for f in s.faces() {
+            if f.id != fid {
+                continue;
+            }
+            let uvb = nurbslice::slice::uvtest::UvBoundary::new(&s, f);
+            for l in &uvb.loops {
+                println!(
+                    "loop n={} first {:?} last {:?} min v {:?}",
+                    l.len(),
+                    l[0],
+                    l[l.len() - 1],
+                    l.iter().map(|x| x.1).fold(f64::INFINITY, f64::min)
+                );
+            }
+            let (u, v) = f.surface.inverse(p, None);
+            println!(
+                "same_sense {} bbox {:?} p -> ({u}, {v}) contains {:?}",
+                f.same_sense,
+                uvb.bbox,
+                uvb.contains(u, v)
+            );
+        }
+    }
+}
