@@ -44,6 +44,11 @@ const ARC_BOUND: f64 = 1e-8;
 /// Sample spacing along segments for the Hausdorff distance (local maxima are then refined).
 const SPACING: f64 = 0.05;
 
+/// `x > bound`, and true for NaN: a measurement that failed is a mismatch.
+fn exceeds(x: f64, bound: f64) -> bool {
+    x.is_nan() || x > bound
+}
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -254,7 +259,7 @@ fn compare_loops(ctx: &str, sec: &RefSection, ours: &[Contour], st: &mut Stats) 
         let (d2, p2) = if d2a >= d2b { (d2a, p2a) } else { (d2b, p2b) };
         let h = d1.max(d2);
         st.worst_h = st.worst_h.max(h);
-        if !(h <= HAUSDORFF) {
+        if exceeds(h, HAUSDORFF) {
             let (d, p, dir) = if d1 >= d2 {
                 (d1, p1, "ours -> OCCT")
             } else {
@@ -280,7 +285,7 @@ fn compare_loops(ctx: &str, sec: &RefSection, ours: &[Contour], st: &mut Stats) 
         if ra > 0.0 {
             st.worst_area_rel = st.worst_area_rel.max(da / ra);
         }
-        if !(da <= allow) {
+        if exceeds(da, allow) {
             st.failures.push(format!(
                 "{lctx}: area {:.9}, OCCT {:.9} (diff {:.3e} > {:.3e})",
                 c.area(),
@@ -296,7 +301,7 @@ fn compare_loops(ctx: &str, sec: &RefSection, ours: &[Contour], st: &mut Stats) 
         let allow_l = 1e-6 * l.length
             + 1e-8 * l.edges.len() as f64
             + if fitted { 1e-3 * cubic_length(c) } else { 0.0 };
-        if !(dl <= allow_l) {
+        if exceeds(dl, allow_l) {
             st.failures.push(format!(
                 "{lctx}: length {:.9}, OCCT {:.9} (diff {:.3e} > {:.3e})",
                 c.length(),
@@ -370,7 +375,7 @@ fn compare_loops(ctx: &str, sec: &RefSection, ours: &[Contour], st: &mut Stats) 
     let allow = (1e-6 * sec.area.abs()).max(refs.iter().map(|l| l.area_tolerance).sum())
         + fit_allow
         + unmatched_fit;
-    if !((net - sec.area).abs() <= allow) {
+    if exceeds((net - sec.area).abs(), allow) {
         st.failures.push(format!(
             "{ctx}: net area {net:.9}, OCCT {:.9} (diff {:.3e} > {:.3e})",
             sec.area,
@@ -396,7 +401,7 @@ fn joint_gaps(l: &RefLoop) -> Vec<(Point, f64)> {
         .filter_map(|i| {
             let (a, b) = (ends[i].1, ends[(i + 1) % n].0);
             let g = (a - b).hypot();
-            (g > 1e-8).then(|| (a.midpoint(b), g))
+            (g > 1e-8).then_some((a.midpoint(b), g))
         })
         .collect()
 }
@@ -493,7 +498,7 @@ fn check_model(path: &Path) -> ModelRow {
         }
     }
     let (z0, z1) = slicer.z_range();
-    if !((z0 - r.zmin).abs() <= 1e-6 && (z1 - r.zmax).abs() <= 1e-6) {
+    if exceeds((z0 - r.zmin).abs(), 1e-6) || exceeds((z1 - r.zmax).abs(), 1e-6) {
         st.failures.push(format!(
             "{}: z range {z0:.9}..{z1:.9}, OCCT {:.9}..{:.9}",
             r.stem, r.zmin, r.zmax
@@ -737,6 +742,7 @@ fn real_files_every_layer() {
             Ok(m) => m,
             Err(e) => {
                 fails.push(format!("{name}: load failed: {e}"));
+                shown.push(fails.last().unwrap().clone());
                 continue;
             }
         };

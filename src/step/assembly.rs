@@ -314,10 +314,10 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
     for sdr in file.all_of("SHAPE_DEFINITION_REPRESENTATION") {
         let Some(rec) = sdr.record("SHAPE_DEFINITION_REPRESENTATION") else { continue };
         let e = Ent { inst: sdr, rec };
-        if let (Some(def), Some(rep)) = (e.opt_ref(0), e.opt_ref(1)) {
-            if acc.inst(def, None).is_ok_and(|d| d.records[0].name == "PROPERTY_DEFINITION") {
-                prop_reps.insert(rep);
-            }
+        if let (Some(def), Some(rep)) = (e.opt_ref(0), e.opt_ref(1))
+            && acc.inst(def, None).is_ok_and(|d| d.records[0].name == "PROPERTY_DEFINITION")
+        {
+            prop_reps.insert(rep);
         }
     }
     let owned: HashSet<u64> = solid_items.iter().filter(|(k, _)| !prop_reps.contains(&reps[*k])).map(|(_, s)| s.id).collect();
