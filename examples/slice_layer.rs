@@ -24,6 +24,14 @@ fn main() {
             let t = Instant::now();
             match s.section(z, &opts) {
                 Ok(c) => {
+                    for (k, cc) in c.iter().enumerate() {
+                        for sg in &cc.segments {
+                            let b = sg.bbox();
+                            if b.width().max(b.height()) > 1e3 {
+                                println!("  contour {k}: suspicious {sg:?}");
+                            }
+                        }
+                    }
                     if !c.is_empty() {
                         let a: f64 = c.iter().map(|c| c.signed_area()).sum();
                         println!(

@@ -25,6 +25,12 @@ pub fn fit_cubics(src: &dyn Source, tol: f64, out: &mut Vec<Segment>) {
 
 fn fit_span(src: &dyn Source, t0: f64, t1: f64, tol: f64, depth: u32, out: &mut Vec<Segment>) {
     let (c, err) = fit_one(src, t0, t1);
+    if depth == 0 && err > tol {
+        // Subdivision bottomed out (a source that is not smooth at this scale): a chord, which
+        // stays within the span's own size, rather than a cubic that may not.
+        out.push(Segment::line(c.p[0], c.p[3]));
+        return;
+    }
     if err <= tol || depth == 0 {
         if c.is_straight(tol * 1e-3) {
             out.push(Segment::line(c.p[0], c.p[3]));
@@ -87,7 +93,9 @@ fn fit_one(src: &dyn Source, t0: f64, t1: f64) -> (Cubic, f64) {
         let det = c11 * c22 - c12 * c12;
         let (mut a, mut b) = if det.abs() > 1e-300 { ((x1 * c22 - x2 * c12) / det, (c11 * x2 - c12 * x1) / det) } else { (chord / 3.0, chord / 3.0) };
         let eps = 1e-6 * chord;
-        if !(a > eps) || !(b > eps) || !a.is_finite() || !b.is_finite() {
+        // A handle longer than the arc itself is never a fit of a smooth piece: it comes from
+        // an ill-conditioned solve (nearly parallel or opposed end tangents on a tiny span).
+        if !(a > eps) || !(b > eps) || !a.is_finite() || !b.is_finite() || a > total || b > total {
             a = chord / 3.0;
             b = chord / 3.0;
         }
