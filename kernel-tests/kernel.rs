@@ -298,9 +298,13 @@ fn compare_loops(ctx: &str, sec: &RefSection, ours: &[Contour], st: &mut Stats) 
         let fitted = l.edges.iter().any(|e| matches!(e, RefEdge::Sampled { .. }));
         let dl = (c.length() - l.length).abs();
         // A fit within TOL may wiggle: its length is known to ~1e-3 relative of the fitted part.
+        // OCCT's length is the sum of its edges: the gaps between them (see `joints`) are not in
+        // it, while our closed contour runs across them (at most twice the gap, out and back).
+        let gaps: f64 = joints.iter().map(|j| j.1).sum();
         let allow_l = 1e-6 * l.length
             + 1e-8 * l.edges.len() as f64
-            + if fitted { 1e-3 * cubic_length(c) } else { 0.0 };
+            + if fitted { 1e-3 * cubic_length(c) } else { 0.0 }
+            + 2.0 * gaps;
         if exceeds(dl, allow_l) {
             st.failures.push(format!(
                 "{lctx}: length {:.9}, OCCT {:.9} (diff {:.3e} > {:.3e})",

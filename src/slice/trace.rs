@@ -16,6 +16,8 @@ use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
 
 /// Largest turn of the tangent per step, radians.
 const MAX_TURN: f64 = 0.12;
+/// Largest gap between a face's boundary and its surface that a trace bridges (mm).
+const EDGE_GAP: f64 = 0.07;
 /// Steps per piece before the tracer gives up.
 const MAX_STEPS: usize = 200_000;
 
@@ -99,6 +101,10 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], closed_seed: bo
     let mut l = (size / 64.0).max(cx.tol * 4.0).min(l_max);
     let mut travelled = 0.0;
     let p_start = p;
+    // Off the parameter domain since trace point k (the domain edge point, its uv), since when.
+    let mut outside: Option<(usize, Point3, (f64, f64))> = None;
+    let mut outside_from = 0.0;
+    let outside_max = (0.05 * size).max(20.0 * cx.tol).min(2.0);
     for _ in 0..MAX_STEPS {
         let (t0, du, dv) = direction(su, sv, cx.pf.sign).ok_or("the surface is singular along the section")?;
         // Predictor-corrector with step control on the turn of the tangent.
@@ -119,6 +125,31 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], closed_seed: bo
             l = (l * 0.5).max(l_min);
         };
         let Some((nu, nv, np, nsu, nsv, turn)) = next else {
+            if let Some((k, ep, euv)) = outside {
+                // Stalled on the extrapolated surface: where the face's boundary is there, within
+                // what STEP writers leave between a face's edges and its surface (real files:
+                // up to ~0.07 mm), the exit is that crossing.
+                let near = exits.iter().enumerate().map(|(i, x)| (i, (x.p - p).magnitude())).min_by(|a, b| a.1.total_cmp(&b.1));
+                if let Some((i, d)) = near.filter(|n| n.1 <= EDGE_GAP) {
+                    if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+                        eprintln!("face #{}: outside the domain, joined exit crossing {} at {:.2e} mm", cx.face.id, exits[i].id, d);
+                    }
+                    let x = exits[i];
+                    let (xu, xv) = s.inverse(x.p, Some((u, v)));
+                    tr.pts.push(x.p);
+                    tr.uv.push((xu, xv));
+                    return Ok((tr, End::Crossing(i)));
+                }
+                // Otherwise end on the domain edge after all.
+                if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+                    eprintln!("face #{}: stalled outside the domain at ({:.6}, {:.6})", cx.face.id, p.x, p.y);
+                }
+                tr.pts.truncate(k);
+                tr.uv.truncate(k);
+                tr.pts.push(ep);
+                tr.uv.push(euv);
+                return Ok((tr, End::DomainEdge));
+            }
             return Err(format!("trace stalled at ({:.6}, {:.6}, {:.6}), (u, v) = ({u:.9}, {v:.9}) in [{:.6}, {:.6}] x [{:.6}, {:.6}], |Su| = {:.3e}, |Sv| = {:.3e}", p.x, p.y, p.z, dom.u.0, dom.u.1, dom.v.0, dom.v.1, su.magnitude(), sv.magnitude()));
         };
         // Left the parameter domain?
@@ -144,8 +175,8 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], closed_seed: bo
             tr.uv.push((xu, xv));
             return Ok((tr, End::Crossing(k)));
         }
-        if out_u || out_v {
-            // Stop on the domain edge: bisect the step.
+        if (out_u || out_v) && outside.is_none() {
+            // Where the step leaves the domain: bisect it.
             let (mut lo, mut hi) = (0.0, 1.0);
             let inside = |f: f64| {
                 let (uu, vv) = (u + (nu - u) * f, v + (nv - v) * f);
@@ -157,8 +188,30 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], closed_seed: bo
             }
             let (eu, ev) = ((u + (nu - u) * lo).clamp(dom.u.0, dom.u.1), (v + (nv - v) * lo).clamp(dom.v.0, dom.v.1));
             let ep = s.eval(eu, ev);
-            tr.pts.push(Point3::new(ep.x, ep.y, h));
-            tr.uv.push((eu, ev));
+            let ep = Point3::new(ep.x, ep.y, h);
+            if exits.is_empty() {
+                tr.pts.push(ep);
+                tr.uv.push((eu, ev));
+                return Ok((tr, End::DomainEdge));
+            }
+            // Writers trim faces with edges that lie a little past the surface's parameter
+            // domain (within their modelling tolerance): go on along the extrapolated surface
+            // (the B-spline's end polynomials) for a short way, looking for the exit crossing.
+            outside = Some((tr.pts.len(), ep, (eu, ev)));
+            outside_from = travelled;
+        } else if !(out_u || out_v) {
+            outside = None;
+        }
+        if let Some((k, ep, euv)) = outside
+            && travelled - outside_from > outside_max
+        {
+            if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+                eprintln!("face #{}: {:.4} mm outside the domain without an exit, at ({:.6}, {:.6}), uv ({nu:.6}, {nv:.6})", cx.face.id, travelled - outside_from, np.x, np.y);
+            }
+            tr.pts.truncate(k);
+            tr.uv.truncate(k);
+            tr.pts.push(ep);
+            tr.uv.push(euv);
             return Ok((tr, End::DomainEdge));
         }
         travelled += (np - p).magnitude();
@@ -278,7 +331,14 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
                 }
                 Some(x.id)
             }
-            _ => None,
+            _ => {
+                let last = *tr.pts.last().unwrap();
+                let near = avail.iter().map(|x| (x, (x.p - last).magnitude())).min_by(|a, b| a.1.total_cmp(&b.1));
+                if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+                    eprintln!("face #{}: trace from crossing {} ended off any crossing at ({:.6}, {:.6}); nearest exit {:?}", cx.face.id, c.id, last.x, last.y, near.map(|(x, d)| (x.id, x.p.x, x.p.y, d)));
+                }
+                None
+            }
         };
         let mut segs = Vec::new();
         fit_trace(cx, &tr, &mut segs);
