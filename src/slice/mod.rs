@@ -23,7 +23,7 @@ use crossing::{Crossing, ZProfile, edge_crossings};
 use face::{FaceKind, PreparedFace, critical_heights};
 use pieces::{FaceCrossing, FaceCtx, Piece};
 use std::fmt;
-use truck_base::cgmath64::Point3;
+use truck_base::cgmath64::{InnerSpace, Point3};
 
 /// A layer closer than this to a degenerate height (mm) is moved to 2 Z_EPS from it.
 pub const Z_EPS: f64 = 1e-6;
@@ -422,6 +422,18 @@ fn tight_z_range(solid: &Solid, faces: &[PreparedFace], profiles: &[ZProfile]) -
                         break;
                     }
                 }
+            }
+            // The extreme of z over a face lies on its boundary (the edges, done above) or at an
+            // interior point where the normal is vertical. A search that ended against the uv
+            // boundary (where the polyline inside test is only approximate) found the former.
+            let (_, su, sv) = f.surface.ders(u, v);
+            let nrm = su.cross(sv);
+            let nz = nrm.z.abs() / nrm.magnitude().max(1e-300);
+            if nz < 0.9999 {
+                continue;
+            }
+            if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+                eprintln!("face #{} ({}) reaches z = {:.9} inside, at (u, v) = ({u:.6}, {v:.6})", f.id, f.surface.kind(), sign * val);
             }
             if sign > 0.0 {
                 hi = hi.max(val);
