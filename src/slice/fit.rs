@@ -19,9 +19,13 @@ const SAMPLES: usize = 24;
 const MAX_DEPTH: u32 = 24;
 
 /// Fit `src` over [0, 1] with cubics within `tol` mm (two-sided). Appends to `out`.
-pub fn fit_cubics(src: &dyn Source, tol: f64, out: &mut Vec<Segment>) {
+/// Returns the largest deviation of a span that could not be brought within `tol` (0 when every
+/// span is within it): callers turn a miss into an error rather than print it.
+pub fn fit_cubics(src: &dyn Source, tol: f64, out: &mut Vec<Segment>) -> f64 {
     let mut budget = MAX_FITS;
-    fit_span(src, 0.0, 1.0, tol, MAX_DEPTH, &mut budget, out);
+    let mut worst = 0.0;
+    fit_span(src, 0.0, 1.0, tol, MAX_DEPTH, &mut budget, &mut worst, out);
+    worst
 }
 
 /// Most spans fitted for one source. A source that no cubic fits (a trace that jumps because the
@@ -29,10 +33,20 @@ pub fn fit_cubics(src: &dyn Source, tol: f64, out: &mut Vec<Segment>) {
 /// spans, hours. Past the budget the remaining spans are taken as fitted, as at full depth.
 const MAX_FITS: usize = 512;
 
-fn fit_span(src: &dyn Source, t0: f64, t1: f64, tol: f64, depth: u32, budget: &mut usize, out: &mut Vec<Segment>) {
+#[allow(clippy::too_many_arguments)]
+fn fit_span(src: &dyn Source, t0: f64, t1: f64, tol: f64, depth: u32, budget: &mut usize, worst: &mut f64, out: &mut Vec<Segment>) {
     let (c, err) = fit_one(src, t0, t1);
     *budget = budget.saturating_sub(1);
-    if err <= tol || depth == 0 || *budget == 0 {
+    let last = depth == 0 || *budget == 0;
+    if last && err > tol {
+        // Subdivision bottomed out or the budget is spent (a source that is not smooth at this
+        // scale): a chord, which stays within the span's own size, rather than a cubic that may
+        // not; the miss is reported to the caller.
+        *worst = worst.max(err);
+        out.push(Segment::line(c.p[0], c.p[3]));
+        return;
+    }
+    if err <= tol || last {
         if c.is_straight(tol * 1e-3) {
             out.push(Segment::line(c.p[0], c.p[3]));
         } else {
@@ -41,8 +55,8 @@ fn fit_span(src: &dyn Source, t0: f64, t1: f64, tol: f64, depth: u32, budget: &m
         return;
     }
     let tm = 0.5 * (t0 + t1);
-    fit_span(src, t0, tm, tol, depth - 1, budget, out);
-    fit_span(src, tm, t1, tol, depth - 1, budget, out);
+    fit_span(src, t0, tm, tol, depth - 1, budget, worst, out);
+    fit_span(src, tm, t1, tol, depth - 1, budget, worst, out);
 }
 
 fn unit(v: Vec2) -> Vec2 {
@@ -94,7 +108,9 @@ fn fit_one(src: &dyn Source, t0: f64, t1: f64) -> (Cubic, f64) {
         let det = c11 * c22 - c12 * c12;
         let (mut a, mut b) = if det.abs() > 1e-300 { ((x1 * c22 - x2 * c12) / det, (c11 * x2 - c12 * x1) / det) } else { (chord / 3.0, chord / 3.0) };
         let eps = 1e-6 * chord;
-        if !(a > eps) || !(b > eps) || !a.is_finite() || !b.is_finite() {
+        // A handle longer than the arc itself is never a fit of a smooth piece: it comes from
+        // an ill-conditioned solve (nearly parallel or opposed end tangents on a tiny span).
+        if !(a > eps) || !(b > eps) || !a.is_finite() || !b.is_finite() || a > total || b > total {
             a = chord / 3.0;
             b = chord / 3.0;
         }

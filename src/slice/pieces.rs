@@ -49,8 +49,14 @@ pub struct FaceCtx<'a> {
 impl FaceCtx<'_> {
     /// Point-in-face test of a point on the surface at the section height.
     pub fn inside(&self, p: Point3, hint: Option<(f64, f64)>) -> Option<bool> {
+        let uvb = self.pf.uv(self.solid, self.face);
+        // A face bounded by no edge loop (a whole sphere or torus, at most a VERTEX_LOOP) is its
+        // whole surface.
+        if uvb.loops.is_empty() {
+            return Some(true);
+        }
         let (u, v) = self.face.surface.inverse(p, hint);
-        self.pf.uv(self.solid, self.face).contains(u, v)
+        uvb.contains(u, v)
     }
     /// Outward normal at a surface point.
     pub fn normal_at(&self, p: Point3) -> Vector3 {
@@ -286,9 +292,10 @@ pub fn horizontal_cylinder_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out:
 }
 
 /// Vertical extrusion: the profile curve's xy projection, split at the crossings.
-pub fn extrusion_pieces(cx: &FaceCtx, profile: &Curve3, forward: bool, crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
+pub fn extrusion_pieces(cx: &FaceCtx, profile: &Curve3, forward: bool, crossings: &[FaceCrossing], out: &mut Vec<Piece>) -> Result<(), String> {
+    let mut worst: f64 = 0.0;
     let (a, b) = profile.domain();
-    let (a, b) = if a.is_finite() && b.is_finite() { (a, b) } else { return };
+    let (a, b) = if a.is_finite() && b.is_finite() { (a, b) } else { return Ok(()) };
     let closed = profile.is_closed(1e-9);
     let len = b - a;
     let list: Vec<(f64, FaceCrossing)> = crossings
@@ -309,10 +316,10 @@ pub fn extrusion_pieces(cx: &FaceCtx, profile: &Curve3, forward: bool, crossings
     if list.is_empty() {
         if closed && cx.inside(point(0.37 * len), None).unwrap_or(false) {
             let mut segs = Vec::new();
-            profile_segments(profile, from_s(0.0), from_s(len), cx.tol, &mut segs);
+            worst = worst.max(profile_segments(profile, from_s(0.0), from_s(len), cx.tol, &mut segs));
             out.push(Piece { segs, start: None, end: None, face: cx.face.id });
         }
-        return;
+        return fit_check(cx, worst);
     }
     let mid = |x: f64, y: f64| cx.inside(point(0.5 * (x + y)), None);
     let pairs = inside_pairs(&list, if closed { Some(len) } else { None }, &mid);
@@ -324,14 +331,23 @@ pub fn extrusion_pieces(cx: &FaceCtx, profile: &Curve3, forward: bool, crossings
         }
         let mut segs = Vec::new();
         if closed && sb > len {
-            profile_segments(profile, from_s(sa), from_s(len), cx.tol, &mut segs);
-            profile_segments(profile, from_s(0.0), from_s(sb - len), cx.tol, &mut segs);
+            worst = worst.max(profile_segments(profile, from_s(sa), from_s(len), cx.tol, &mut segs));
+            worst = worst.max(profile_segments(profile, from_s(0.0), from_s(sb - len), cx.tol, &mut segs));
         } else {
-            profile_segments(profile, from_s(sa), from_s(sb), cx.tol, &mut segs);
+            worst = worst.max(profile_segments(profile, from_s(sa), from_s(sb), cx.tol, &mut segs));
         }
         segs.retain(|s| s.length() > 0.0);
         if !segs.is_empty() {
             out.push(Piece { segs, start: Some(ca.id), end: Some(cb.id), face: cx.face.id });
         }
     }
+    fit_check(cx, worst)
+}
+
+/// A profile curve's fit that missed the tolerance is an error naming the face.
+fn fit_check(cx: &FaceCtx, worst: f64) -> Result<(), String> {
+    if worst > cx.tol {
+        return Err(format!("face #{}: its profile curve cannot be fitted within the tolerance {} mm (a span stays {:.6} mm off)", cx.face.id, cx.tol, worst));
+    }
+    Ok(())
 }

@@ -30,7 +30,14 @@ impl Source for Proj<'_> {
 }
 
 /// Segments of the xy projection of `c` from parameter `a` to `b` (b < a runs backwards).
-pub fn profile_segments(c: &Curve3, a: f64, b: f64, tol: f64, out: &mut Vec<Segment>) {
+/// Returns the largest deviation of a fitted span that missed `tol` (0 when none did).
+pub fn profile_segments(c: &Curve3, a: f64, b: f64, tol: f64, out: &mut Vec<Segment>) -> f64 {
+    let mut worst: f64 = 0.0;
+    segments_into(c, a, b, tol, out, &mut worst);
+    worst
+}
+
+fn segments_into(c: &Curve3, a: f64, b: f64, tol: f64, out: &mut Vec<Segment>, worst: &mut f64) {
     match c {
         Curve3::Line { .. } => out.push(Segment::line(xy(c.eval(a)), xy(c.eval(b)))),
         Curve3::Circle { f, r } if f.z.z.abs() > 1.0 - 1e-12 => {
@@ -70,7 +77,7 @@ pub fn profile_segments(c: &Curve3, a: f64, b: f64, tol: f64, out: &mut Vec<Segm
                     continue;
                 }
                 let k = p.t1 - p.t0;
-                profile_segments(&p.curve, p.t0 + (x0 - s0) * k, p.t0 + (x1 - s0) * k, tol, &mut segs);
+                segments_into(&p.curve, p.t0 + (x0 - s0) * k, p.t0 + (x1 - s0) * k, tol, &mut segs, worst);
             }
             if b < a {
                 segs.reverse();
@@ -84,7 +91,7 @@ pub fn profile_segments(c: &Curve3, a: f64, b: f64, tol: f64, out: &mut Vec<Segm
             let (lo, hi) = (a.min(b), a.max(b));
             let mut segs = Vec::new();
             for piece in n.bezier_pieces(lo, hi) {
-                bezier_piece(&piece, tol, &mut segs);
+                *worst = worst.max(bezier_piece(&piece, tol, &mut segs));
             }
             if b < a {
                 segs.reverse();
@@ -94,29 +101,37 @@ pub fn profile_segments(c: &Curve3, a: f64, b: f64, tol: f64, out: &mut Vec<Segm
             }
             out.extend(segs);
         }
-        _ => fit_cubics(&Proj { c, a, b }, tol, out),
+        _ => *worst = worst.max(fit_cubics(&Proj { c, a, b }, tol, out)),
     }
 }
 
 /// One Bezier piece (homogeneous control points) projected to xy, exactly where possible.
-fn bezier_piece(h: &[[f64; 4]], tol: f64, out: &mut Vec<Segment>) {
+fn bezier_piece(h: &[[f64; 4]], tol: f64, out: &mut Vec<Segment>) -> f64 {
     let p: Vec<Point> = h.iter().map(|c| Point::new(c[0] / c[3], c[1] / c[3])).collect();
     let w: Vec<f64> = h.iter().map(|c| c[3]).collect();
     let rational = w.iter().any(|x| (x - w[0]).abs() > 1e-12 * w[0].abs());
     let deg = p.len() - 1;
     if !rational {
         match deg {
-            1 => return out.push(Segment::line(p[0], p[1])),
+            1 => {
+                out.push(Segment::line(p[0], p[1]));
+                return 0.0;
+            }
             2 => {
                 let c = Cubic::new(p[0], p[0] + (p[1] - p[0]) * (2.0 / 3.0), p[2] + (p[1] - p[2]) * (2.0 / 3.0), p[2]);
-                return push_cubic(c, out);
+                push_cubic(c, out);
+                return 0.0;
             }
-            3 => return push_cubic(Cubic::new(p[0], p[1], p[2], p[3]), out),
+            3 => {
+                push_cubic(Cubic::new(p[0], p[1], p[2], p[3]), out);
+                return 0.0;
+            }
             _ => {}
         }
     } else if deg == 2 {
         if let Some(a) = circular_arc(&p, &w) {
-            return out.push(Segment::Arc(a));
+            out.push(Segment::Arc(a));
+            return 0.0;
         }
     }
     // Fit the exact rational / high-degree piece.
@@ -140,7 +155,7 @@ fn bezier_piece(h: &[[f64; 4]], tol: f64, out: &mut Vec<Segment>) {
             (x, d)
         }
     }
-    fit_cubics(&Bz(h), tol, out);
+    fit_cubics(&Bz(h), tol, out)
 }
 
 fn push_cubic(c: Cubic, out: &mut Vec<Segment>) {
