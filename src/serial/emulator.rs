@@ -57,6 +57,12 @@ pub struct MarlinConfig {
     pub planner_blocks: usize,
     /// Default feed rate, mm/min.
     pub default_feed: f64,
+    /// Ask for a line again with `rs n` (as some non-Marlin firmware do) instead of `Resend: n`.
+    pub rs_resend: bool,
+    /// Print `start` and the banner after booting. False models a native-USB board that was
+    /// already running when the port was opened (no DTR reset, no banner): with `boot_time` zero
+    /// it answers from the first byte and never says `start`.
+    pub announce_start: bool,
 }
 
 impl Default for MarlinConfig {
@@ -77,6 +83,8 @@ impl Default for MarlinConfig {
             motion: false,
             planner_blocks: 16,
             default_feed: 3000.0,
+            rs_resend: false,
+            announce_start: true,
         }
     }
 }
@@ -103,6 +111,9 @@ pub struct MarlinStats {
     pub rx_overflow_bytes: usize,
     pub bytes_lost_booting: usize,
     pub resets: usize,
+    /// Most commands held at once (queued plus the one running): at most `bufsize`, and 1 when
+    /// the host keeps one line in flight.
+    pub max_held: usize,
 }
 
 const MAX_CMD_SIZE: usize = 96;
@@ -129,7 +140,10 @@ enum Work {
     /// Waits for the planner to empty, then lasts `then`.
     Drain { then: Duration },
     /// Heater wait, done at `done`.
-    Heat { done: Duration, next_report: Duration },
+    Heat {
+        done: Duration,
+        next_report: Duration,
+    },
 }
 
 #[derive(Clone, Debug)]
@@ -456,9 +470,11 @@ impl Marlin {
         match self.phase {
             Phase::Booting(until) if now >= until => {
                 self.phase = Phase::Running;
-                self.print("start");
-                self.print("echo:Marlin 2.1 (nurbslice emulator)");
-                self.print("echo: Last Updated: emulated | Author: nurbslice");
+                if self.cfg.announce_start {
+                    self.print("start");
+                    self.print("echo:Marlin 2.1 (nurbslice emulator)");
+                    self.print("echo: Last Updated: emulated | Author: nurbslice");
+                }
                 return true;
             }
             Phase::Booting(_) | Phase::Halted => return false,
@@ -482,6 +498,7 @@ impl Marlin {
         }
         if self.current.is_none() {
             self.read_serial();
+            self.stats.max_held = self.stats.max_held.max(self.queue.len());
             if let Some(q) = self.queue.pop_front() {
                 self.start(q);
                 changed = true;
@@ -567,11 +584,17 @@ impl Marlin {
                 let buf = &cur.q.line;
                 if buf.first() == Some(&b'N') {
                     ok.push_str(" N");
-                    for &c in buf[1..].iter().take_while(|c| c.is_ascii_digit() || **c == b'-' || **c == b'+') {
+                    for &c in buf[1..]
+                        .iter()
+                        .take_while(|c| c.is_ascii_digit() || **c == b'-' || **c == b'+')
+                    {
                         ok.push(c as char);
                     }
                 }
-                let p = self.cfg.planner_blocks.saturating_sub(self.planner.len().max(1));
+                let p = self
+                    .cfg
+                    .planner_blocks
+                    .saturating_sub(self.planner.len().max(1));
                 let b = self.cfg.bufsize.saturating_sub(self.queue.len() + 1);
                 ok.push_str(&format!(" P{p} B{b}"));
             }
@@ -638,7 +661,11 @@ impl Marlin {
         let last = self.last_n;
         self.print(&format!("Error:{msg}{last}"));
         self.rx.clear();
-        self.print(&format!("Resend: {}", last + 1));
+        if self.cfg.rs_resend {
+            self.print(&format!("rs {}", last + 1));
+        } else {
+            self.print(&format!("Resend: {}", last + 1));
+        }
         if self.cfg.ok_after_resend {
             self.print("ok");
         }
@@ -913,10 +940,10 @@ impl Marlin {
             }
             ('M', Some(c))
                 if [
-                    17, 18, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 42, 73, 75,
-                    76, 77, 84, 85, 92, 106, 107, 108, 111, 113, 119, 141, 149, 191, 200, 201,
-                    203, 204, 205, 206, 207, 208, 209, 211, 220, 221, 280, 290, 300, 301, 302,
-                    303, 401, 402, 410, 420, 500, 501, 502, 503, 600, 851, 900, 999,
+                    17, 18, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 42, 73, 75, 76, 77,
+                    84, 85, 92, 106, 107, 108, 111, 113, 119, 141, 149, 191, 200, 201, 203, 204,
+                    205, 206, 207, 208, 209, 211, 220, 221, 280, 290, 300, 301, 302, 303, 401, 402,
+                    410, 420, 500, 501, 502, 503, 600, 851, 900, 999,
                 ]
                 .contains(&c) =>
             {
