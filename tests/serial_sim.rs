@@ -51,7 +51,10 @@ fn clean_run_advanced_ok_uses_a_window() {
     check(&plain, 0).unwrap();
     check(&adv, 0).unwrap();
     assert!(adv.result.as_ref().unwrap().stats.advanced_ok);
-    assert_eq!(adv.link.printer.stats.rx_overflow_bytes, 0, "window must respect the RX buffer");
+    assert_eq!(
+        adv.link.printer.stats.rx_overflow_bytes, 0,
+        "window must respect the RX buffer"
+    );
     assert!(
         adv.sim_time < plain.sim_time,
         "windowed {:?} should beat one-in-flight {:?}",
@@ -91,7 +94,10 @@ fn corrupted_bytes_to_printer_are_resent() {
         completes(&run, 0);
         let s = run.result.as_ref().unwrap();
         assert!(run.link.counts.flips_to_printer > 10);
-        assert!(s.stats.resend_requests > 0, "flipped lines must be asked again");
+        assert!(
+            s.stats.resend_requests > 0,
+            "flipped lines must be asked again"
+        );
         assert!(run.link.printer.stats.checksum_errors + run.link.printer.stats.line_errors > 0);
     }
 }
@@ -122,7 +128,10 @@ fn dropped_lines_both_ways_recover_by_timeout_probe() {
         let s = run.result.as_ref().unwrap();
         assert!(run.link.counts.drops_to_printer + run.link.counts.drops_to_host > 5);
         if !advanced {
-            assert!(s.stats.timeouts > 0, "one line in flight: a loss shows only as a silence");
+            assert!(
+                s.stats.timeouts > 0,
+                "one line in flight: a loss shows only as a silence"
+            );
         }
     }
 }
@@ -191,7 +200,13 @@ fn reset_mid_print_stops_with_the_resume_line() {
         let r = e.resume.as_ref().expect("a resume line");
         // the reset came after the 60th command (59 job lines + the M110): the first file line
         // that did not run is the one to resume from
-        let ran: Vec<_> = run.link.printer.executed().iter().filter(|x| x.n.is_some()).collect();
+        let ran: Vec<_> = run
+            .link
+            .printer
+            .executed()
+            .iter()
+            .filter(|x| x.n.is_some())
+            .collect();
         assert_eq!(ran.len(), 60);
         let want = run.job.lines[59].file_line.unwrap();
         assert_eq!(r.line, want, "{e}");
@@ -248,7 +263,10 @@ fn thirty_second_busy_period_needs_no_wall_time() {
         let run = simulate(&std_job(), &with_faults(advanced, f, 21));
         completes(&run, 0);
         let s = run.result.as_ref().unwrap();
-        assert_eq!(s.stats.timeouts, 0, "busy: processing must keep the link alive");
+        assert_eq!(
+            s.stats.timeouts, 0,
+            "busy: processing must keep the link alive"
+        );
         assert!(run.sim_time >= Duration::from_secs(30));
         assert!(wall.elapsed() < Duration::from_secs(10));
     }
@@ -295,7 +313,10 @@ fn auto_reported_temperatures_do_not_hide_a_lost_line() {
     let run = simulate(&j, &with_faults(false, f, 23));
     completes(&run, 0);
     let s = run.result.as_ref().unwrap();
-    assert_eq!(s.stats.timeouts, 1, "the once-a-second reports must not reset the timeout");
+    assert_eq!(
+        s.stats.timeouts, 1,
+        "the once-a-second reports must not reset the timeout"
+    );
     assert!(run.sim_time >= Duration::from_secs(30));
 }
 
@@ -318,10 +339,19 @@ fn garbled_line_number_that_runs_unchecked_is_not_run_twice() {
     // Marlin's case-insensitive parser runs without any check, while its line counter stays.
     // With relative extrusion running it again would extrude twice: the host must find out
     // from the position that it ran, and send a harmless M105 under its number.
-    let j = job(&print_gcode_e(7, 6, 25, false, true), &JobOptions::default());
+    let j = job(
+        &print_gcode_e(7, 6, 25, false, true),
+        &JobOptions::default(),
+    );
     let moving = moving_lines(&j);
     for advanced in [false, true] {
-        for &idx in &[moving[0], moving[5], moving[20], moving[40], moving[moving.len() - 1]] {
+        for &idx in &[
+            moving[0],
+            moving[5],
+            moving[20],
+            moving[40],
+            moving[moving.len() - 1],
+        ] {
             assert!(!j.lines[idx].repeat_harmless, "{}", j.lines[idx].text);
             let f = Faults {
                 flip_exact: vec![(j.n_of(idx), 0, 5)],
@@ -336,11 +366,22 @@ fn garbled_line_number_that_runs_unchecked_is_not_run_twice() {
                 .iter()
                 .filter(|e| e.n.is_none() && e.known && e.text != "M105" && e.text != "M114")
                 .collect();
-            assert_eq!(unchecked.len(), 1, "the flip must make Marlin run a line unchecked");
+            assert_eq!(
+                unchecked.len(),
+                1,
+                "the flip must make Marlin run a line unchecked"
+            );
             assert_eq!(unchecked[0].text, j.lines[idx].text);
-            let s = run.result.as_ref().unwrap_or_else(|e| panic!("line {idx}: {e}"));
+            let s = run
+                .result
+                .as_ref()
+                .unwrap_or_else(|e| panic!("line {idx}: {e}"));
             assert_eq!(s.outcome, Outcome::Completed);
-            assert_eq!(s.stats.replaced, vec![(idx, j.lines[idx].text.clone())], "{v}");
+            assert_eq!(
+                s.stats.replaced,
+                vec![(idx, j.lines[idx].text.clone())],
+                "{v}"
+            );
         }
     }
 }
@@ -365,7 +406,11 @@ fn garbled_absolute_move_is_sent_again_as_a_harmless_repeat() {
 fn garbled_line_that_cannot_be_placed_is_repeated_only_when_harmless() {
     // `G1 Z0.30 F600` right after `G1 Z0.3`: the position cannot tell whether it ran.
     let j = std_job();
-    let idx = j.lines.iter().position(|l| l.text == "G1 Z0.30 F600").unwrap();
+    let idx = j
+        .lines
+        .iter()
+        .position(|l| l.text == "G1 Z0.30 F600")
+        .unwrap();
     let f = Faults {
         flip_exact: vec![(j.n_of(idx), 0, 5)],
         ..Faults::default()
@@ -460,12 +505,27 @@ fn ctrl_c_finishes_the_buffer_runs_the_stop_sequence_and_names_the_resume_line()
             .collect();
         assert!(file_ran.len() >= 50);
         assert!(file_ran.iter().all(|&l| l < resume));
-        let next_cmd = j.lines.iter().find(|l| l.file_line == Some(resume)).unwrap();
-        assert!(!ex.iter().any(|e| e.n.is_some() && e.text == next_cmd.text && e.n > Some(j.line_base)));
+        let next_cmd = j
+            .lines
+            .iter()
+            .find(|l| l.file_line == Some(resume))
+            .unwrap();
+        assert!(
+            !ex.iter()
+                .any(|e| e.n.is_some() && e.text == next_cmd.text && e.n > Some(j.line_base))
+        );
         let tail: Vec<&str> = ex.iter().rev().take(7).map(|e| e.text.as_str()).collect();
         assert_eq!(
             tail,
-            vec!["G90", "G1 Z10 F600", "G91", "M107", "M140 S0", "M104 S0", "M400"]
+            vec![
+                "G90",
+                "G1 Z10 F600",
+                "G91",
+                "M107",
+                "M140 S0",
+                "M104 S0",
+                "M400"
+            ]
         );
     }
 }
@@ -492,21 +552,40 @@ fn resume_from_a_line_reheats_and_restores_position_and_e() {
         .take_while(|l| l.origin == nurbslice::serial::job::Origin::Prelude)
         .map(|l| l.text.as_str())
         .collect();
-    assert!(pre.contains(&"M190 S60") && pre.contains(&"M109 S210"), "{pre:?}");
+    assert!(
+        pre.contains(&"M190 S60") && pre.contains(&"M109 S210"),
+        "{pre:?}"
+    );
     let fmt = |v: f64| {
         let s = format!("{v:.5}");
         s.trim_end_matches('0').trim_end_matches('.').to_string()
     };
-    assert!(pre.contains(&format!("G0 X{} Y{} F6000", fmt(x), fmt(y)).as_str()), "{pre:?}");
-    assert!(pre.contains(&format!("G0 Z{} F600", fmt(z)).as_str()), "{pre:?}");
-    assert!(pre.contains(&format!("G92 E{}", fmt(e)).as_str()), "{pre:?}");
+    assert!(
+        pre.contains(&format!("G0 X{} Y{} F6000", fmt(x), fmt(y)).as_str()),
+        "{pre:?}"
+    );
+    assert!(
+        pre.contains(&format!("G0 Z{} F600", fmt(z)).as_str()),
+        "{pre:?}"
+    );
+    assert!(
+        pre.contains(&format!("G92 E{}", fmt(e)).as_str()),
+        "{pre:?}"
+    );
     assert!(pre.contains(&"M106 S255"), "{pre:?}");
     // heating before moving, lift before XY, XY before Z
     let at = |p: &str| pre.iter().position(|l| l.starts_with(p)).unwrap();
     assert!(at("M109") < at("G0 Z"));
-    assert!(at("G0 Z") < at("G0 X") && at("G0 X") < pre.iter().rposition(|l| l.starts_with("G0 Z")).unwrap());
+    assert!(
+        at("G0 Z") < at("G0 X")
+            && at("G0 X") < pre.iter().rposition(|l| l.starts_with("G0 Z")).unwrap()
+    );
     // the first file command sent is the one on the target line
-    let first_file = j.lines.iter().find(|l| l.origin == nurbslice::serial::job::Origin::File).unwrap();
+    let first_file = j
+        .lines
+        .iter()
+        .find(|l| l.origin == nurbslice::serial::job::Origin::File)
+        .unwrap();
     assert_eq!(first_file.file_line, Some(target));
     // streamed to the emulator, the printer ends where the whole file would have left it
     let run = simulate(&j, &setup(false));
@@ -515,8 +594,180 @@ fn resume_from_a_line_reheats_and_restores_position_and_e() {
     completes(&full, 0);
     let (a, b) = (run.link.printer.position(), full.link.printer.position());
     for k in 0..4 {
-        assert!((a[k] - b[k]).abs() < 1e-6, "resumed ends at {a:?}, full print at {b:?}");
+        assert!(
+            (a[k] - b[k]).abs() < 1e-6,
+            "resumed ends at {a:?}, full print at {b:?}"
+        );
     }
     let n = |r: &nurbslice::serial::sim::SimRun| r.link.printer.executed().len();
     assert!(n(&run) < n(&full));
+}
+
+#[test]
+fn one_line_in_flight_unless_the_firmware_reports_advanced_ok() {
+    let j = std_job();
+    let plain = simulate(&j, &setup(false));
+    completes(&plain, 0);
+    assert_eq!(
+        plain.link.printer.stats.max_held, 1,
+        "without ADVANCED_OK the firmware never holds two of our lines"
+    );
+    let adv = simulate(&j, &setup(true));
+    completes(&adv, 0);
+    let held = adv.link.printer.stats.max_held;
+    assert!(held >= 3, "the window fills the firmware's buffer ({held})");
+    assert!(held <= 4);
+    // a window of 1 is honoured even with ADVANCED_OK
+    let mut s = setup(true);
+    s.host.window = 1;
+    let one = simulate(&j, &s);
+    completes(&one, 0);
+    assert_eq!(one.link.printer.stats.max_held, 1);
+}
+
+#[test]
+fn rs_requests_are_honoured_like_resend() {
+    for advanced in [false, true] {
+        let f = Faults {
+            flip_to_printer: 0.15,
+            ..Faults::default()
+        };
+        let mut s = with_faults(advanced, f, 27);
+        s.marlin.rs_resend = true;
+        let run = simulate(&std_job(), &s);
+        completes(&run, 0);
+        let st = run.result.as_ref().unwrap();
+        assert!(st.stats.resend_requests > 5, "{:?}", st.stats);
+        assert!(run.link.printer.stats.checksum_errors + run.link.printer.stats.line_errors > 5);
+    }
+}
+
+#[test]
+fn connect_survives_the_reset_on_open_and_does_not_need_start() {
+    // ATmega board: opening the port resets it; the first M110 arrives while it boots and is lost.
+    let mut s = setup(false);
+    s.marlin.boot_time = Duration::from_millis(1500);
+    let run = simulate(&std_job(), &s);
+    completes(&run, 0);
+    assert!(
+        run.link.printer.stats.bytes_lost_booting > 0,
+        "the first M110 must have been lost"
+    );
+    // Native-USB board: no reset, no `start`, answers from the first byte.
+    for advanced in [false, true] {
+        let mut s = setup(advanced);
+        s.marlin.boot_time = Duration::ZERO;
+        s.marlin.announce_start = false;
+        let quick = job("G90\nG1 X1 Y1\nG1 X2 Y2\n", &JobOptions::default());
+        let run = simulate(&quick, &s);
+        completes(&run, 0);
+        assert_eq!(run.link.printer.stats.bytes_lost_booting, 0);
+        assert!(
+            run.sim_time < Duration::from_millis(200),
+            "no waiting for a `start` that never comes ({:?})",
+            run.sim_time
+        );
+    }
+    // A printer that never answers: a clear error after the connect timeout, nothing sent.
+    let mut s = setup(false);
+    s.marlin.boot_time = Duration::from_secs(10_000);
+    let run = simulate(&std_job(), &s);
+    let e = run.result.as_ref().unwrap_err();
+    assert_eq!(e.kind, ErrorKind::Connect, "{e}");
+    assert!(e.message.contains("did not answer M110"), "{e}");
+    assert!(e.message.contains("Nothing was sent"), "{e}");
+}
+
+#[derive(Default)]
+struct Recorder(Vec<nurbslice::serial::host::Event>);
+impl nurbslice::serial::host::Observer for Recorder {
+    fn event(&mut self, e: &nurbslice::serial::host::Event) {
+        self.0.push(e.clone());
+    }
+}
+
+#[test]
+fn progress_events_carry_line_layer_and_temperatures() {
+    use nurbslice::serial::emulator::Marlin;
+    use nurbslice::serial::faults::FaultyLink;
+    use nurbslice::serial::host::{Event, Host, HostConfig};
+    use nurbslice::serial::sim::SimLink;
+    use nurbslice::serial::transport::SimClock;
+    let j = std_job();
+    let clock = SimClock::new();
+    let link = FaultyLink::new(
+        Marlin::new(MarlinConfig::default()),
+        Faults::default(),
+        Some(25_000.0),
+        1,
+    );
+    let mut host = Host::new(
+        SimLink::new(link, clock.clone()),
+        &clock,
+        HostConfig::default(),
+    );
+    let mut rec = Recorder::default();
+    let mut jr = j.clone();
+    let s = host.run(&mut jr, &|| 0, &mut rec).unwrap();
+    assert_eq!(s.outcome, Outcome::Completed);
+    let progress: Vec<(usize, usize, usize, Option<i64>)> = rec
+        .0
+        .iter()
+        .filter_map(|e| match e {
+            Event::Progress {
+                done,
+                total,
+                file_line,
+                layer,
+            } => Some((*done, *total, *file_line, *layer)),
+            _ => None,
+        })
+        .collect();
+    assert!(progress.len() > j.file_commands / 2);
+    assert!(progress.iter().all(|p| p.1 == j.file_commands));
+    assert!(
+        progress
+            .windows(2)
+            .all(|w| w[0].0 <= w[1].0 && w[0].2 <= w[1].2),
+        "monotone"
+    );
+    let last = progress.last().unwrap();
+    assert_eq!(last.0, j.file_commands);
+    assert_eq!(
+        last.2,
+        j.lines.iter().rev().find_map(|l| l.file_line).unwrap()
+    );
+    // layers as the file marks them, 0 to 5, each in order
+    let mut layers: Vec<i64> = progress.iter().filter_map(|p| p.3).collect();
+    layers.dedup();
+    assert_eq!(layers, (0..6).collect::<Vec<_>>());
+    // the progress's file line and layer agree with the job
+    for &(done, _, fl, layer) in &progress {
+        let l = j
+            .lines
+            .iter()
+            .filter(|l| l.file_line.is_some())
+            .nth(done - 1)
+            .unwrap();
+        assert_eq!((l.file_line, l.layer), (Some(fl), layer));
+    }
+    // temperatures while M190/M109 wait: heating towards 60 / 210
+    let temps: Vec<_> = rec
+        .0
+        .iter()
+        .filter_map(|e| match e {
+            Event::Temps(t) => Some(*t),
+            _ => None,
+        })
+        .collect();
+    assert!(temps.len() > 20, "{}", temps.len());
+    let hot: Vec<f64> = temps
+        .iter()
+        .filter_map(|t| t.hotend)
+        .filter(|h| h.1 == 210.0)
+        .map(|h| h.0)
+        .collect();
+    assert!(hot.len() > 10 && hot.windows(2).all(|w| w[0] <= w[1]));
+    assert!(*hot.last().unwrap() >= 209.9);
+    assert!(temps.iter().any(|t| t.bed == Some((60.0, 60.0))));
 }
