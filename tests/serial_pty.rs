@@ -50,7 +50,9 @@ fn pty_run(j: &Job, m: MarlinConfig, faults: Faults, cfg: HostConfig, seed: u64)
     let result = host.run(&mut job_run, &|| 0, &mut Quiet);
     let sim_time = t0.elapsed();
     drop(host);
-    let mut link = printer.finish(Duration::from_millis(200)).expect("printer thread");
+    let mut link = printer
+        .finish(Duration::from_millis(200))
+        .expect("printer thread");
     let later = link.printer.now() + Duration::from_secs(600);
     link.printer.advance(later);
     SimRun {
@@ -195,7 +197,12 @@ fn send_command_end_to_end_over_a_pty() {
         .filter(|e| e.n.is_some_and(|n| n > 100))
         .map(|e| e.text.as_str())
         .collect();
-    let want: Vec<&str> = prog.commands.iter().map(|c| c.text.as_str()).chain(["M105"]).collect();
+    let want: Vec<&str> = prog
+        .commands
+        .iter()
+        .map(|c| c.text.as_str())
+        .chain(["M105"])
+        .collect();
     assert_eq!(ran, want);
 }
 
@@ -225,4 +232,227 @@ fn send_command_refuses_before_sending_anything() {
         .map(|e| e.text.as_str())
         .collect();
     assert_eq!(ran, vec!["G5"]);
+}
+
+fn bin() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_nurbslice"))
+}
+
+/// File lines of the numbered job lines among `executed`, in order, checking the text.
+fn file_lines_ran(executed: &[nurbslice::serial::emulator::Executed], j: &Job) -> Vec<usize> {
+    executed
+        .iter()
+        .inspect(|e| {
+            if let Some(l) =
+                e.n.filter(|&n| n > j.line_base)
+                    .and_then(|n| j.lines.get((n - j.line_base - 1) as usize))
+            {
+                assert_eq!(e.text, l.text, "N{:?}", e.n);
+            }
+        })
+        .filter_map(|e| e.n.filter(|&n| n > j.line_base))
+        .filter_map(|n| j.lines.get((n - j.line_base - 1) as usize))
+        .filter_map(|l| l.file_line)
+        .collect()
+}
+
+#[test]
+fn send_dry_run_prints_numbered_checksummed_lines_only() {
+    let text = print_gcode(33, 2, 10, false);
+    let file = write_temp("dry.gcode", &text);
+    let out = bin()
+        .args(["send", file.to_str().unwrap(), "--dry-run", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = stdout.lines().collect();
+    let prog = serial_common::program(&text);
+    assert_eq!(
+        lines.len(),
+        prog.commands.len() + 2,
+        "M110, the file's commands, the sentinel"
+    );
+    assert_eq!(
+        lines[0],
+        format!("N100 M110 N100*{}", xor("N100 M110 N100"))
+    );
+    for (k, l) in lines.iter().enumerate() {
+        let (body, cs) = l.rsplit_once('*').unwrap();
+        assert_eq!(cs.parse::<u8>().unwrap(), xor(body), "{l}");
+        assert!(body.starts_with(&format!("N{} ", 100 + k)), "{l}");
+        assert!(!l.contains(';') && l.len() <= 95, "{l}");
+        if (1..=prog.commands.len()).contains(&k) {
+            assert_eq!(
+                &body[format!("N{} ", 100 + k).len()..],
+                prog.commands[k - 1].text
+            );
+        }
+    }
+}
+
+/// XOR of the bytes, computed here independently of the crate.
+fn xor(s: &str) -> u8 {
+    let mut x = 0u8;
+    for b in s.bytes() {
+        x ^= b;
+    }
+    x
+}
+
+fn slow_printer(seed: u64) -> PtyPrinter {
+    let m = MarlinConfig {
+        exec_time: Duration::from_millis(20),
+        ..marlin(true)
+    };
+    PtyPrinter::spawn(FaultyLink::new(
+        Marlin::new(m),
+        Faults::default(),
+        Some(25_000.0),
+        seed,
+    ))
+    .unwrap()
+}
+
+#[test]
+fn ctrl_c_over_a_pty_stops_safely_and_from_line_resumes_exactly_where_it_stopped() {
+    let text = print_gcode(34, 6, 25, false);
+    let file = write_temp("ctrlc.gcode", &text);
+    let j = job(&text, &JobOptions::default());
+    let stop = "M104 S0|M140 S0|M107|G91|G1 Z3 F600|G90";
+    // 1. print, Ctrl-C (a real SIGINT to the process) part-way
+    let printer = slow_printer(9);
+    let mut child = bin()
+        .args(["send", file.to_str().unwrap(), "--port", printer.path()])
+        .args(["--timeout", "2", "--stop-gcode", stop])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // wait for the handshake (the handler is installed before it), then let it print a while
+    let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut err = String::new();
+    while !err.contains("connected") {
+        let mut l = String::new();
+        if std::io::BufRead::read_line(&mut stderr, &mut l).unwrap() == 0 {
+            panic!("send ended before connecting: {err}");
+        }
+        err.push_str(&l);
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    // SAFETY: plain kill(2) on the child we spawned.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    std::io::Read::read_to_string(&mut stderr, &mut err).unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{err}");
+    let link = printer.finish(Duration::from_millis(300)).unwrap();
+    let resume: usize = err
+        .split("--from-line ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no resume line in: {err}"));
+    assert!(
+        err.contains(&format!("resume from file line {resume}")),
+        "{err}"
+    );
+    // every file command before the resume line ran once, in order; none from it on (the stop
+    // sequence, last, is numbered after the last line sent)
+    let ex = link.printer.executed();
+    let ran = file_lines_ran(&ex[..ex.len() - 6], &j);
+    let want: Vec<usize> = j
+        .lines
+        .iter()
+        .filter_map(|l| l.file_line)
+        .filter(|&l| l < resume)
+        .collect();
+    assert!(
+        want.len() > 20 && want.len() + 20 < j.file_commands,
+        "stopped at {resume}"
+    );
+    assert_eq!(ran, want);
+    // the printer finished its buffer, then ran the configured stop sequence, last
+    let tail: Vec<&str> = link
+        .printer
+        .executed()
+        .iter()
+        .rev()
+        .take(6)
+        .map(|e| e.text.as_str())
+        .collect();
+    let mut seq: Vec<&str> = stop.split('|').collect();
+    seq.reverse();
+    assert_eq!(tail, seq);
+    // 2. resume with --from-line on the (power-cycled) printer
+    let printer = slow_printer(10);
+    let out = bin()
+        .args([
+            "send",
+            file.to_str().unwrap(),
+            "--port",
+            printer.path(),
+            "--quiet",
+        ])
+        .args(["--timeout", "2", "--from-line", &resume.to_string()])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let link2 = printer.finish(Duration::from_millis(300)).unwrap();
+    let prog = serial_common::program(&text);
+    let j2 = Job::new(
+        &prog,
+        &JobOptions {
+            from_line: Some(resume),
+            ..JobOptions::default()
+        },
+    )
+    .unwrap();
+    let ran2 = file_lines_ran(link2.printer.executed(), &j2);
+    let rest: Vec<usize> = prog
+        .commands
+        .iter()
+        .map(|c| c.line)
+        .filter(|&l| l >= resume)
+        .collect();
+    assert_eq!(ran2, rest, "the rest of the file, each command once");
+    // together: the whole file once
+    let mut all = ran.clone();
+    all.extend(&ran2);
+    assert_eq!(
+        all,
+        prog.commands.iter().map(|c| c.line).collect::<Vec<_>>()
+    );
+    // it re-heated before the first file command, and ends where the whole print ends
+    let ex = link2.printer.executed();
+    let first_file = ex
+        .iter()
+        .position(|e| {
+            e.text
+                == prog
+                    .commands
+                    .iter()
+                    .find(|c| c.line == resume)
+                    .unwrap()
+                    .text
+        })
+        .unwrap();
+    assert!(ex[..first_file].iter().any(|e| e.text == "M109 S210"));
+    assert!(ex[..first_file].iter().any(|e| e.text == "M190 S60"));
+    assert!(ex[..first_file].iter().any(|e| e.text.starts_with("G92 E")));
+    let end = j.lines.last().unwrap().pos_after;
+    let pos = link2.printer.position();
+    for k in 0..4 {
+        assert!(
+            (end[k].unwrap() - pos[k]).abs() < 1e-3,
+            "ends at {pos:?}, the file at {end:?}"
+        );
+    }
 }
