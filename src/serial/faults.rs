@@ -108,7 +108,9 @@ struct Pipe {
 }
 
 impl Pipe {
-    fn schedule(&mut self, now: Duration, bytes: Vec<u8>, rate: Option<f64>) {
+    /// Bytes written at `now` go out after those before them, `1 / rate` seconds per byte, and
+    /// arrive `latency` after their last byte left (the wire stays free meanwhile).
+    fn schedule(&mut self, now: Duration, bytes: Vec<u8>, rate: Option<f64>, latency: Duration) {
         if bytes.is_empty() {
             return;
         }
@@ -118,7 +120,7 @@ impl Pipe {
             _ => start,
         };
         self.busy_until = end;
-        self.queue.push_back((end, bytes));
+        self.queue.push_back((end + latency, bytes));
     }
 
     fn next(&self) -> Option<Duration> {
@@ -134,6 +136,8 @@ pub struct FaultyLink {
     pub counts: FaultCounts,
     /// Bytes per second each way; `None` delivers at once.
     pub byte_rate: Option<f64>,
+    /// Extra delay of every delivery, each way (a USB-serial adapter's latency); zero by default.
+    pub latency: Duration,
     rng: Rng,
     to_printer: Pipe,
     to_host: Pipe,
@@ -150,6 +154,7 @@ impl FaultyLink {
             faults,
             counts: FaultCounts::default(),
             byte_rate,
+            latency: Duration::ZERO,
             rng: Rng::new(seed),
             to_printer: Pipe::default(),
             to_host: Pipe::default(),
@@ -204,7 +209,8 @@ impl FaultyLink {
                         }
                     }
                 }
-                let exact_drop = first && number.is_some_and(|n| self.faults.drop_exact.contains(&n));
+                let exact_drop =
+                    first && number.is_some_and(|n| self.faults.drop_exact.contains(&n));
                 if exact_drop || self.rng.chance(self.faults.drop_to_printer) {
                     self.counts.drops_to_printer += 1;
                     continue;
@@ -217,7 +223,8 @@ impl FaultyLink {
             }
         }
         self.to_printer.partial = data[start..].to_vec();
-        self.to_printer.schedule(now, chunk, self.byte_rate);
+        self.to_printer
+            .schedule(now, chunk, self.byte_rate, self.latency);
     }
 
     fn printer_output(&mut self, now: Duration) {
@@ -258,7 +265,8 @@ impl FaultyLink {
             }
         }
         self.to_host.partial = data[start..].to_vec();
-        self.to_host.schedule(now, chunk, self.byte_rate);
+        self.to_host
+            .schedule(now, chunk, self.byte_rate, self.latency);
     }
 
     fn check_triggers(&mut self) {
