@@ -485,13 +485,13 @@ impl Marlin {
             self.planner.pop_front();
             changed = true;
         }
-        if let Some((interval, next)) = self.autoreport {
-            if next <= now {
-                let line = format!(" {}", self.temps_text());
-                self.print(&line);
-                self.autoreport = Some((interval, now + interval));
-                changed = true;
-            }
+        if let Some((interval, next)) = self.autoreport
+            && next <= now
+        {
+            let line = format!(" {}", self.temps_text());
+            self.print(&line);
+            self.autoreport = Some((interval, now + interval));
+            changed = true;
         }
         if self.current.is_some() {
             changed |= self.work_on_current();
@@ -682,10 +682,8 @@ impl Marlin {
         if cmd.first() == Some(&b'N') {
             let m110 = find(cmd, b"M110").is_some();
             let mut npos = 0;
-            if m110 {
-                if let Some(p) = cmd.get(4..).and_then(|r| r.iter().position(|&b| b == b'N')) {
-                    npos = 4 + p;
-                }
+            if m110 && let Some(p) = cmd.get(4..).and_then(|r| r.iter().position(|&b| b == b'N')) {
+                npos = 4 + p;
             }
             let n = strtol(&cmd[npos + 1..]);
             if n != self.last_n + 1 && !m110 {
@@ -751,12 +749,12 @@ impl Marlin {
             }
         }
         let mut body = buf[i..].to_vec();
-        if body.len() > 1 {
-            if let Some(star) = body[1..].iter().position(|&b| b == b'*') {
-                body.truncate(star + 1);
-                while body.last() == Some(&b' ') {
-                    body.pop();
-                }
+        if body.len() > 1
+            && let Some(star) = body[1..].iter().position(|&b| b == b'*')
+        {
+            body.truncate(star + 1);
+            while body.last() == Some(&b' ') {
+                body.pop();
             }
         }
         let text = String::from_utf8_lossy(&body).into_owned();
@@ -787,10 +785,10 @@ impl Marlin {
                         self.pos[k] = if self.rel[k] { self.pos[k] + v } else { v };
                     }
                 }
-                if let Some(f) = get('F') {
-                    if f > 0.0 {
-                        self.feed = f;
-                    }
+                if let Some(f) = get('F')
+                    && f > 0.0
+                {
+                    self.feed = f;
                 }
                 if self.cfg.motion {
                     let d = ((self.pos[0] - old[0]).powi(2)
@@ -960,11 +958,11 @@ impl Marlin {
             self.print(&r);
         }
         let mut not_before = now;
-        if let Some((k, d)) = self.slow_command {
-            if k == self.started {
-                not_before = now + d;
-                self.slow_command = None;
-            }
+        if let Some((k, d)) = self.slow_command
+            && k == self.started
+        {
+            not_before = now + d;
+            self.slow_command = None;
         }
         self.started += 1;
         self.current = Some(Current {

@@ -285,17 +285,18 @@ impl FaultyLink {
                 self.printer.spurious_resend(back);
             }
         }
-        if let Some(k) = self.faults.reset_after {
-            if !self.reset_done && n >= k {
-                self.reset_done = true;
-                self.counts.resets += 1;
-                self.printer.reset();
-            }
+        if let Some(k) = self.faults.reset_after
+            && !self.reset_done
+            && n >= k
+        {
+            self.reset_done = true;
+            self.counts.resets += 1;
+            self.printer.reset();
         }
-        if let Some(k) = self.faults.vanish_after {
-            if n >= k {
-                self.counts.vanished = true;
-            }
+        if let Some(k) = self.faults.vanish_after
+            && n >= k
+        {
+            self.counts.vanished = true;
         }
     }
 
@@ -309,10 +310,10 @@ impl FaultyLink {
             self.printer.advance(t);
             self.printer_output(t);
             self.check_triggers();
-            if let Some((_, bytes)) = self.to_printer.queue.pop_front() {
-                if !self.counts.vanished {
-                    self.printer.receive(&bytes);
-                }
+            if let Some((_, bytes)) = self.to_printer.queue.pop_front()
+                && !self.counts.vanished
+            {
+                self.printer.receive(&bytes);
             }
         }
         self.printer.advance(now);
