@@ -360,9 +360,9 @@ fn ctrl_c_over_a_pty_stops_safely_and_from_line_resumes_exactly_where_it_stopped
         "{err}"
     );
     // every file command before the resume line ran once, in order; none from it on (the stop
-    // sequence, last, is numbered after the last line sent)
+    // sequence and its sentinel M105, last, are numbered after the last line sent)
     let ex = link.printer.executed();
-    let ran = file_lines_ran(&ex[..ex.len() - 6], &j);
+    let ran = file_lines_ran(&ex[..ex.len() - 7], &j);
     let want: Vec<usize> = j
         .lines
         .iter()
@@ -380,10 +380,10 @@ fn ctrl_c_over_a_pty_stops_safely_and_from_line_resumes_exactly_where_it_stopped
         .executed()
         .iter()
         .rev()
-        .take(6)
+        .take(7)
         .map(|e| e.text.as_str())
         .collect();
-    let mut seq: Vec<&str> = stop.split('|').collect();
+    let mut seq: Vec<&str> = stop.split('|').chain(["M105"]).collect();
     seq.reverse();
     assert_eq!(tail, seq);
     // 2. resume with --from-line on the (power-cycled) printer

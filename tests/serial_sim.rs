@@ -7,7 +7,7 @@ use std::time::Duration;
 use nurbslice::serial::emulator::MarlinConfig;
 use nurbslice::serial::faults::Faults;
 use nurbslice::serial::host::{ErrorKind, Outcome};
-use nurbslice::serial::job::JobOptions;
+use nurbslice::serial::job::{JobOptions, Origin};
 use nurbslice::serial::sim::{SimSetup, simulate};
 use serial_common::{check, job, print_gcode, print_gcode_e};
 
@@ -514,10 +514,12 @@ fn ctrl_c_finishes_the_buffer_runs_the_stop_sequence_and_names_the_resume_line()
             !ex.iter()
                 .any(|e| e.n.is_some() && e.text == next_cmd.text && e.n > Some(j.line_base))
         );
-        let tail: Vec<&str> = ex.iter().rev().take(7).map(|e| e.text.as_str()).collect();
+        // the stop sequence, then the sentinel M105 that proves it was all taken
+        let tail: Vec<&str> = ex.iter().rev().take(8).map(|e| e.text.as_str()).collect();
         assert_eq!(
             tail,
             vec![
+                "M105",
                 "G90",
                 "G1 Z10 F600",
                 "G91",
@@ -770,4 +772,92 @@ fn progress_events_carry_line_layer_and_temperatures() {
     assert!(hot.len() > 10 && hot.windows(2).all(|w| w[0] <= w[1]));
     assert!(*hot.last().unwrap() >= 209.9);
     assert!(temps.iter().any(|t| t.bed == Some((60.0, 60.0))));
+}
+
+#[test]
+fn reset_right_after_a_resend_names_the_first_line_not_run() {
+    // A `Resend: n` proves the firmware received the lines before n, not that it ran them: up
+    // to 4 may still wait in its queue, and a reset loses them. The resume line must come from
+    // the `ok`s, or those lines would be skipped (found by the random test, run 1207).
+    let j = std_job();
+    let mut seen_gap = 0;
+    for advanced in [false, true] {
+        for flip_at in [40usize, 55, 70] {
+            for reset_after in flip_at - 4..flip_at + 8 {
+                // the last digit of the checksum: refused with a checksum error, then Resend
+                let last_digit = j.wire(flip_at).len() - 2;
+                let f = Faults {
+                    flip_exact: vec![(j.n_of(flip_at), last_digit, 0)],
+                    reset_after: Some(reset_after),
+                    ..Faults::default()
+                };
+                let mut s = with_faults(advanced, f, 28);
+                s.marlin.exec_time = Duration::from_millis(5);
+                let run = simulate(&j, &s);
+                let v = check(&run, 0).unwrap_or_else(|e| {
+                    panic!("advanced {advanced} flip {flip_at} reset {reset_after}: {e}")
+                });
+                let e = run.result.as_ref().unwrap_err();
+                assert_eq!(e.kind, ErrorKind::Reset, "{v}");
+                if let Some(u) = e
+                    .resume
+                    .as_ref()
+                    .and_then(|r| r.sent_until.map(|u| (r.line, u)))
+                {
+                    seen_gap += usize::from(u.1 > u.0);
+                }
+            }
+        }
+    }
+    assert!(
+        seen_gap > 0,
+        "some resets must catch lines sent but not run"
+    );
+}
+
+#[test]
+fn stop_sequence_ends_with_a_sentinel() {
+    // A bare `ok` can be duplicated; only `ok T:` (M105) proves the stop sequence was taken.
+    let mut j = std_job();
+    j.truncate_and_stop(40);
+    let tail: Vec<(&str, Origin)> = j.lines[40..]
+        .iter()
+        .map(|l| (l.text.as_str(), l.origin))
+        .collect();
+    assert_eq!(tail.len(), 8);
+    assert_eq!(tail[7], ("M105", Origin::Sentinel));
+    assert!(tail[..7].iter().all(|t| t.1 == Origin::Stop));
+}
+
+#[test]
+fn lost_resend_does_not_let_the_ok_after_it_confirm_a_line() {
+    // Firmware that follows `Resend:` with `ok` (Marlin 1.1, Prusa MK3). A spurious request
+    // makes the host send a line again that the firmware already has; the copy is refused
+    // (`Error:`, `Resend:`, `ok`) while the next line is in flight. When that `Resend:` arrives
+    // garbled, the `ok` after it looks like the answer to the line in flight: counting it puts
+    // the host one line ahead of the firmware for good, and a later stop names a resume line
+    // past a line that never ran (found by the random test, run 619). The host asks the
+    // firmware where it is instead.
+    let j = std_job();
+    let mut tried = 0;
+    for at in [30usize, 45, 60] {
+        for reset_after in at + 1..at + 8 {
+            let f = Faults {
+                spurious_resend_after: vec![at],
+                // `Resend: <n>` for the line after the one the refused copy repeated
+                garble_reply_exact: (0..j.lines.len())
+                    .map(|i| format!("Resend: {}", j.n_of(i)))
+                    .collect(),
+                reset_after: Some(reset_after),
+                ..Faults::default()
+            };
+            let mut s = with_faults(false, f, 29);
+            s.marlin.ok_after_resend = true;
+            let run = simulate(&j, &s);
+            tried += usize::from(run.link.counts.flips_to_host > 0);
+            check(&run, 0).unwrap_or_else(|e| panic!("spurious at {at}, reset {reset_after}: {e}"));
+            assert_eq!(run.result.as_ref().unwrap_err().kind, ErrorKind::Reset);
+        }
+    }
+    assert!(tried > 10);
 }

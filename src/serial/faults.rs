@@ -76,6 +76,13 @@ pub struct Faults {
     pub flip_exact: Vec<(i64, usize, u32)>,
     /// Deterministic losses: the first transmission of these numbered host lines never arrives.
     pub drop_exact: Vec<i64>,
+    /// Deterministic garbling on the way to the host: the first printer line right after an
+    /// `Error:` line that equals one of these arrives with bit 0 of its first byte flipped
+    /// (`Resend: 7` becomes `Sesend: 7`).
+    pub garble_reply_exact: Vec<String>,
+    /// Deterministic spurious requests: once this many commands have run, the firmware asks
+    /// `Resend:` for the line after the last one it accepted.
+    pub spurious_resend_after: Vec<usize>,
 }
 
 /// How many faults were actually injected.
@@ -145,6 +152,7 @@ pub struct FaultyLink {
     seen_executed: usize,
     reset_done: bool,
     slow_armed: bool,
+    last_reply_error: bool,
 }
 
 impl FaultyLink {
@@ -162,6 +170,7 @@ impl FaultyLink {
             seen_executed: 0,
             reset_done: false,
             slow_armed: false,
+            last_reply_error: false,
         }
     }
 
@@ -254,6 +263,19 @@ impl FaultyLink {
                 continue;
             }
             let is_ok = line.starts_with(b"ok");
+            let text = &line[..line.len() - 1];
+            let after_error =
+                std::mem::replace(&mut self.last_reply_error, text.starts_with(b"Error:"));
+            if let Some(k) = self
+                .faults
+                .garble_reply_exact
+                .iter()
+                .position(|g| after_error && g.as_bytes() == text)
+            {
+                self.faults.garble_reply_exact.remove(k);
+                self.counts.flips_to_host += 1;
+                line[0] ^= 1;
+            }
             if self.rng.chance(self.faults.flip_to_host) {
                 self.counts.flips_to_host += 1;
                 self.flip(&mut line);
@@ -279,7 +301,14 @@ impl FaultyLink {
         let n = self.printer.executed().len();
         while self.seen_executed < n {
             self.seen_executed += 1;
-            if self.rng.chance(self.faults.spurious_resend) {
+            if self
+                .faults
+                .spurious_resend_after
+                .contains(&self.seen_executed)
+            {
+                self.counts.spurious_resends += 1;
+                self.printer.spurious_resend(0);
+            } else if self.rng.chance(self.faults.spurious_resend) {
                 self.counts.spurious_resends += 1;
                 let back = self.rng.below(4) as i64;
                 self.printer.spurious_resend(back);

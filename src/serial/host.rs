@@ -44,6 +44,10 @@
 //! twice), the port vanishing, a halted printer, or a line failing [`HostConfig::max_retries`]
 //! times stop the print with a [`SendError`] that names the file line to resume from.
 
+// SendError carries the message, the resume hint and the counters; it is built once, when a
+// print stops, so its size on the error path does not matter.
+#![allow(clippy::result_large_err)]
+
 use std::time::Duration;
 
 use crate::serial::job::{Job, Origin};
@@ -142,14 +146,14 @@ impl std::fmt::Display for SendError {
         f.write_str(&self.message)?;
         if let Some(r) = &self.resume {
             write!(f, "\nresume with --from-line {}", r.line)?;
-            if let Some(u) = r.sent_until {
-                if u >= r.line {
-                    write!(
-                        f,
-                        " (lines {} to {u} were sent but not confirmed: check whether they ran)",
-                        r.line
-                    )?;
-                }
+            if let Some(u) = r.sent_until
+                && u >= r.line
+            {
+                write!(
+                    f,
+                    " (lines {} to {u} were sent but not confirmed: check whether they ran)",
+                    r.line
+                )?;
             }
         }
         Ok(())
@@ -191,7 +195,9 @@ pub struct Summary {
 /// What the host reports while it works.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Event {
-    Connected { advanced_ok: bool },
+    Connected {
+        advanced_ok: bool,
+    },
     /// File commands confirmed so far, of total; the file line and layer of the last one.
     Progress {
         done: usize,
@@ -218,9 +224,15 @@ enum Recovery {
     Idle,
     /// Re-sent the newest line to learn where the firmware is; `target` is the suspicious
     /// request, `reset` whether it pointed below the numbering base.
-    Poke { target: usize, reset: bool },
+    Poke {
+        target: usize,
+        reset: bool,
+    },
     /// Asked M114 to find out whether line `r` ran.
-    Locate { r: usize, seen_position: bool },
+    Locate {
+        r: usize,
+        seen_position: bool,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -269,6 +281,8 @@ pub struct Host<'a, T: Transport> {
     file_prefix: Vec<usize>,
     pokes: u32,
     inconclusive: u32,
+    /// A protocol `Error:... Last Line: n` came and its `Resend:` has not (yet) been read.
+    error_unanswered: bool,
 }
 
 fn pos_close(a: f64, b: f64) -> bool {
@@ -312,6 +326,7 @@ impl<'a, T: Transport> Host<'a, T> {
             file_prefix: Vec::new(),
             pokes: 0,
             inconclusive: 0,
+            error_unanswered: false,
         }
     }
 
@@ -329,7 +344,15 @@ impl<'a, T: Transport> Host<'a, T> {
     }
 
     fn fail(&self, job: &Job, kind: ErrorKind, what: String) -> SendError {
-        let c = self.confirmed().min(job.lines.len());
+        // A `Resend:` proves that the firmware received the lines before it, an `ok` that it ran
+        // them. A reset loses what was received but not yet run (its queue), so after a reset
+        // only the lines it answered `ok` for count.
+        let c = if kind == ErrorKind::Reset {
+            self.okd
+        } else {
+            self.confirmed()
+        }
+        .min(job.lines.len());
         let line = job.file_line_from(c);
         let where_ = match line {
             Some(l) => format!("{}:{l}: ", job.name),
@@ -354,7 +377,11 @@ impl<'a, T: Transport> Host<'a, T> {
 
     fn write(&mut self, job: &Job, data: &[u8]) -> Result<(), SendError> {
         if self.cfg.trace {
-            eprintln!("{:>10.3} > {}", self.clock.now().as_secs_f64(), String::from_utf8_lossy(data).trim_end());
+            eprintln!(
+                "{:>10.3} > {}",
+                self.clock.now().as_secs_f64(),
+                String::from_utf8_lossy(data).trim_end()
+            );
         }
         self.link.write_all(data).map_err(|e| {
             self.fail(
@@ -530,7 +557,11 @@ impl<'a, T: Transport> Host<'a, T> {
         }
         self.reported_done = c;
         let done = self.file_prefix[c];
-        if let Some(l) = job.lines[..c].iter().rev().find(|l| l.origin == Origin::File) {
+        if let Some(l) = job.lines[..c]
+            .iter()
+            .rev()
+            .find(|l| l.origin == Origin::File)
+        {
             obs.event(&Event::Progress {
                 done,
                 total: job.file_commands,
@@ -650,9 +681,8 @@ impl<'a, T: Transport> Host<'a, T> {
             }
             self.report_progress(job, obs);
             // Timeouts.
-            let outstanding = self.high > self.confirmed()
-                || self.recovery != Recovery::Idle
-                || self.probes > 0;
+            let outstanding =
+                self.high > self.confirmed() || self.recovery != Recovery::Idle || self.probes > 0;
             if outstanding {
                 let limit = if self.busy_seen {
                     self.cfg.busy_timeout
@@ -772,7 +802,12 @@ impl<'a, T: Transport> Host<'a, T> {
         self.write(job, probe.as_bytes())
     }
 
-    fn handle(&mut self, job: &mut Job, line: &str, obs: &mut dyn Observer) -> Result<(), SendError> {
+    fn handle(
+        &mut self,
+        job: &mut Job,
+        line: &str,
+        obs: &mut dyn Observer,
+    ) -> Result<(), SendError> {
         let before = self.confirmed();
         let r = parse(line);
         match r {
@@ -781,10 +816,33 @@ impl<'a, T: Transport> Host<'a, T> {
                 if let Some(t) = temps {
                     obs.event(&Event::Temps(t));
                 }
-                self.on_ok(job, n, temps.is_some())?;
+                let after_lost_resend = std::mem::take(&mut self.error_unanswered)
+                    && !self.advanced
+                    && n.is_none()
+                    && temps.is_none();
+                if after_lost_resend
+                    && matches!(self.recovery, Recovery::Idle | Recovery::Poke { .. })
+                {
+                    // Marlin answers a refused line with `Error:`, `Resend:` and, in some
+                    // versions, `ok`. The `Resend:` was lost or garbled, so this bare `ok` may be
+                    // the one that follows it rather than one for the line in flight: counting
+                    // it could confirm a line that never ran. Ask where the firmware is instead
+                    // (a dropped `ok` costs nothing: the answer says what it has).
+                    self.stats.stray_oks += 1;
+                    if let Recovery::Idle = self.recovery {
+                        self.recovery = Recovery::Poke {
+                            target: usize::MAX,
+                            reset: false,
+                        };
+                    }
+                    self.poke(job)?;
+                } else {
+                    self.on_ok(job, n, temps.is_some())?;
+                }
             }
             Reply::Resend(m) => {
                 self.activity();
+                self.error_unanswered = false;
                 self.stats.resend_requests += 1;
                 self.on_resend(job, m, obs)?;
             }
@@ -797,7 +855,9 @@ impl<'a, T: Transport> Host<'a, T> {
                         format!("the printer reported `{text}` and has stopped"),
                     ));
                 }
-                if !text.contains("Last Line") {
+                if text.contains("Last Line") {
+                    self.error_unanswered = true;
+                } else {
                     self.notice(obs, format!("printer: {text}"));
                 }
             }
@@ -827,7 +887,8 @@ impl<'a, T: Transport> Host<'a, T> {
             Reply::Temperature { temps, waiting } => {
                 obs.event(&Event::Temps(temps));
                 let c = self.confirmed();
-                let heat_wait_in_flight = c < self.high && job.lines.get(c).is_some_and(|l| l.heat_wait);
+                let heat_wait_in_flight =
+                    c < self.high && job.lines.get(c).is_some_and(|l| l.heat_wait);
                 if waiting || heat_wait_in_flight {
                     self.activity();
                 }
@@ -853,13 +914,23 @@ impl<'a, T: Transport> Host<'a, T> {
                         );
                     }
                 } else if self.stats.unknown_commands <= 20 {
-                    self.notice(obs, format!("the printer does not know `{cmd}` and skipped it"));
+                    self.notice(
+                        obs,
+                        format!("the printer does not know `{cmd}` and skipped it"),
+                    );
                 }
             }
             Reply::Position(p) => {
                 self.activity();
-                if let Recovery::Locate { r, seen_position: false } = self.recovery.clone() {
-                    self.recovery = Recovery::Locate { r, seen_position: true };
+                if let Recovery::Locate {
+                    r,
+                    seen_position: false,
+                } = self.recovery.clone()
+                {
+                    self.recovery = Recovery::Locate {
+                        r,
+                        seen_position: true,
+                    };
                     self.swallow_ok += 1;
                     self.decide(job, r, p, obs)?;
                 }
@@ -925,10 +996,10 @@ impl<'a, T: Transport> Host<'a, T> {
                         let count = count as usize;
                         self.okd = self.okd.max(count);
                         self.floor = self.floor.max(count);
-                        if let Recovery::Poke { .. } = self.recovery {
-                            if self.confirmed() >= self.high {
-                                self.recovery = Recovery::Idle;
-                            }
+                        if let Recovery::Poke { .. } = self.recovery
+                            && self.confirmed() >= self.high
+                        {
+                            self.recovery = Recovery::Idle;
                         }
                     } else if count != 0 {
                         self.stats.stray_oks += 1;
@@ -960,7 +1031,9 @@ impl<'a, T: Transport> Host<'a, T> {
         if count < 0 {
             // Below the numbering: the firmware forgot our M110. Reset, or a garbled number.
             self.reset_suspects += 1;
-            if self.reset_suspects >= 2 || matches!(self.recovery, Recovery::Poke { reset: true, .. }) {
+            if self.reset_suspects >= 2
+                || matches!(self.recovery, Recovery::Poke { reset: true, .. })
+            {
                 return Err(self.fail(
                     job,
                     ErrorKind::Reset,
@@ -985,18 +1058,20 @@ impl<'a, T: Transport> Host<'a, T> {
         if let Recovery::Locate { .. } = self.recovery {
             return Ok(()); // answers to lines in flight before M114
         }
-        if let Some((im, left)) = self.ignore {
-            if im == r && left > 0 {
-                self.ignore = Some((im, left - 1));
-                return Ok(());
-            }
+        if let Some((im, left)) = self.ignore
+            && im == r
+            && left > 0
+        {
+            self.ignore = Some((im, left - 1));
+            return Ok(());
         }
         // A request is acted on at once only when a garbled one would do no harm: going back
         // to a line the firmware may already have (it refuses it again) that is harmless to run
         // twice. A request that claims everything sent was taken (r == high), that asks for a
         // line the firmware acknowledged (r < okd), or that leads to a position check, is first
         // confirmed by a second, independent answer: the one to re-sending the newest line.
-        let confirmed = matches!(self.recovery, Recovery::Poke { target, reset: false } if target == r);
+        let confirmed =
+            matches!(self.recovery, Recovery::Poke { target, reset: false } if target == r);
         self.recovery = Recovery::Idle;
         if confirmed {
             self.reset_suspects = 0;
@@ -1022,7 +1097,12 @@ impl<'a, T: Transport> Host<'a, T> {
     /// Go back to line `r`. A garbled copy of it may have run unchecked (see the module
     /// documentation): when running it twice is harmless just send it again, otherwise ask the
     /// printer's position first.
-    fn send_again_from(&mut self, job: &Job, r: usize, obs: &mut dyn Observer) -> Result<(), SendError> {
+    fn send_again_from(
+        &mut self,
+        job: &Job,
+        r: usize,
+        obs: &mut dyn Observer,
+    ) -> Result<(), SendError> {
         if job.lines[r].repeat_harmless {
             self.rewind(r);
             Ok(())
@@ -1078,9 +1158,8 @@ impl<'a, T: Transport> Host<'a, T> {
             None
         } else {
             let known = (0..4).all(|k| before[k].is_some() == after[k].is_some());
-            let matches = |q: [Option<f64>; 4]| {
-                (0..4).all(|k| q[k].is_none_or(|v| pos_close(v, p[k])))
-            };
+            let matches =
+                |q: [Option<f64>; 4]| (0..4).all(|k| q[k].is_none_or(|v| pos_close(v, p[k])));
             match (known, matches(before), matches(after)) {
                 (true, true, false) => Some(false),
                 (true, false, true) => Some(true),

@@ -5,7 +5,8 @@
 //! nothing; a firmware without BEZIER_CURVE_SUPPORT answers `Unknown command`), the resume prelude
 //! when starting from a line (re-heat, restore position, E, modes, fan, feed rate), the file's
 //! commands, and a final `M105` sentinel whose acceptance proves that the firmware took every
-//! line before it. The Ctrl-C stop sequence is appended when it is needed.
+//! line before it. The Ctrl-C stop sequence (followed by another `M105` sentinel) is appended
+//! when it is needed.
 //!
 //! Line `i` of the job is sent as `N<base + 1 + i>`; the handshake sets `M110 N<base>`. Every
 //! line, with that number and its checksum, must fit Marlin's 95 characters: a longer one is
@@ -110,7 +111,11 @@ pub struct Job {
 fn num(v: f64) -> String {
     let s = format!("{v:.5}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" { "0".to_string() } else { s.to_string() }
+    if s == "-0" {
+        "0".to_string()
+    } else {
+        s.to_string()
+    }
 }
 
 /// The commands that put a printer back into the state `st` describes.
@@ -202,9 +207,9 @@ impl Job {
                     ),
                 ));
             }
-            Some(l) => program.first_at_or_after(l).ok_or_else(|| {
-                err(l, "there is no command on or after this line".to_string())
-            })?,
+            Some(l) => program
+                .first_at_or_after(l)
+                .ok_or_else(|| err(l, "there is no command on or after this line".to_string()))?,
         };
         let mut st = MachineState::new();
         for c in &program.commands[..first] {
@@ -272,13 +277,16 @@ impl Job {
                 ));
             }
         }
-        let max_n = job.n_of(job.lines.len() + job.stop.len());
+        let max_n = job.n_of(job.lines.len() + job.stop.len() + 1);
         for s in &job.stop {
             let wire = numbered(max_n, s);
             if wire.len() > MAX_LINE {
                 return Err(err(
                     0,
-                    format!("stop sequence command `{s}` is too long once numbered ({} > {MAX_LINE} characters)", wire.len()),
+                    format!(
+                        "stop sequence command `{s}` is too long once numbered ({} > {MAX_LINE} characters)",
+                        wire.len()
+                    ),
                 ));
             }
         }
@@ -297,7 +305,8 @@ impl Job {
         w
     }
 
-    /// Append the stop sequence after the first `upto` lines (dropping lines not yet sent).
+    /// Append the stop sequence and a final `M105` after the first `upto` lines (dropping lines
+    /// not yet sent).
     pub fn truncate_and_stop(&mut self, upto: usize) {
         // The state at the cut, to know where the stop moves go.
         let mut st = MachineState::new();
@@ -305,14 +314,17 @@ impl Job {
             st.apply(&l.text);
         }
         self.lines.truncate(upto);
-        for s in self.stop.clone() {
+        // The stop sequence, then a sentinel `M105` as at the end of a job: its `ok T:` cannot be
+        // a duplicated or stray bare `ok`, so its acceptance proves the whole sequence was taken.
+        let stop = self.stop.iter().map(|s| (s.clone(), Origin::Stop));
+        for (s, origin) in stop.chain([("M105".to_string(), Origin::Sentinel)]) {
             let repeat_harmless = st.repeat_harmless(&s);
             st.apply(&s);
             self.lines.push(JobLine {
                 repeat_harmless,
                 heat_wait: is_heat_wait(&s),
                 text: s,
-                origin: Origin::Stop,
+                origin,
                 file_line: None,
                 layer: None,
                 pos_after: st.pos,
