@@ -16,7 +16,13 @@ use serial_common::{check, job, print_gcode_e};
 const RUNS: u64 = 2000;
 
 fn random_setup(rng: &mut Rng, seed: u64) -> SimSetup {
-    let p = |max: f64, rng: &mut Rng| if rng.chance(0.4) { rng.unit() * max } else { 0.0 };
+    let p = |max: f64, rng: &mut Rng| {
+        if rng.chance(0.4) {
+            rng.unit() * max
+        } else {
+            0.0
+        }
+    };
     let faults = Faults {
         flip_to_printer: p(0.12, rng),
         flip_to_host: p(0.06, rng),
@@ -32,6 +38,8 @@ fn random_setup(rng: &mut Rng, seed: u64) -> SimSetup {
             .then(|| (rng.below(60), Duration::from_secs(5 + rng.below(40) as u64))),
         flip_exact: Vec::new(),
         drop_exact: Vec::new(),
+        garble_reply_exact: Vec::new(),
+        spurious_resend_after: Vec::new(),
     };
     let marlin = MarlinConfig {
         advanced_ok: rng.chance(0.5),
@@ -42,6 +50,9 @@ fn random_setup(rng: &mut Rng, seed: u64) -> SimSetup {
         // heating is not what this test is about: keep the simulated waits short
         heat_rate: 100.0,
         residency: Duration::from_secs(1),
+        // some firmware ask with `rs n`; native-USB boards neither reset nor say `start`
+        rs_resend: rng.chance(0.15),
+        announce_start: !rng.chance(0.15),
         ..MarlinConfig::default()
     };
     SimSetup {
@@ -62,7 +73,9 @@ fn thousands_of_random_fault_combinations() {
     let mut faults_seen = 0usize;
     let mut gave_up = 0usize;
     // SERIAL_RUN=<n> replays one run and prints what happened (for debugging a failure).
-    let only: Option<u64> = std::env::var("SERIAL_RUN").ok().and_then(|v| v.parse().ok());
+    let only: Option<u64> = std::env::var("SERIAL_RUN")
+        .ok()
+        .and_then(|v| v.parse().ok());
     for run_no in 0..RUNS {
         let setup = random_setup(&mut rng, run_no);
         if only.is_some_and(|o| o != run_no) {
@@ -70,7 +83,13 @@ fn thousands_of_random_fault_combinations() {
         }
         let mut setup = setup;
         setup.host.trace = only.is_some();
-        let text = print_gcode_e(run_no, 2, 14 + (run_no % 9) as usize, run_no % 3 == 0, run_no % 2 == 1);
+        let text = print_gcode_e(
+            run_no,
+            2,
+            14 + (run_no % 9) as usize,
+            run_no % 3 == 0,
+            run_no % 2 == 1,
+        );
         let j = job(&text, &JobOptions::default());
         let run = simulate(&j, &setup);
         let c = &run.link.counts;
@@ -85,7 +104,12 @@ fn thousands_of_random_fault_combinations() {
         let inflation = if setup.marlin.advanced_ok {
             0
         } else {
-            c.dup_oks + if setup.marlin.ok_after_resend { c.flips_to_printer } else { 0 }
+            c.dup_oks
+                + if setup.marlin.ok_after_resend {
+                    c.flips_to_printer
+                } else {
+                    0
+                }
         };
         if only.is_some() {
             for x in run.link.printer.executed() {
@@ -103,7 +127,10 @@ fn thousands_of_random_fault_combinations() {
                 run.link.counts,
                 setup.marlin.advanced_ok,
                 setup.marlin.ok_after_resend,
-                run.result.as_ref().map(|s| &s.outcome).map_err(|e| e.to_string())
+                run.result
+                    .as_ref()
+                    .map(|s| &s.outcome)
+                    .map_err(|e| e.to_string())
             );
         }
         match &run.result {
@@ -120,7 +147,10 @@ fn thousands_of_random_fault_combinations() {
                         eprintln!("run {run_no} gave up: {e}");
                     }
                     assert!(
-                        matches!(e.kind, ErrorKind::NoAnswer | ErrorKind::Retries | ErrorKind::Ambiguous),
+                        matches!(
+                            e.kind,
+                            ErrorKind::NoAnswer | ErrorKind::Retries | ErrorKind::Ambiguous
+                        ),
                         "run {run_no}: {e}"
                     );
                 }
@@ -133,6 +163,9 @@ fn thousands_of_random_fault_combinations() {
          ({gave_up} without reset or vanishing port); {faults_seen} faults injected"
     );
     assert!(completed > RUNS as usize / 2);
-    assert!(gave_up * 50 < RUNS as usize, "{gave_up} runs gave up without a fatal fault");
+    assert!(
+        gave_up * 50 < RUNS as usize,
+        "{gave_up} runs gave up without a fatal fault"
+    );
     assert!(faults_seen > RUNS as usize * 3);
 }

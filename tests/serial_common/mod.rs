@@ -177,6 +177,15 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
                     {
                         next
                     }
+                    // a garbled retransmission of the line that just ran under its number (the
+                    // host went back to a line the firmware already had, which it does only for
+                    // lines harmless to repeat): an immediate repeat, removed below as harmless
+                    None if seq.last().is_some_and(|&l| {
+                        original_texts[l] == e.text && fin[l].repeat_harmless
+                    }) =>
+                    {
+                        next - 1
+                    }
                     None => {
                         // A garbled line that Marlin ran unchecked ahead of lines it was still
                         // missing (window mode): no host can prevent that. Acceptable only when
