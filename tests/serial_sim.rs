@@ -861,3 +861,44 @@ fn lost_resend_does_not_let_the_ok_after_it_confirm_a_line() {
     }
     assert!(tried > 10);
 }
+
+#[test]
+fn garbled_arc_that_runs_unchecked_is_not_run_again() {
+    // Run a second time from its own end point, an arc (even with absolute X Y E) is a full
+    // circle around another centre, and a G5 with control offsets a loop: not harmless to repeat
+    // (found by the random test with seed 7, run 42). The host must check the position first.
+    let st = nurbslice::serial::machine::MachineState::new();
+    assert!(!st.repeat_harmless("G2 X10 Y0 I5 J0 E1"));
+    assert!(!st.repeat_harmless("G3 X10 Y0 I5 J0"));
+    assert!(!st.repeat_harmless("G5 I1 J0 P-1 Q0 X5 Y5 E1"));
+    assert!(
+        st.repeat_harmless("G5"),
+        "the parameterless probe moves nothing"
+    );
+    assert!(st.repeat_harmless("G1 X5 Y5 E1"));
+    let j = std_job();
+    let idx = j
+        .lines
+        .iter()
+        .position(|l| l.text.starts_with("G2 "))
+        .unwrap();
+    assert!(!j.lines[idx].repeat_harmless);
+    for advanced in [false, true] {
+        let f = Faults {
+            flip_exact: vec![(j.n_of(idx), 0, 5)], // `N` -> `n`: runs unchecked
+            ..Faults::default()
+        };
+        let run = simulate(&j, &with_faults(advanced, f, 31));
+        completes(&run, 0);
+        let arcs = run
+            .link
+            .printer
+            .executed()
+            .iter()
+            .filter(|e| e.text == j.lines[idx].text)
+            .count();
+        assert_eq!(arcs, 1, "the arc ran once");
+        let s = run.result.as_ref().unwrap();
+        assert_eq!(s.stats.replaced, vec![(idx, j.lines[idx].text.clone())]);
+    }
+}

@@ -203,10 +203,15 @@ impl MachineState {
                 let p = params(cmd);
                 let xyz = ['X', 'Y', 'Z'].iter().any(|&a| has(&p, a));
                 let e = has(&p, 'E');
-                let arc = matches!(crate::serial::program::command_code(cmd), Some(('G', 2 | 3)));
-                // an arc with only I J (a full circle back to the start) moves even when absolute
-                let full_circle = arc && !has(&p, 'X') && !has(&p, 'Y');
-                !(xyz && self.rel_xyz) && !(e && self.rel_e) && !full_circle
+                let code = crate::serial::program::command_code(cmd);
+                // Run again from its own end point, an arc starts and ends at the same point:
+                // Marlin draws a full circle around a centre offset by I J from there. A G5 with
+                // control offsets draws a loop back to where it is. Neither is a no-op, even
+                // with absolute coordinates.
+                let arc = matches!(code, Some(('G', 2 | 3)));
+                let loop_curve =
+                    code == Some(('G', 5)) && ['I', 'J', 'P', 'Q'].iter().any(|&a| has(&p, a));
+                !((xyz && self.rel_xyz) || (e && self.rel_e) || arc || loop_curve)
             }
             _ => true,
         }

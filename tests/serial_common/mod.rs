@@ -15,7 +15,13 @@ pub fn print_gcode(seed: u64, layers: usize, moves_per_layer: usize, g5: bool) -
 }
 
 /// As [`print_gcode`], with relative extrusion (M83, as PrusaSlicer writes) when `rel_e`.
-pub fn print_gcode_e(seed: u64, layers: usize, moves_per_layer: usize, g5: bool, rel_e: bool) -> String {
+pub fn print_gcode_e(
+    seed: u64,
+    layers: usize,
+    moves_per_layer: usize,
+    g5: bool,
+    rel_e: bool,
+) -> String {
     let mut rng = Rng::new(seed);
     let mut s = String::new();
     s.push_str(";FLAVOR:Marlin\n;LAYER_COUNT:");
@@ -68,7 +74,10 @@ pub fn print_gcode_e(seed: u64, layers: usize, moves_per_layer: usize, g5: bool,
                 }
                 (6, _) => {
                     e -= 0.8;
-                    s.push_str(&format!("G1 E{} F2400\nG0 X{nx:.3} Y{ny:.3} F9000\n", ev(e)));
+                    s.push_str(&format!(
+                        "G1 E{} F2400\nG0 X{nx:.3} Y{ny:.3} F9000\n",
+                        ev(e)
+                    ));
                     e += 0.8;
                     s.push_str(&format!("G1 E{} F2400\n", ev(e)));
                 }
@@ -85,7 +94,12 @@ pub fn print_gcode_e(seed: u64, layers: usize, moves_per_layer: usize, g5: bool,
 /// True when `a` is `b` with exactly one bit flipped.
 pub fn one_bit_from(a: &str, b: &str) -> bool {
     let (a, b) = (a.as_bytes(), b.as_bytes());
-    a.len() == b.len() && a.iter().zip(b).map(|(x, y)| (x ^ y).count_ones()).sum::<u32>() == 1
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .map(|(x, y)| (x ^ y).count_ones())
+            .sum::<u32>()
+            == 1
 }
 
 pub fn program(text: &str) -> Program {
@@ -154,7 +168,12 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
                 seq.push(i);
                 effective.push(fin[i].text.clone());
             }
-            Some(n) => return Err(format!("a line numbered {n} below the job ran: `{}`", e.text)),
+            Some(n) => {
+                return Err(format!(
+                    "a line numbered {n} below the job ran: `{}`",
+                    e.text
+                ));
+            }
             None => {
                 let code = nurbslice::serial::program::command_code(&e.text);
                 if !e.known
@@ -250,7 +269,10 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
         }
         let want = &original_texts[i];
         if &effective[k] != want {
-            return Err(format!("job line {i}: ran `{}`, expected `{want}`", effective[k]));
+            return Err(format!(
+                "job line {i}: ran `{}`, expected `{want}`",
+                effective[k]
+            ));
         }
     }
     let ran = seq.len();
@@ -264,7 +286,13 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
         .and_then(|l| l.file_line);
     match &run.result {
         Ok(s) => {
-            if ran != fin.len() {
+            // The final M105 sentinel does nothing on the printer: whether it ran under its
+            // number or garbled (unchecked, answered the same way) changes nothing printed.
+            let sentinel_only = ran + 1 == fin.len()
+                && fin
+                    .last()
+                    .is_some_and(|l| l.origin == Origin::Sentinel && l.text == "M105");
+            if ran != fin.len() && !sentinel_only {
                 return Err(format!(
                     "host reported {:?} but only {ran} of {} job lines ran",
                     s.outcome,
@@ -275,13 +303,20 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
                 // every file line before the resume line ran, none after
                 let expect = original
                     .iter()
-                    .find(|l| l.origin == Origin::File && !file_lines_ran.contains(&l.file_line.unwrap_or(0)))
+                    .find(|l| {
+                        l.origin == Origin::File
+                            && !file_lines_ran.contains(&l.file_line.unwrap_or(0))
+                    })
                     .and_then(|l| l.file_line);
                 if *resume_line != expect {
-                    return Err(format!("stopped: resume line {resume_line:?}, first not run {expect:?}"));
+                    return Err(format!(
+                        "stopped: resume line {resume_line:?}, first not run {expect:?}"
+                    ));
                 }
             }
-            Ok(format!("completed, {ran} lines, {harmless_repeats} harmless repeats"))
+            Ok(format!(
+                "completed, {ran} lines, {harmless_repeats} harmless repeats"
+            ))
         }
         Err(e) => {
             match &e.resume {
@@ -304,7 +339,10 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
                         // fine if the host declared those lines sent but unconfirmed
                         let last_ran = file_lines_ran.last().copied().unwrap_or(0);
                         if h.sent_until.is_some_and(|u| u >= last_ran) && h.line <= last_ran {
-                            return Ok(format!("stopped ({:?}) after {ran} lines, the rest ran from the buffer", e.kind));
+                            return Ok(format!(
+                                "stopped ({:?}) after {ran} lines, the rest ran from the buffer",
+                                e.kind
+                            ));
                         }
                         return Err(format!("resume line {} but every file line ran", h.line));
                     };
@@ -343,7 +381,10 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
             if e.message.is_empty() {
                 return Err("empty error message".into());
             }
-            Ok(format!("stopped ({:?}) after {ran} lines: {}", e.kind, e.message))
+            Ok(format!(
+                "stopped ({:?}) after {ran} lines: {}",
+                e.kind, e.message
+            ))
         }
     }
 }
