@@ -76,6 +76,13 @@ pub struct Faults {
     pub flip_exact: Vec<(i64, usize, u32)>,
     /// Deterministic losses: the first transmission of these numbered host lines never arrives.
     pub drop_exact: Vec<i64>,
+    /// Deterministic garbling on the way to the host: the first printer line right after an
+    /// `Error:` line that equals one of these arrives with bit 0 of its first byte flipped
+    /// (`Resend: 7` becomes `Sesend: 7`).
+    pub garble_reply_exact: Vec<String>,
+    /// Deterministic spurious requests: once this many commands have run, the firmware asks
+    /// `Resend:` for the line after the last one it accepted.
+    pub spurious_resend_after: Vec<usize>,
 }
 
 /// How many faults were actually injected.
@@ -108,7 +115,9 @@ struct Pipe {
 }
 
 impl Pipe {
-    fn schedule(&mut self, now: Duration, bytes: Vec<u8>, rate: Option<f64>) {
+    /// Bytes written at `now` go out after those before them, `1 / rate` seconds per byte, and
+    /// arrive `latency` after their last byte left (the wire stays free meanwhile).
+    fn schedule(&mut self, now: Duration, bytes: Vec<u8>, rate: Option<f64>, latency: Duration) {
         if bytes.is_empty() {
             return;
         }
@@ -118,7 +127,7 @@ impl Pipe {
             _ => start,
         };
         self.busy_until = end;
-        self.queue.push_back((end, bytes));
+        self.queue.push_back((end + latency, bytes));
     }
 
     fn next(&self) -> Option<Duration> {
@@ -134,6 +143,8 @@ pub struct FaultyLink {
     pub counts: FaultCounts,
     /// Bytes per second each way; `None` delivers at once.
     pub byte_rate: Option<f64>,
+    /// Extra delay of every delivery, each way (a USB-serial adapter's latency); zero by default.
+    pub latency: Duration,
     rng: Rng,
     to_printer: Pipe,
     to_host: Pipe,
@@ -141,6 +152,7 @@ pub struct FaultyLink {
     seen_executed: usize,
     reset_done: bool,
     slow_armed: bool,
+    last_reply_error: bool,
 }
 
 impl FaultyLink {
@@ -150,6 +162,7 @@ impl FaultyLink {
             faults,
             counts: FaultCounts::default(),
             byte_rate,
+            latency: Duration::ZERO,
             rng: Rng::new(seed),
             to_printer: Pipe::default(),
             to_host: Pipe::default(),
@@ -157,6 +170,7 @@ impl FaultyLink {
             seen_executed: 0,
             reset_done: false,
             slow_armed: false,
+            last_reply_error: false,
         }
     }
 
@@ -204,7 +218,8 @@ impl FaultyLink {
                         }
                     }
                 }
-                let exact_drop = first && number.is_some_and(|n| self.faults.drop_exact.contains(&n));
+                let exact_drop =
+                    first && number.is_some_and(|n| self.faults.drop_exact.contains(&n));
                 if exact_drop || self.rng.chance(self.faults.drop_to_printer) {
                     self.counts.drops_to_printer += 1;
                     continue;
@@ -217,7 +232,8 @@ impl FaultyLink {
             }
         }
         self.to_printer.partial = data[start..].to_vec();
-        self.to_printer.schedule(now, chunk, self.byte_rate);
+        self.to_printer
+            .schedule(now, chunk, self.byte_rate, self.latency);
     }
 
     fn printer_output(&mut self, now: Duration) {
@@ -247,6 +263,19 @@ impl FaultyLink {
                 continue;
             }
             let is_ok = line.starts_with(b"ok");
+            let text = &line[..line.len() - 1];
+            let after_error =
+                std::mem::replace(&mut self.last_reply_error, text.starts_with(b"Error:"));
+            if let Some(k) = self
+                .faults
+                .garble_reply_exact
+                .iter()
+                .position(|g| after_error && g.as_bytes() == text)
+            {
+                self.faults.garble_reply_exact.remove(k);
+                self.counts.flips_to_host += 1;
+                line[0] ^= 1;
+            }
             if self.rng.chance(self.faults.flip_to_host) {
                 self.counts.flips_to_host += 1;
                 self.flip(&mut line);
@@ -258,7 +287,8 @@ impl FaultyLink {
             }
         }
         self.to_host.partial = data[start..].to_vec();
-        self.to_host.schedule(now, chunk, self.byte_rate);
+        self.to_host
+            .schedule(now, chunk, self.byte_rate, self.latency);
     }
 
     fn check_triggers(&mut self) {
@@ -271,23 +301,31 @@ impl FaultyLink {
         let n = self.printer.executed().len();
         while self.seen_executed < n {
             self.seen_executed += 1;
-            if self.rng.chance(self.faults.spurious_resend) {
+            if self
+                .faults
+                .spurious_resend_after
+                .contains(&self.seen_executed)
+            {
+                self.counts.spurious_resends += 1;
+                self.printer.spurious_resend(0);
+            } else if self.rng.chance(self.faults.spurious_resend) {
                 self.counts.spurious_resends += 1;
                 let back = self.rng.below(4) as i64;
                 self.printer.spurious_resend(back);
             }
         }
-        if let Some(k) = self.faults.reset_after {
-            if !self.reset_done && n >= k {
-                self.reset_done = true;
-                self.counts.resets += 1;
-                self.printer.reset();
-            }
+        if let Some(k) = self.faults.reset_after
+            && !self.reset_done
+            && n >= k
+        {
+            self.reset_done = true;
+            self.counts.resets += 1;
+            self.printer.reset();
         }
-        if let Some(k) = self.faults.vanish_after {
-            if n >= k {
-                self.counts.vanished = true;
-            }
+        if let Some(k) = self.faults.vanish_after
+            && n >= k
+        {
+            self.counts.vanished = true;
         }
     }
 
@@ -301,10 +339,10 @@ impl FaultyLink {
             self.printer.advance(t);
             self.printer_output(t);
             self.check_triggers();
-            if let Some((_, bytes)) = self.to_printer.queue.pop_front() {
-                if !self.counts.vanished {
-                    self.printer.receive(&bytes);
-                }
+            if let Some((_, bytes)) = self.to_printer.queue.pop_front()
+                && !self.counts.vanished
+            {
+                self.printer.receive(&bytes);
             }
         }
         self.printer.advance(now);
