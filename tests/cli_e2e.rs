@@ -82,10 +82,19 @@ fn every_model_slices_and_verifies() {
         if text.matches("\n;LAYER:").count() != expected {
             failures.push(format!("{name}: {} ;LAYER: comments, expected {expected}", text.matches("\n;LAYER:").count()));
         }
-        // First layer at Z = first_layer_height.
-        let first_z: f64 = text.split("\n;LAYER:0\n").nth(1).and_then(|t| t.lines().find_map(|l| l.strip_prefix("G1 Z").map(|z| z.split_whitespace().next().unwrap().parse::<f64>().unwrap()))).unwrap_or(f64::NAN);
-        if (first_z - 0.15).abs() > 1e-9 {
-            failures.push(format!("{name}: first layer at Z {first_z}, expected 0.15"));
+        // First layer at Z = first_layer_height: its ;Z: comment, and its moves when it has any
+        // (a part standing on a point, like the tilted cylinder, may have nothing to print there).
+        let before0 = text.split("\n;LAYER:0\n").next().unwrap_or("");
+        let zc: f64 = before0.lines().rev().find_map(|l| l.strip_prefix(";Z:")).and_then(|z| z.trim().parse().ok()).unwrap_or(f64::NAN);
+        if (zc - 0.15).abs() > 1e-9 {
+            failures.push(format!("{name}: first layer ;Z:{zc}, expected 0.15"));
+        }
+        let layer0 = text.split("\n;LAYER:0\n").nth(1).and_then(|t| t.split("\n;LAYER:1\n").next()).unwrap_or("");
+        if layer0.lines().any(|l| l.starts_with("G1 X") || l.starts_with("G2 ") || l.starts_with("G3 ") || l.starts_with("G5 ")) {
+            let first_z: f64 = layer0.lines().find_map(|l| l.strip_prefix("G1 Z").map(|z| z.split_whitespace().next().unwrap().parse::<f64>().unwrap())).unwrap_or(f64::NAN);
+            if (first_z - 0.15).abs() > 1e-9 {
+                failures.push(format!("{name}: first layer printed at Z {first_z}, expected 0.15"));
+            }
         }
         // Placement: lowest point at z = 0; footprint centred on the 200 x 200 bed.
         let p: Vec<f64> = header(&text, "PLACEMENT").unwrap().split_whitespace().map(|w| w[1..].parse().unwrap()).collect();

@@ -10,6 +10,9 @@ use std::f64::consts::{FRAC_PI_2, TAU};
 use std::sync::Arc;
 use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
 
+
+/// Fraction of a B-spline's parameter range it is continued past each end (see [`Surface::ders`]).
+pub const NURBS_EXTEND: f64 = 1e-3;
 #[derive(Clone, Debug)]
 pub enum Surface {
     /// S = o + u x + v y.
@@ -100,7 +103,12 @@ impl Surface {
             Surface::Nurbs(n) => {
                 let (u0, u1) = n.udomain();
                 let (v0, v1) = n.vdomain();
-                let d = n.ders(u.clamp(u0, u1), v.clamp(v0, v1));
+                // A sliver past the knot range continues the end spans' polynomials, so a
+                // point that inverts to just outside the domain (a crossing on the boundary
+                // of a face that spans the whole patch) still has a tangent plane; further out
+                // the surface is held at its edge.
+                let (mu, mv) = (NURBS_EXTEND * (u1 - u0), NURBS_EXTEND * (v1 - v0));
+                let d = n.ders(u.clamp(u0 - mu, u1 + mu), v.clamp(v0 - mv, v1 + mv));
                 (d.p, d.su, d.sv)
             }
             Surface::Extrusion { curve, d } => {

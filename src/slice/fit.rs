@@ -30,8 +30,8 @@ pub fn fit_cubics(src: &dyn Source, tol: f64, out: &mut Vec<Segment>) -> f64 {
 
 /// Most spans fitted for one source. A source that no cubic fits (a trace that jumps because the
 /// file's geometry is inconsistent) would otherwise be halved to the full depth everywhere: 2^24
-/// spans, hours. Past the budget the remaining spans are taken as fitted, as at full depth.
-const MAX_FITS: usize = 512;
+/// spans, hours. Past the budget the remaining spans become chords and a miss is reported.
+const MAX_FITS: usize = 4096;
 
 #[allow(clippy::too_many_arguments)]
 fn fit_span(src: &dyn Source, t0: f64, t1: f64, tol: f64, depth: u32, budget: &mut usize, worst: &mut f64, out: &mut Vec<Segment>) {
@@ -39,11 +39,17 @@ fn fit_span(src: &dyn Source, t0: f64, t1: f64, tol: f64, depth: u32, budget: &m
     *budget = budget.saturating_sub(1);
     let last = depth == 0 || *budget == 0;
     if last && err > tol {
-        // Subdivision bottomed out or the budget is spent (a source that is not smooth at this
-        // scale): a chord, which stays within the span's own size, rather than a cubic that may
-        // not; the miss is reported to the caller.
-        *worst = worst.max(err);
-        out.push(Segment::line(c.p[0], c.p[3]));
+        // Subdivision bottomed out (a source that is not smooth at this scale: the span is
+        // 2^-24 of the source, so its chord is within a few nm) or the budget is spent: a chord
+        // rather than a cubic that may stray. A spent budget is a real miss: report it.
+        let chord = Segment::line(c.p[0], c.p[3]);
+        if *budget == 0 {
+            let dev = (0..=16).map(|i| chord.distance(src.eval(t0 + (t1 - t0) * i as f64 / 16.0).0)).fold(0.0, f64::max);
+            if dev > tol {
+                *worst = worst.max(dev);
+            }
+        }
+        out.push(chord);
         return;
     }
     if err <= tol || last {
