@@ -33,13 +33,17 @@ pub struct ConvertNotes {
 }
 
 impl Convert {
-    /// The conversion the writer uses for `s` with coordinates written to `decimals` places:
-    /// fitting gets the tolerance less 3 quanta (what rounding may add, see [`super::format`]).
+    /// The conversion the writer uses for `s` with coordinates written to `decimals` places.
+    /// The tolerance is a budget shared along the pipeline: walls along free-form curves reach
+    /// the writer within half of it (biarcs tol/8 + refit 3 tol/8, see
+    /// [`crate::toolpath`]'s offset), so the writer's own fitting gets 0.65 of it less 3 quanta
+    /// (what rounding may add, see [`super::format`]; the rounding actually made is about a
+    /// quarter of that allowance, which leaves the sum within the tolerance).
     pub fn new(s: &crate::config::Settings, decimals: u32) -> Convert {
         let q = 10f64.powi(-(decimals as i32));
         Convert {
             dialect: s.dialect,
-            fit_tol: (s.tolerance - 3.0 * q).max(s.tolerance * 0.25),
+            fit_tol: (0.65 * s.tolerance - 3.0 * q).max(s.tolerance * 0.15),
         }
     }
 
