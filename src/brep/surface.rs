@@ -173,6 +173,22 @@ impl Surface {
         }
     }
 
+    /// The (u, v) box in which [`Surface::ders`] follows the surface: a B-spline's domain
+    /// widened by its [`NURBS_EXTEND`] sliver (past that it is held at its edge); unbounded for
+    /// the others.
+    pub fn eval_box(&self) -> ((f64, f64), (f64, f64)) {
+        let inf = (f64::NEG_INFINITY, f64::INFINITY);
+        match self {
+            Surface::Nurbs(n) => {
+                let ((u0, u1), (v0, v1)) = (n.udomain(), n.vdomain());
+                let (mu, mv) = (NURBS_EXTEND * (u1 - u0), NURBS_EXTEND * (v1 - v0));
+                ((u0 - mu, u1 + mu), (v0 - mv, v1 + mv))
+            }
+            Surface::Offset { base, .. } => base.eval_box(),
+            _ => (inf, inf),
+        }
+    }
+
     /// Parameters of the surface point nearest to `p` (closed form for the elementary
     /// surfaces; Newton from `hint` or from a coarse grid otherwise). Periodic parameters are
     /// returned in [start, start + period) of the domain.

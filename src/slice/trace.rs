@@ -22,19 +22,37 @@ const EDGE_GAP: f64 = 0.07;
 const MAX_STEPS: usize = 200_000;
 
 /// Newton onto z = h along the (u, v) gradient. Returns the corrected point or None.
+///
+/// The iterate is kept inside the box where the surface is evaluated as itself
+/// ([`Surface::eval_box`]; a B-spline is held constant past it, so a step out there would stall):
+/// a parameter on a side of the box that the step pushes outward is held there and the step is
+/// taken along the other one (projected Newton), so a crossing just past a B-spline's edge
+/// corrects onto the plane along that edge instead of failing.
 fn correct(s: &Surface, h: f64, mut u: f64, mut v: f64) -> Option<(f64, f64, Point3, Vector3, Vector3)> {
-    for _ in 0..30 {
+    let (bu, bv) = s.eval_box();
+    u = u.clamp(bu.0, bu.1);
+    v = v.clamp(bv.0, bv.1);
+    for _ in 0..40 {
         let (p, su, sv) = s.ders(u, v);
         let f = p.z - h;
-        let g2 = su.z * su.z + sv.z * sv.z;
         if f.abs() < 1e-13 * (1.0 + h.abs()) {
             return Some((u, v, p, su, sv));
         }
+        let (mut gu, mut gv) = (su.z, sv.z);
+        // Held sides: at the box edge with the Newton step pointing out of it.
+        let held = |x: f64, b: (f64, f64), g: f64| (x <= b.0 && -f * g < 0.0) || (x >= b.1 && -f * g > 0.0);
+        if held(u, bu, gu) {
+            gu = 0.0;
+        }
+        if held(v, bv, gv) {
+            gv = 0.0;
+        }
+        let g2 = gu * gu + gv * gv;
         if g2 < 1e-300 {
             return None;
         }
-        u -= f * su.z / g2;
-        v -= f * sv.z / g2;
+        u = (u - f * gu / g2).clamp(bu.0, bu.1);
+        v = (v - f * gv / g2).clamp(bv.0, bv.1);
         if !(u.is_finite() && v.is_finite()) {
             return None;
         }
@@ -94,7 +112,17 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], closed_seed: bo
     let s = &cx.face.surface;
     let h = cx.h;
     let dom = domain_of(cx);
-    let (mut u, mut v, mut p, mut su, mut sv) = correct(s, h, start.0, start.1).ok_or("trace start is not on the plane")?;
+    let (mut u, mut v, mut p, mut su, mut sv) = match correct(s, h, start.0, start.1) {
+        Some(x) => x,
+        None => {
+            if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+                let (p0, su0, sv0) = s.ders(start.0, start.1);
+                let d = s.domain();
+                eprintln!("face #{} ({}): start uv ({:.9}, {:.9}) dom {:?} {:?} p {:?} z-h {:.3e} su {:?} sv {:?}", cx.face.id, s.kind(), start.0, start.1, d.u, d.v, p0, p0.z - h, su0, sv0);
+            }
+            return Err("trace start is not on the plane".into());
+        }
+    };
     let mut tr = Trace { pts: vec![p], uv: vec![(u, v)] };
     let l_max = (size / 16.0).max(cx.tol * 20.0);
     let l_min = 1e-9 * size.max(1.0);
@@ -312,6 +340,20 @@ fn fit_trace(cx: &FaceCtx, tr: &Trace, out: &mut Vec<crate::geom2d::Segment>) ->
     Ok(())
 }
 
+/// Parameters of a crossing to start a trace from: the inverse from the nearest boundary sample,
+/// or, where that lands away from the point (a sample on a degenerate edge, whose (u, v) is any
+/// point of a pole line, sends Newton to the wrong place), from a grid over the surface.
+fn start_uv(s: &Surface, p: Point3, hint: Option<(f64, f64)>, size: f64) -> (f64, f64) {
+    let a = s.inverse(p, hint);
+    let da = (s.eval(a.0, a.1) - p).magnitude();
+    if da <= 1e-6 * size.max(1.0) || hint.is_none() {
+        return a;
+    }
+    let b = s.inverse(p, None);
+    let db = (s.eval(b.0, b.1) - p).magnitude();
+    if db < da { b } else { a }
+}
+
 /// Pieces of a free-form face.
 pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Piece>) -> Result<(), String> {
     let uvb = cx.pf.uv(cx.solid, cx.face);
@@ -331,7 +373,7 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
     let mut traces: Vec<Trace> = Vec::new();
     for c in crossings.iter().filter(|c| c.entering) {
         let hint = uvb.hint(c.p);
-        let (u, v) = cx.face.surface.inverse(c.p, hint);
+        let (u, v) = start_uv(&cx.face.surface, c.p, hint, size);
         let avail: Vec<FaceCrossing> = exits.iter().zip(&used_exit).filter(|(_, u)| !**u).map(|(x, _)| *x).collect();
         let (mut tr, end) = walk(cx, (u, v), &avail, false, size).map_err(|e| format!("face #{}: {e}", cx.face.id))?;
         // First point exactly on the crossing.
