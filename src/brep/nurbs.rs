@@ -6,7 +6,7 @@
 //! marching calls millions of times. The valid domain is STEP's: [U[p], U[n+1]] for n+1 control
 //! points, for clamped and unclamped knot vectors alike.
 
-use truck_base::cgmath64::{Point3, Vector3, Vector4};
+use truck_base::cgmath64::{InnerSpace, Point3, Vector3, Vector4};
 use truck_geometry::prelude::{BSplineCurve, BSplineSurface, KnotVec, NurbsCurve as TNurbsCurve, NurbsSurface as TNurbsSurface};
 
 /// Highest degree accepted (STEP allows any; real files stay below 10).
@@ -195,9 +195,33 @@ pub struct NurbsSurf {
     /// Row-major [u][v] homogeneous control points.
     pub ctrl: Vec<[f64; 4]>,
     pub rational: bool,
+    /// Closed in u, in v: the surface meets itself along its two opposite edges
+    /// (S(u0, v) == S(u1, v) for every v), found by [`NurbsSurf::detect_closed`]. The
+    /// direction is then periodic for tracing: evaluation wraps the parameter.
+    pub closed: [bool; 2],
 }
 
 impl NurbsSurf {
+    /// Sets [`NurbsSurf::closed`]: opposite edges agree at 4 samples per span of the other
+    /// direction, to 1e-9 of the control net's size.
+    pub fn detect_closed(mut self) -> NurbsSurf {
+        let (u0, u1) = self.udomain();
+        let (v0, v1) = self.vdomain();
+        let size = {
+            let p = |c: &[f64; 4]| Point3::new(c[0] / c[3], c[1] / c[3], c[2] / c[3]);
+            let a = p(&self.ctrl[0]);
+            self.ctrl.iter().map(|c| (p(c) - a).magnitude()).fold(0.0, f64::max)
+        };
+        let tol = 1e-9 * size.max(1e-3);
+        let same = |n: usize, a: &dyn Fn(f64) -> Point3, b: &dyn Fn(f64) -> Point3| (0..=n).all(|k| (a(k as f64 / n as f64) - b(k as f64 / n as f64)).magnitude() <= tol);
+        let nu = 4 * self.nu;
+        let nv = 4 * self.nv;
+        let cu = same(nv, &|t| self.ders(u0, v0 + (v1 - v0) * t).p, &|t| self.ders(u1, v0 + (v1 - v0) * t).p);
+        let cv = same(nu, &|t| self.ders(u0 + (u1 - u0) * t, v0).p, &|t| self.ders(u0 + (u1 - u0) * t, v1).p);
+        self.closed = [cu, cv];
+        self
+    }
+
     pub fn from_truck(s: &TNurbsSurface<Vector4>) -> NurbsSurf {
         let (udeg, vdeg) = s.degrees();
         let (ku, kv) = s.knot_vecs();
@@ -215,7 +239,9 @@ impl NurbsSurf {
             nv,
             ctrl,
             rational,
+            closed: [false; 2],
         }
+        .detect_closed()
     }
     pub fn to_truck(&self) -> TNurbsSurface<Vector4> {
         let cps: Vec<Vec<Vector4>> = (0..self.nu)
@@ -344,7 +370,7 @@ mod tests {
                 ctrl.push([x * w, y * w, z * w, w]);
             }
         }
-        let s = NurbsSurf { udeg: 3, vdeg: 2, uknots: uk, vknots: vk, nu, nv, ctrl, rational: true };
+        let s = NurbsSurf { udeg: 3, vdeg: 2, uknots: uk, vknots: vk, nu, nv, ctrl, rational: true, closed: [false; 2] };
         let h = 1e-5;
         for &(u, v) in &[(0.1, 0.2), (0.45, 0.55), (0.9, 0.77)] {
             let d = s.ders(u, v);

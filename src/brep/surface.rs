@@ -107,8 +107,11 @@ impl Surface {
                 // point that inverts to just outside the domain (a crossing on the boundary
                 // of a face that spans the whole patch) still has a tangent plane; further out
                 // the surface is held at its edge.
+                // A closed direction wraps instead.
                 let (mu, mv) = (NURBS_EXTEND * (u1 - u0), NURBS_EXTEND * (v1 - v0));
-                let d = n.ders(u.clamp(u0 - mu, u1 + mu), v.clamp(v0 - mv, v1 + mv));
+                let u = if n.closed[0] { u0 + (u - u0).rem_euclid(u1 - u0) } else { u.clamp(u0 - mu, u1 + mu) };
+                let v = if n.closed[1] { v0 + (v - v0).rem_euclid(v1 - v0) } else { v.clamp(v0 - mv, v1 + mv) };
+                let d = n.ders(u, v);
                 (d.p, d.su, d.sv)
             }
             Surface::Extrusion { curve, d } => {
@@ -156,7 +159,10 @@ impl Surface {
             Surface::Cylinder { .. } | Surface::Cone { .. } => Domain { u: (0.0, TAU), v: inf, u_period: Some(TAU), v_period: None },
             Surface::Sphere { .. } => Domain { u: (0.0, TAU), v: (-FRAC_PI_2, FRAC_PI_2), u_period: Some(TAU), v_period: None },
             Surface::Torus { .. } => Domain { u: (0.0, TAU), v: (0.0, TAU), u_period: Some(TAU), v_period: Some(TAU) },
-            Surface::Nurbs(n) => Domain { u: n.udomain(), v: n.vdomain(), u_period: None, v_period: None },
+            Surface::Nurbs(n) => {
+                let ((u0, u1), (v0, v1)) = (n.udomain(), n.vdomain());
+                Domain { u: (u0, u1), v: (v0, v1), u_period: n.closed[0].then_some(u1 - u0), v_period: n.closed[1].then_some(v1 - v0) }
+            }
             Surface::Extrusion { curve, .. } => Domain {
                 u: curve.domain(),
                 v: inf,
@@ -182,7 +188,8 @@ impl Surface {
             Surface::Nurbs(n) => {
                 let ((u0, u1), (v0, v1)) = (n.udomain(), n.vdomain());
                 let (mu, mv) = (NURBS_EXTEND * (u1 - u0), NURBS_EXTEND * (v1 - v0));
-                ((u0 - mu, u1 + mu), (v0 - mv, v1 + mv))
+                let inf = (f64::NEG_INFINITY, f64::INFINITY);
+                (if n.closed[0] { inf } else { (u0 - mu, u1 + mu) }, if n.closed[1] { inf } else { (v0 - mv, v1 + mv) })
             }
             Surface::Offset { base, .. } => base.eval_box(),
             _ => (inf, inf),

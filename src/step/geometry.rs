@@ -641,6 +641,7 @@ impl<'a> GeomReader<'a> {
             nv,
             ctrl,
             rational: weights.is_some(),
+            closed: [false; 2],
         };
         let (u0, u1) = s.udomain();
         let (v0, v1) = s.vdomain();
@@ -649,7 +650,7 @@ impl<'a> GeomReader<'a> {
                 "empty parameter domain [{u0}, {u1}] x [{v0}, {v1}]"
             )));
         }
-        Ok(s)
+        Ok(s.detect_closed())
     }
 }
 
