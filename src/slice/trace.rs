@@ -107,8 +107,9 @@ enum End {
     DomainEdge,
 }
 
-/// Walk from (u, v) until an exit crossing, the start (closed), or the domain edge.
-fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], closed_seed: bool, size: f64) -> Result<(Trace, End), String> {
+/// Walk from (u, v) until an exit crossing, the start (closed), or the domain edge. `aims[k]` is
+/// exit k's foot on the traced level set (see [`level_foot`]).
+fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], aims: &[Point3], closed_seed: bool, size: f64) -> Result<(Trace, End), String> {
     let s = &cx.face.surface;
     let h = cx.h;
     let dom = domain_of(cx);
@@ -189,8 +190,15 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], closed_seed: bo
         let ab2 = ab.magnitude2();
         let mut hit: Option<(f64, usize)> = None;
         for (k, x) in exits.iter().enumerate() {
-            let lam = if ab2 > 0.0 { ((x.p - a).dot(ab) / ab2).clamp(0.0, 1.0) } else { 0.0 };
-            let d = (a + ab * lam - x.p).magnitude();
+            // The crossing itself or its foot on the level set: a face's edges lie off its
+            // surface by the writer's tolerance, which can be more than the test's slack.
+            let near = |q: Point3| {
+                let lam = if ab2 > 0.0 { ((q - a).dot(ab) / ab2).clamp(0.0, 1.0) } else { 0.0 };
+                (lam, (a + ab * lam - q).magnitude())
+            };
+            let (l0, d0) = near(x.p);
+            let (l1, d1) = aims.get(k).map_or((l0, d0), |&q| near(q));
+            let (lam, d) = if d1 < d0 { (l1, d1) } else { (l0, d0) };
             let thr = 0.05 * ab2.sqrt() + 1e-7;
             if d <= thr && (travelled > 0.0 || lam > 1e-9) && hit.is_none_or(|hh| lam < hh.0) {
                 hit = Some((lam, k));
@@ -354,6 +362,16 @@ fn start_uv(s: &Surface, p: Point3, hint: Option<(f64, f64)>, size: f64) -> (f64
     if db < da { b } else { a }
 }
 
+/// Where the level set z = h passes a boundary crossing `p`: `p` projected onto the surface and
+/// corrected onto the plane (the edge may lie off the surface by the writer's tolerance, so the
+/// traced curve passes beside `p`, not through it); `p` itself where that fails or lands further
+/// than [`EDGE_GAP`].
+fn level_foot(cx: &FaceCtx, p: Point3, hint: Option<(f64, f64)>, size: f64) -> Point3 {
+    let s = &cx.face.surface;
+    let (u, v) = start_uv(s, p, hint, size);
+    correct(s, cx.h, u, v).map(|r| r.2).filter(|q| (q - p).magnitude() <= EDGE_GAP).unwrap_or(p)
+}
+
 /// Pieces of a free-form face.
 pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Piece>) -> Result<(), String> {
     let uvb = cx.pf.uv(cx.solid, cx.face);
@@ -369,13 +387,15 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
         ((b.1 - b.0).powi(2) + (b.3 - b.2).powi(2)).sqrt().max(1e-3)
     };
     let exits: Vec<FaceCrossing> = crossings.iter().copied().filter(|c| !c.entering).collect();
+    let aims: Vec<Point3> = exits.iter().map(|x| level_foot(cx, x.p, uvb.hint(x.p), size)).collect();
     let mut used_exit = vec![false; exits.len()];
     let mut traces: Vec<Trace> = Vec::new();
     for c in crossings.iter().filter(|c| c.entering) {
         let hint = uvb.hint(c.p);
         let (u, v) = start_uv(&cx.face.surface, c.p, hint, size);
         let avail: Vec<FaceCrossing> = exits.iter().zip(&used_exit).filter(|(_, u)| !**u).map(|(x, _)| *x).collect();
-        let (mut tr, end) = walk(cx, (u, v), &avail, false, size).map_err(|e| format!("face #{}: {e}", cx.face.id))?;
+        let avail_aims: Vec<Point3> = aims.iter().zip(&used_exit).filter(|(_, u)| !**u).map(|(x, _)| *x).collect();
+        let (mut tr, end) = walk(cx, (u, v), &avail, &avail_aims, false, size).map_err(|e| format!("face #{}: {e}", cx.face.id))?;
         // First point exactly on the crossing.
         tr.pts[0] = c.p;
         let end_id = match end {
@@ -472,7 +492,7 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
                     marked[i * n + j] = true;
                     continue;
                 }
-                let Ok((tr, end)) = walk(cx, (cu, cv), &[], true, size) else { continue };
+                let Ok((tr, end)) = walk(cx, (cu, cv), &[], &[], true, size) else { continue };
                 mark(&tr, &mut marked);
                 marked[i * n + j] = true;
                 // A closed level curve belongs to the face only if it lies inside the face's
