@@ -804,3 +804,24 @@ fn real_files_every_layer() {
         panic!("{} failing layers (first: {})", fails.len(), fails[0]);
     }
 }
+
+/// The sweep fixture's one face is a B-spline closed in u (not flagged periodic): sections near
+/// the top cross its seam, where the tracer must go on from the other side. Every layer there is
+/// one closed contour, and the area changes smoothly between neighbours.
+#[test]
+fn sweep_sections_cross_the_seam_of_a_closed_b_spline() {
+    let model = nurbslice::step::load(&root().join("models/fixtures/sweep.step")).unwrap();
+    let slicer = Slicer::new(&model);
+    let opts = SliceOptions { tolerance: TOL };
+    let mut last: Option<f64> = None;
+    for k in 0..=20 {
+        let z = 25.875 + 0.075 * k as f64;
+        let c = slicer.solids[0].section(z, &opts).unwrap_or_else(|e| panic!("z = {z}: {e}"));
+        assert_eq!(c.len(), 1, "z = {z}");
+        let a = c[0].signed_area().abs();
+        if let Some(b) = last {
+            assert!((a - b).abs() < 0.05 * b, "z = {z}: area {a} after {b}");
+        }
+        last = Some(a);
+    }
+}

@@ -16,6 +16,9 @@ pub struct Edge {
     pub t1: f64,
     pub start: Point3,
     pub end: Point3,
+    /// The VERTEX_POINTs at the start and the end: writers leave them off the curve by their
+    /// modelling tolerance, so they need not equal `start` and `end`.
+    pub vertices: [Point3; 2],
 }
 
 impl Edge {
@@ -115,6 +118,7 @@ impl Solid {
                     t1: e.t1,
                     start: t.point(e.start),
                     end: t.point(e.end),
+                    vertices: [t.point(e.vertices[0]), t.point(e.vertices[1])],
                 })
                 .collect(),
         }

@@ -79,7 +79,35 @@ impl ZProfile {
 
 /// All crossings of edge `idx` with z = h, in order along the edge. Tangential touches (no sign
 /// change) are not crossings.
+///
+/// A plane that passes between an end of the curve and the edge's vertex there (the writer left
+/// the vertex off the curve, and the loop's next edge starts on the vertex's other side) crosses
+/// the loop in that gap: the crossing is put at the curve's end, on the plane, so that a face
+/// bounded by the edge sees as many crossings in as out.
 pub fn edge_crossings(idx: usize, e: &Edge, prof: &ZProfile, h: f64, out: &mut Vec<Crossing>) {
+    let (vz0, vz1) = (e.vertices[0].z, e.vertices[1].z);
+    if h < prof.zmin.min(vz0).min(vz1) || h > prof.zmax.max(vz0).max(vz1) {
+        return;
+    }
+    let gap = |s: f64, zc: f64, zv: f64, out: &mut Vec<Crossing>| {
+        if (zc - h) * (zv - h) < 0.0 {
+            let (t, p) = if s == 0.0 { (e.t0, e.start) } else { (e.t1, e.end) };
+            // Along the edge the gap runs from the vertex to the curve at the start, from the
+            // curve to the vertex at the end.
+            let dz = if s == 0.0 { zc - zv } else { zv - zc };
+            out.push(Crossing { edge: idx, t, s, p: Point3::new(p.x, p.y, h), dir: Vector3::new(0.0, 0.0, dz) });
+        }
+    };
+    gap(0.0, e.start.z, vz0, out);
+    let n0 = out.len();
+    edge_crossings_of_curve(idx, e, prof, h, out);
+    // A curve crossing at the very end is the same crossing as the gap's.
+    if out.len() == n0 || out.last().is_some_and(|c| c.s < 1.0) {
+        gap(1.0, e.end.z, vz1, out);
+    }
+}
+
+fn edge_crossings_of_curve(idx: usize, e: &Edge, prof: &ZProfile, h: f64, out: &mut Vec<Crossing>) {
     if h < prof.zmin || h > prof.zmax {
         return;
     }
@@ -186,4 +214,30 @@ pub fn refine_root(c: &Curve3, mut a: f64, mut b: f64, mut fa: f64, _fb: f64, h:
 pub fn unit(v: Vector3) -> Vector3 {
     let m = v.magnitude();
     if m > 0.0 { v / m } else { v }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two lines meeting at a vertex that lies off both (a sloppy writer), the plane passing
+    /// between the curves' ends: exactly one of the two edges reports the crossing, at its end.
+    #[test]
+    fn a_plane_through_the_gap_at_a_vertex_crosses_once() {
+        let v = Point3::new(1.0, 0.0, 1.0);
+        let line = |a: Point3, b: Point3, va: Point3, vb: Point3| Edge { id: 0, curve: Curve3::Line { o: a, d: b - a }, t0: 0.0, t1: 1.0, start: a, end: b, vertices: [va, vb] };
+        // Up to just below the vertex, then on from just above it.
+        let e0 = line(Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 1.0 - 2e-4), Point3::new(0.0, 0.0, 0.0), v);
+        let e1 = line(Point3::new(1.0, 0.0, 1.0 + 2e-4), Point3::new(2.0, 0.0, 2.0), v, Point3::new(2.0, 0.0, 2.0));
+        for (h, which) in [(1.0 - 1e-4, 0), (1.0 + 1e-4, 1)] {
+            let mut out = Vec::new();
+            edge_crossings(0, &e0, &ZProfile::new(&e0), h, &mut out);
+            edge_crossings(1, &e1, &ZProfile::new(&e1), h, &mut out);
+            assert_eq!(out.len(), 1, "h = {h}");
+            let c = out[0];
+            assert_eq!(c.edge, which);
+            assert!(c.dir.z > 0.0 && (c.p.z - h).abs() < 1e-15);
+            assert_eq!(c.s, if which == 0 { 1.0 } else { 0.0 });
+        }
+    }
 }

@@ -276,6 +276,7 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                                 t1: 1.0,
                                 start: pa,
                                 end: pb,
+                                vertices: [pa, pb],
                             });
                             self.poly_edge_of.insert(key, self.edges.len() - 1);
                             self.edges.len() - 1
@@ -332,6 +333,7 @@ impl<'g, 'a> TopoReader<'g, 'a> {
             t1,
             start: ps,
             end: pe,
+            vertices: [vs, ve],
         });
         self.edge_of.insert(id, self.edges.len() - 1);
         Ok(self.edges.len() - 1)
