@@ -16,7 +16,17 @@ fn main() {
                     let prof = ZProfile::new(e);
                     let mut out = Vec::new();
                     edge_crossings(oe.edge, e, &prof, h, &mut out);
-                    println!("edge #{} {:?} z [{:.12}, {:.12}] samples {} start {:?} end {:?} crossings {:?}", e.id, std::mem::discriminant(&e.curve), prof.zmin, prof.zmax, prof.ts.len(), e.start, e.end, out.iter().map(|c| (c.s, c.p)).collect::<Vec<_>>());
+                    println!(
+                        "edge #{} {:?} z [{:.12}, {:.12}] samples {} start {:?} end {:?} crossings {:?}",
+                        e.id,
+                        std::mem::discriminant(&e.curve),
+                        prof.zmin,
+                        prof.zmax,
+                        prof.ts.len(),
+                        e.start,
+                        e.end,
+                        out.iter().map(|c| (c.s, c.p)).collect::<Vec<_>>()
+                    );
                 }
             }
         }

@@ -816,7 +816,9 @@ fn sweep_sections_cross_the_seam_of_a_closed_b_spline() {
     let mut last: Option<f64> = None;
     for k in 0..=20 {
         let z = 25.875 + 0.075 * k as f64;
-        let c = slicer.solids[0].section(z, &opts).unwrap_or_else(|e| panic!("z = {z}: {e}"));
+        let c = slicer.solids[0]
+            .section(z, &opts)
+            .unwrap_or_else(|e| panic!("z = {z}: {e}"));
         assert_eq!(c.len(), 1, "z = {z}");
         let a = c[0].signed_area().abs();
         if let Some(b) = last {

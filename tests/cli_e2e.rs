@@ -25,7 +25,10 @@ fn models() -> Vec<PathBuf> {
     for dir in ["models/fixtures", "models/real"] {
         for e in std::fs::read_dir(root().join(dir)).unwrap() {
             let p = e.unwrap().path();
-            let ext = p.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+            let ext = p
+                .extension()
+                .map(|e| e.to_string_lossy().to_lowercase())
+                .unwrap_or_default();
             if ext == "step" || ext == "stp" {
                 v.push(p);
             }
@@ -38,14 +41,31 @@ fn models() -> Vec<PathBuf> {
 /// (zmin, zmax, bbox) of the placed solids from the OCCT reference.
 fn reference_extent(model: &Path) -> (f64, f64, [f64; 6]) {
     let stem = model.file_stem().unwrap().to_string_lossy().into_owned();
-    let text = std::fs::read_to_string(root().join("kernel-tests/reference").join(format!("{stem}.json"))).unwrap();
+    let text = std::fs::read_to_string(
+        root()
+            .join("kernel-tests/reference")
+            .join(format!("{stem}.json")),
+    )
+    .unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let b: Vec<f64> = v["bbox"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
-    (v["zmin"].as_f64().unwrap(), v["zmax"].as_f64().unwrap(), [b[0], b[1], b[2], b[3], b[4], b[5]])
+    let b: Vec<f64> = v["bbox"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    (
+        v["zmin"].as_f64().unwrap(),
+        v["zmax"].as_f64().unwrap(),
+        [b[0], b[1], b[2], b[3], b[4], b[5]],
+    )
 }
 
 fn header(text: &str, key: &str) -> Option<String> {
-    text.lines().find_map(|l| l.strip_prefix(&format!(";{key}:")).map(|s| s.trim().to_string()))
+    text.lines().find_map(|l| {
+        l.strip_prefix(&format!(";{key}:"))
+            .map(|s| s.trim().to_string())
+    })
 }
 
 #[test]
@@ -61,55 +81,121 @@ fn every_model_slices_and_verifies() {
         let side = 200f64.max((bbox[3] - bbox[0]).max(bbox[4] - bbox[1]).ceil() + 20.0);
         let tall = 200f64.max((zmax - zmin).ceil() + 10.0);
         let mut cmd = bin();
-        cmd.arg("slice").arg(&m).arg("-o").arg(&out).arg("--quiet").arg("--json");
+        cmd.arg("slice")
+            .arg(&m)
+            .arg("-o")
+            .arg(&out)
+            .arg("--quiet")
+            .arg("--json");
         if side > 200.0 || tall > 200.0 {
-            cmd.arg("--set").arg(format!("bed_shape=0x0,{side}x0,{side}x{side},0x{side}")).arg("--set").arg(format!("max_print_height={tall}"));
+            cmd.arg("--set")
+                .arg(format!("bed_shape=0x0,{side}x0,{side}x{side},0x{side}"))
+                .arg("--set")
+                .arg(format!("max_print_height={tall}"));
         }
         let r = cmd.output().unwrap();
         if !r.status.success() {
-            failures.push(format!("{name}: slice failed: {}", String::from_utf8_lossy(&r.stderr).trim()));
+            failures.push(format!(
+                "{name}: slice failed: {}",
+                String::from_utf8_lossy(&r.stderr).trim()
+            ));
             continue;
         }
         let summary: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
         let text = std::fs::read_to_string(&out).unwrap();
         // Layer count: planes at 0.075 + 0.15 k below the part's height (default profile).
         let height = zmax - zmin;
-        let expected = (0..).take_while(|k| 0.075 + 0.15 * *k as f64 + 1e-9 < height).count();
+        let expected = (0..)
+            .take_while(|k| 0.075 + 0.15 * *k as f64 + 1e-9 < height)
+            .count();
         let layers: usize = header(&text, "LAYER_COUNT").unwrap().parse().unwrap();
         if layers != expected || summary["layers"].as_u64() != Some(expected as u64) {
-            failures.push(format!("{name}: {layers} layers, expected {expected} for height {height:.6}"));
+            failures.push(format!(
+                "{name}: {layers} layers, expected {expected} for height {height:.6}"
+            ));
         }
         if text.matches("\n;LAYER:").count() != expected {
-            failures.push(format!("{name}: {} ;LAYER: comments, expected {expected}", text.matches("\n;LAYER:").count()));
+            failures.push(format!(
+                "{name}: {} ;LAYER: comments, expected {expected}",
+                text.matches("\n;LAYER:").count()
+            ));
         }
         // First layer at Z = first_layer_height: its ;Z: comment, and its moves when it has any
         // (a part standing on a point, like the tilted cylinder, may have nothing to print there).
         let before0 = text.split("\n;LAYER:0\n").next().unwrap_or("");
-        let zc: f64 = before0.lines().rev().find_map(|l| l.strip_prefix(";Z:")).and_then(|z| z.trim().parse().ok()).unwrap_or(f64::NAN);
+        let zc: f64 = before0
+            .lines()
+            .rev()
+            .find_map(|l| l.strip_prefix(";Z:"))
+            .and_then(|z| z.trim().parse().ok())
+            .unwrap_or(f64::NAN);
         if (zc - 0.15).abs() > 1e-9 {
             failures.push(format!("{name}: first layer ;Z:{zc}, expected 0.15"));
         }
-        let layer0 = text.split("\n;LAYER:0\n").nth(1).and_then(|t| t.split("\n;LAYER:1\n").next()).unwrap_or("");
-        if layer0.lines().any(|l| l.starts_with("G1 X") || l.starts_with("G2 ") || l.starts_with("G3 ") || l.starts_with("G5 ")) {
-            let first_z: f64 = layer0.lines().find_map(|l| l.strip_prefix("G1 Z").map(|z| z.split_whitespace().next().unwrap().parse::<f64>().unwrap())).unwrap_or(f64::NAN);
+        let layer0 = text
+            .split("\n;LAYER:0\n")
+            .nth(1)
+            .and_then(|t| t.split("\n;LAYER:1\n").next())
+            .unwrap_or("");
+        if layer0.lines().any(|l| {
+            l.starts_with("G1 X")
+                || l.starts_with("G2 ")
+                || l.starts_with("G3 ")
+                || l.starts_with("G5 ")
+        }) {
+            let first_z: f64 = layer0
+                .lines()
+                .find_map(|l| {
+                    l.strip_prefix("G1 Z")
+                        .map(|z| z.split_whitespace().next().unwrap().parse::<f64>().unwrap())
+                })
+                .unwrap_or(f64::NAN);
             if (first_z - 0.15).abs() > 1e-9 {
-                failures.push(format!("{name}: first layer printed at Z {first_z}, expected 0.15"));
+                failures.push(format!(
+                    "{name}: first layer printed at Z {first_z}, expected 0.15"
+                ));
             }
         }
         // Placement: lowest point at z = 0; footprint centred on the 200 x 200 bed.
-        let p: Vec<f64> = header(&text, "PLACEMENT").unwrap().split_whitespace().map(|w| w[1..].parse().unwrap()).collect();
+        let p: Vec<f64> = header(&text, "PLACEMENT")
+            .unwrap()
+            .split_whitespace()
+            .map(|w| w[1..].parse().unwrap())
+            .collect();
         if (p[2] + zmin).abs() > 1e-4 {
-            failures.push(format!("{name}: placement Z{} but the model's lowest z is {zmin}", p[2]));
+            failures.push(format!(
+                "{name}: placement Z{} but the model's lowest z is {zmin}",
+                p[2]
+            ));
         }
-        let (cx, cy) = (0.5 * (bbox[0] + bbox[3]) + p[0], 0.5 * (bbox[1] + bbox[4]) + p[1]);
+        let (cx, cy) = (
+            0.5 * (bbox[0] + bbox[3]) + p[0],
+            0.5 * (bbox[1] + bbox[4]) + p[1],
+        );
         if (cx - side / 2.0).abs() > 0.1 || (cy - side / 2.0).abs() > 0.1 {
             failures.push(format!("{name}: model bbox centre placed at ({cx:.4}, {cy:.4}), expected the bed centre ({0}, {0})", side / 2.0));
         }
-        let v = bin().arg("verify").arg(&out).arg("--model").arg(&m).arg("--json").output().unwrap();
+        let v = bin()
+            .arg("verify")
+            .arg(&out)
+            .arg("--model")
+            .arg(&m)
+            .arg("--json")
+            .output()
+            .unwrap();
         if !v.status.success() {
             let rep = String::from_utf8_lossy(&v.stdout);
-            let first: String = rep.lines().filter(|l| l.contains("\"what\"")).take(3).collect::<Vec<_>>().join(" | ");
-            failures.push(format!("{name}: verify failed (exit {:?}): {first} {}", v.status.code(), String::from_utf8_lossy(&v.stderr).trim()));
+            let first: String = rep
+                .lines()
+                .filter(|l| l.contains("\"what\""))
+                .take(3)
+                .collect::<Vec<_>>()
+                .join(" | ");
+            failures.push(format!(
+                "{name}: verify failed (exit {:?}): {first} {}",
+                v.status.code(),
+                String::from_utf8_lossy(&v.stderr).trim()
+            ));
             continue;
         }
         let rep: serde_json::Value = serde_json::from_slice(&v.stdout).unwrap();
@@ -122,7 +208,12 @@ fn every_model_slices_and_verifies() {
     for r in &rows {
         eprintln!("{r}");
     }
-    assert!(failures.is_empty(), "{} model(s) failed:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} model(s) failed:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 #[test]
@@ -130,43 +221,94 @@ fn bad_input_is_a_clear_error_and_no_file() {
     let out = tmp("bad.gcode");
     let bad = tmp("bad.step");
     std::fs::write(&bad, "ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\n#1=CARTESIAN_POINT('',(0.,0.,0.));\n#2=ADVANCED_FACE('',(#99),#1,.T.);\nENDSEC;\nEND-ISO-10303-21;\n").unwrap();
-    let r = bin().arg("slice").arg(&bad).arg("-o").arg(&out).output().unwrap();
+    let r = bin()
+        .arg("slice")
+        .arg(&bad)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(1), "{err}");
     assert!(err.contains("bad.step"), "{err}");
     assert!(!out.exists());
     // A missing file, an unknown setting, a part that is not there.
-    let r = bin().args(["slice", "/nonexistent/x.step", "-o"]).arg(&out).output().unwrap();
+    let r = bin()
+        .args(["slice", "/nonexistent/x.step", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
     assert_eq!(r.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&r.stderr).contains("/nonexistent/x.step"));
     let cyl = root().join("models/fixtures/cylinder.step");
-    let r = bin().arg("slice").arg(&cyl).arg("-o").arg(&out).args(["--set", "layer_heigth=0.2"]).output().unwrap();
+    let r = bin()
+        .arg("slice")
+        .arg(&cyl)
+        .arg("-o")
+        .arg(&out)
+        .args(["--set", "layer_heigth=0.2"])
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(1));
     assert!(err.contains("did you mean `layer_height`"), "{err}");
-    let r = bin().arg("slice").arg(&cyl).arg("-o").arg(&out).args(["--part", "nothing"]).output().unwrap();
+    let r = bin()
+        .arg("slice")
+        .arg(&cyl)
+        .arg("-o")
+        .arg(&out)
+        .args(["--part", "nothing"])
+        .output()
+        .unwrap();
     assert_eq!(r.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&r.stderr).contains("no part named `nothing`"));
     assert!(!out.exists());
     // Too large for the bed: says by how much.
-    let r = bin().arg("slice").arg(&cyl).arg("-o").arg(&out).args(["--set", "bed_shape=0x0,10x0,10x10,0x10"]).output().unwrap();
+    let r = bin()
+        .arg("slice")
+        .arg(&cyl)
+        .arg("-o")
+        .arg(&out)
+        .args(["--set", "bed_shape=0x0,10x0,10x10,0x10"])
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(1), "{err}");
-    assert!(err.contains("does not fit the bed") && err.contains("mm in x"), "{err}");
+    assert!(
+        err.contains("does not fit the bed") && err.contains("mm in x"),
+        "{err}"
+    );
     assert!(!out.exists());
     // Usage error.
-    assert_eq!(bin().args(["slice"]).output().unwrap().status.code(), Some(2));
+    assert_eq!(
+        bin().args(["slice"]).output().unwrap().status.code(),
+        Some(2)
+    );
 }
 
 #[test]
 fn stdout_output_and_json_sections() {
     let cyl = root().join("models/fixtures/cylinder.step");
-    let r = bin().arg("slice").arg(&cyl).args(["-o", "-", "--quiet"]).output().unwrap();
+    let r = bin()
+        .arg("slice")
+        .arg(&cyl)
+        .args(["-o", "-", "--quiet"])
+        .output()
+        .unwrap();
     assert!(r.status.success());
     let g = String::from_utf8_lossy(&r.stdout);
-    assert!(g.starts_with(";FLAVOR:Marlin"), "{}", &g[..g.len().min(200)]);
+    assert!(
+        g.starts_with(";FLAVOR:Marlin"),
+        "{}",
+        &g[..g.len().min(200)]
+    );
     assert!(g.contains("G2 ") || g.contains("G3 "));
-    let r = bin().arg("sections").arg(&cyl).args(["--z", "5", "--json"]).output().unwrap();
+    let r = bin()
+        .arg("sections")
+        .arg(&cyl)
+        .args(["--z", "5", "--json"])
+        .output()
+        .unwrap();
     assert!(r.status.success());
     let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
     assert_eq!(v["unit"], "mm");
@@ -175,15 +317,32 @@ fn stdout_output_and_json_sections() {
     for contour in c.as_array().unwrap() {
         let segs = contour["segments"].as_array().unwrap();
         // closed, end to end
-        let end = |s: &serde_json::Value| if s["kind"] == "cubic" { s["points"][3].clone() } else { s["to"].clone() };
-        let start = |s: &serde_json::Value| if s["kind"] == "cubic" { s["points"][0].clone() } else { s["from"].clone() };
+        let end = |s: &serde_json::Value| {
+            if s["kind"] == "cubic" {
+                s["points"][3].clone()
+            } else {
+                s["to"].clone()
+            }
+        };
+        let start = |s: &serde_json::Value| {
+            if s["kind"] == "cubic" {
+                s["points"][0].clone()
+            } else {
+                s["from"].clone()
+            }
+        };
         for i in 0..segs.len() {
             let a = end(&segs[i]);
             let b = start(&segs[(i + 1) % segs.len()]);
-            let d = ((a[0].as_f64().unwrap() - b[0].as_f64().unwrap()).powi(2) + (a[1].as_f64().unwrap() - b[1].as_f64().unwrap()).powi(2)).sqrt();
+            let d = ((a[0].as_f64().unwrap() - b[0].as_f64().unwrap()).powi(2)
+                + (a[1].as_f64().unwrap() - b[1].as_f64().unwrap()).powi(2))
+            .sqrt();
             assert!(d < 1e-9, "gap {d}");
         }
-        assert!(segs.iter().all(|s| s["kind"] == "arc"), "a cylinder section is arcs");
+        assert!(
+            segs.iter().all(|s| s["kind"] == "arc"),
+            "a cylinder section is arcs"
+        );
     }
 }
 
@@ -192,9 +351,17 @@ fn batch_slices_every_distinct_part_once() {
     let dir = tmp("batch");
     let _ = std::fs::remove_dir_all(&dir);
     let asm = root().join("models/fixtures/assembly_nested.step");
-    let r = bin().arg("batch").arg(&asm).arg("--out-dir").arg(&dir).args(["--quiet", "--json"]).output().unwrap();
+    let r = bin()
+        .arg("batch")
+        .arg(&asm)
+        .arg("--out-dir")
+        .arg(&dir)
+        .args(["--quiet", "--json"])
+        .output()
+        .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(v["parts"], 3);
     assert_eq!(v["failed"], 0);
     let entries = v["entries"].as_array().unwrap();
@@ -207,27 +374,60 @@ fn batch_slices_every_distinct_part_once() {
     // A failing file does not stop the others; the exit code says so.
     let bad = tmp("batch_bad.step");
     std::fs::write(&bad, "not a step file").unwrap();
-    let r = bin().arg("batch").arg(&bad).arg(&asm).arg("--out-dir").arg(&dir).arg("--quiet").output().unwrap();
+    let r = bin()
+        .arg("batch")
+        .arg(&bad)
+        .arg(&asm)
+        .arg("--out-dir")
+        .arg(&dir)
+        .arg("--quiet")
+        .output()
+        .unwrap();
     assert_eq!(r.status.code(), Some(1));
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(v["failed"], 1);
     assert_eq!(v["parts"], 4);
 }
 
 #[test]
 fn shipped_profiles_load_and_pick_their_dialects() {
-    for (p, dialect) in [("profiles/marlin_g5.toml", "marlin"), ("profiles/marlin_stock_arcs.toml", "arcs"), ("profiles/klipper.toml", "arcs")] {
-        let r = bin().args(["profile", "show", "--profile"]).arg(root().join(p)).output().unwrap();
-        assert!(r.status.success(), "{p}: {}", String::from_utf8_lossy(&r.stderr));
+    for (p, dialect) in [
+        ("profiles/marlin_g5.toml", "marlin"),
+        ("profiles/marlin_stock_arcs.toml", "arcs"),
+        ("profiles/klipper.toml", "arcs"),
+    ] {
+        let r = bin()
+            .args(["profile", "show", "--profile"])
+            .arg(root().join(p))
+            .output()
+            .unwrap();
+        assert!(
+            r.status.success(),
+            "{p}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
         let t = String::from_utf8_lossy(&r.stdout);
         assert!(t.contains(&format!("dialect = \"{dialect}\"")), "{p}: {t}");
     }
     // The arcs profile writes no G5 on a free-form part.
     let m = root().join("models/fixtures/extruded_spline.step");
     let out = tmp("spline_arcs.gcode");
-    let r = bin().arg("slice").arg(&m).arg("-o").arg(&out).arg("--quiet").arg("--profile").arg(root().join("profiles/marlin_stock_arcs.toml")).output().unwrap();
+    let r = bin()
+        .arg("slice")
+        .arg(&m)
+        .arg("-o")
+        .arg(&out)
+        .arg("--quiet")
+        .arg("--profile")
+        .arg(root().join("profiles/marlin_stock_arcs.toml"))
+        .output()
+        .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let g = std::fs::read_to_string(&out).unwrap();
     assert!(!g.lines().any(|l| l.starts_with("G5 ")));
-    assert!(g.lines().any(|l| l.starts_with("G2 ") || l.starts_with("G3 ")));
+    assert!(
+        g.lines()
+            .any(|l| l.starts_with("G2 ") || l.starts_with("G3 "))
+    );
 }

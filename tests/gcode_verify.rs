@@ -107,7 +107,10 @@ fn off_grid_geometry_keeps_the_micrometre() {
             eprintln!("  {} {d:?}: {:.4} um", g.name, r.wall_deviation_um.unwrap());
         }
     }
-    eprintln!("off-grid worst wall deviation (um): marlin {:.3}, arcs {:.3}, lines {:.3}", worst[0], worst[1], worst[2]);
+    eprintln!(
+        "off-grid worst wall deviation (um): marlin {:.3}, arcs {:.3}, lines {:.3}",
+        worst[0], worst[1], worst[2]
+    );
     assert!(worst.iter().all(|w| *w <= 1.0));
 }
 

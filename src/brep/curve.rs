@@ -9,15 +9,32 @@ use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
 #[derive(Clone, Debug)]
 pub enum Curve3 {
     /// p(t) = o + t d (d carries the VECTOR magnitude).
-    Line { o: Point3, d: Vector3 },
+    Line {
+        o: Point3,
+        d: Vector3,
+    },
     /// p(t) = o + r (cos t x + sin t y), t in radians.
-    Circle { f: Frame, r: f64 },
+    Circle {
+        f: Frame,
+        r: f64,
+    },
     /// p(t) = o + a cos t x + b sin t y.
-    Ellipse { f: Frame, a: f64, b: f64 },
+    Ellipse {
+        f: Frame,
+        a: f64,
+        b: f64,
+    },
     /// p(t) = o + a cosh t x + b sinh t y.
-    Hyperbola { f: Frame, a: f64, b: f64 },
+    Hyperbola {
+        f: Frame,
+        a: f64,
+        b: f64,
+    },
     /// p(t) = o + focal t^2 x + 2 focal t y.
-    Parabola { f: Frame, focal: f64 },
+    Parabola {
+        f: Frame,
+        focal: f64,
+    },
     Nurbs(Arc<Nurbs3>),
     /// Vertices; t in [0, n-1], piece i on [i, i+1].
     Polyline(Arc<Vec<Point3>>),
@@ -74,7 +91,11 @@ impl Curve3 {
             Curve3::Polyline(pts) => {
                 let n = pts.len();
                 if n < 2 {
-                    return (pts.first().copied().unwrap_or(Point3::new(0.0, 0.0, 0.0)), Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.0, 0.0, 0.0));
+                    return (
+                        pts.first().copied().unwrap_or(Point3::new(0.0, 0.0, 0.0)),
+                        Vector3::new(0.0, 0.0, 0.0),
+                        Vector3::new(0.0, 0.0, 0.0),
+                    );
                 }
                 let i = (t.floor().max(0.0) as usize).min(n - 2);
                 let d = pts[i + 1] - pts[i];
@@ -83,7 +104,11 @@ impl Curve3 {
             Curve3::Composite(parts) => {
                 let n = parts.len();
                 if n == 0 {
-                    return (Point3::new(0.0, 0.0, 0.0), Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.0, 0.0, 0.0));
+                    return (
+                        Point3::new(0.0, 0.0, 0.0),
+                        Vector3::new(0.0, 0.0, 0.0),
+                        Vector3::new(0.0, 0.0, 0.0),
+                    );
                 }
                 let i = (t.floor().max(0.0) as usize).min(n - 1);
                 let part = &parts[i];
@@ -103,7 +128,9 @@ impl Curve3 {
     /// Natural parameter domain (infinite for lines and open conics).
     pub fn domain(&self) -> (f64, f64) {
         match self {
-            Curve3::Line { .. } | Curve3::Hyperbola { .. } | Curve3::Parabola { .. } => (f64::NEG_INFINITY, f64::INFINITY),
+            Curve3::Line { .. } | Curve3::Hyperbola { .. } | Curve3::Parabola { .. } => {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            }
             Curve3::Circle { .. } | Curve3::Ellipse { .. } => (0.0, TAU),
             Curve3::Nurbs(n) => n.domain(),
             Curve3::Polyline(p) => (0.0, (p.len().max(1) - 1) as f64),
@@ -141,13 +168,20 @@ impl Curve3 {
                 let l = f.local(p);
                 // Start from the angle of the scaled point, then Newton.
                 let t0 = wrap_from((l.y / eb).atan2(l.x / ea), a);
-                wrap_from(self.newton_project(p, t0, f64::NEG_INFINITY, f64::INFINITY), a)
+                wrap_from(
+                    self.newton_project(p, t0, f64::NEG_INFINITY, f64::INFINITY),
+                    a,
+                )
             }
             _ => {
                 let (da, db) = self.domain();
                 let lo = if a.is_finite() { a.max(da) } else { da };
                 let hi = if b.is_finite() { b.min(db) } else { db };
-                let (lo, hi) = if lo.is_finite() && hi.is_finite() { (lo, hi) } else { (-1e3, 1e3) };
+                let (lo, hi) = if lo.is_finite() && hi.is_finite() {
+                    (lo, hi)
+                } else {
+                    (-1e3, 1e3)
+                };
                 // Coarse samples, then Newton from the best one.
                 let n = match self {
                     Curve3::Nurbs(c) => (c.ctrl.len() * 8).clamp(16, 2000),
@@ -190,20 +224,43 @@ impl Curve3 {
 
     pub fn transformed(&self, tr: &Transform) -> Curve3 {
         match self {
-            Curve3::Line { o, d } => Curve3::Line { o: tr.point(*o), d: tr.vector(*d) },
-            Curve3::Circle { f, r } => Curve3::Circle { f: f.transformed(tr), r: r * tr.scale() },
-            Curve3::Ellipse { f, a, b } => Curve3::Ellipse { f: f.transformed(tr), a: a * tr.scale(), b: b * tr.scale() },
-            Curve3::Hyperbola { f, a, b } => Curve3::Hyperbola { f: f.transformed(tr), a: a * tr.scale(), b: b * tr.scale() },
-            Curve3::Parabola { f, focal } => Curve3::Parabola { f: f.transformed(tr), focal: focal * tr.scale() },
+            Curve3::Line { o, d } => Curve3::Line {
+                o: tr.point(*o),
+                d: tr.vector(*d),
+            },
+            Curve3::Circle { f, r } => Curve3::Circle {
+                f: f.transformed(tr),
+                r: r * tr.scale(),
+            },
+            Curve3::Ellipse { f, a, b } => Curve3::Ellipse {
+                f: f.transformed(tr),
+                a: a * tr.scale(),
+                b: b * tr.scale(),
+            },
+            Curve3::Hyperbola { f, a, b } => Curve3::Hyperbola {
+                f: f.transformed(tr),
+                a: a * tr.scale(),
+                b: b * tr.scale(),
+            },
+            Curve3::Parabola { f, focal } => Curve3::Parabola {
+                f: f.transformed(tr),
+                focal: focal * tr.scale(),
+            },
             Curve3::Nurbs(n) => {
                 let mut m = (**n).clone();
                 m.transform(|p| tr.point(p));
                 Curve3::Nurbs(Arc::new(m))
             }
-            Curve3::Polyline(p) => Curve3::Polyline(Arc::new(p.iter().map(|q| tr.point(*q)).collect())),
+            Curve3::Polyline(p) => {
+                Curve3::Polyline(Arc::new(p.iter().map(|q| tr.point(*q)).collect()))
+            }
             Curve3::Composite(p) => Curve3::Composite(Arc::new(
                 p.iter()
-                    .map(|c| CompositePart { curve: c.curve.transformed(tr), t0: c.t0, t1: c.t1 })
+                    .map(|c| CompositePart {
+                        curve: c.curve.transformed(tr),
+                        t0: c.t0,
+                        t1: c.t1,
+                    })
                     .collect(),
             )),
         }
@@ -212,7 +269,10 @@ impl Curve3 {
     /// Frames and frames' scale: the frame of a conic (None for other curves).
     pub fn frame(&self) -> Option<&Frame> {
         match self {
-            Curve3::Circle { f, .. } | Curve3::Ellipse { f, .. } | Curve3::Hyperbola { f, .. } | Curve3::Parabola { f, .. } => Some(f),
+            Curve3::Circle { f, .. }
+            | Curve3::Ellipse { f, .. }
+            | Curve3::Hyperbola { f, .. }
+            | Curve3::Parabola { f, .. } => Some(f),
             _ => None,
         }
     }

@@ -23,7 +23,12 @@ impl Frame {
     /// the axis is zero or the directions are not finite.
     pub fn from_axis_ref(o: Point3, axis: Option<Vector3>, refd: Option<Vector3>) -> Option<Frame> {
         let z = axis.unwrap_or(Vector3::new(0.0, 0.0, 1.0));
-        if !(z.magnitude() > 1e-300) || !z.x.is_finite() || !z.y.is_finite() || !z.z.is_finite() {
+        if z.magnitude().is_nan()
+            || z.magnitude() <= 1e-300
+            || !z.x.is_finite()
+            || !z.y.is_finite()
+            || !z.z.is_finite()
+        {
             return None;
         }
         let z = z.normalize();
@@ -33,7 +38,11 @@ impl Frame {
         };
         if x.magnitude() < 1e-12 {
             // STEP: arbitrary perpendicular direction when the reference is missing or parallel.
-            let t = if z.x.abs() < 0.9 { Vector3::new(1.0, 0.0, 0.0) } else { Vector3::new(0.0, 1.0, 0.0) };
+            let t = if z.x.abs() < 0.9 {
+                Vector3::new(1.0, 0.0, 0.0)
+            } else {
+                Vector3::new(0.0, 1.0, 0.0)
+            };
             x = t - z * t.dot(z);
         }
         let x = x.normalize();
@@ -96,7 +105,10 @@ impl Transform {
     pub fn inverse_rigid(&self) -> Transform {
         use truck_base::cgmath64::Matrix;
         let rt = self.r.transpose();
-        Transform { r: rt, t: -(rt * self.t) }
+        Transform {
+            r: rt,
+            t: -(rt * self.t),
+        }
     }
     /// Uniform scale factor (1 for a rigid motion).
     pub fn scale(&self) -> f64 {

@@ -43,6 +43,10 @@ impl Model {
         self.instances.iter().filter(move |i| i.part == p)
     }
     pub fn identity_instance(part: usize, path: String) -> super::topology::Instance {
-        super::topology::Instance { part, transform: Transform::IDENTITY, path }
+        super::topology::Instance {
+            part,
+            transform: Transform::IDENTITY,
+            path,
+        }
     }
 }

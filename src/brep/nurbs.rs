@@ -6,8 +6,13 @@
 //! marching calls millions of times. The valid domain is STEP's: [U[p], U[n+1]] for n+1 control
 //! points, for clamped and unclamped knot vectors alike.
 
+// Index loops follow The NURBS Book's algorithms line by line; iterators would obscure them.
+#![allow(clippy::needless_range_loop)]
+
 use truck_base::cgmath64::{InnerSpace, Point3, Vector3, Vector4};
-use truck_geometry::prelude::{BSplineCurve, BSplineSurface, KnotVec, NurbsCurve as TNurbsCurve, NurbsSurface as TNurbsSurface};
+use truck_geometry::prelude::{
+    BSplineCurve, BSplineSurface, KnotVec, NurbsCurve as TNurbsCurve, NurbsSurface as TNurbsSurface,
+};
 
 /// Highest degree accepted (STEP allows any; real files stay below 10).
 pub const MAX_DEGREE: usize = 25;
@@ -40,7 +45,14 @@ fn find_span(knots: &[f64], p: usize, n: usize, t: f64) -> usize {
 
 /// Basis functions and derivatives up to order `nd` at `t` in span `span`:
 /// out[k][j] = k-th derivative of N_{span-p+j, p}.
-fn ders_basis(knots: &[f64], p: usize, span: usize, t: f64, nd: usize, out: &mut [[f64; MAX_DEGREE + 1]; 3]) {
+fn ders_basis(
+    knots: &[f64],
+    p: usize,
+    span: usize,
+    t: f64,
+    nd: usize,
+    out: &mut [[f64; MAX_DEGREE + 1]; 3],
+) {
     let mut ndu = [[0.0f64; MAX_DEGREE + 1]; MAX_DEGREE + 1];
     let mut left = [0.0f64; MAX_DEGREE + 1];
     let mut right = [0.0f64; MAX_DEGREE + 1];
@@ -51,7 +63,11 @@ fn ders_basis(knots: &[f64], p: usize, span: usize, t: f64, nd: usize, out: &mut
         let mut saved = 0.0;
         for r in 0..j {
             ndu[j][r] = right[r + 1] + left[j - r];
-            let temp = if ndu[j][r] != 0.0 { ndu[r][j - 1] / ndu[j][r] } else { 0.0 };
+            let temp = if ndu[j][r] != 0.0 {
+                ndu[r][j - 1] / ndu[j][r]
+            } else {
+                0.0
+            };
             ndu[r][j] = saved + right[r + 1] * temp;
             saved = left[j - r] * temp;
         }
@@ -71,18 +87,34 @@ fn ders_basis(knots: &[f64], p: usize, span: usize, t: f64, nd: usize, out: &mut
             let pk = p - k;
             if r >= k {
                 let rk = rk as usize;
-                a[s2][0] = if ndu[pk + 1][rk] != 0.0 { a[s1][0] / ndu[pk + 1][rk] } else { 0.0 };
+                a[s2][0] = if ndu[pk + 1][rk] != 0.0 {
+                    a[s1][0] / ndu[pk + 1][rk]
+                } else {
+                    0.0
+                };
                 d = a[s2][0] * ndu[rk][pk];
             }
             let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
-            let j2 = if (r as isize - 1) <= pk as isize { k - 1 } else { p - r };
+            let j2 = if (r as isize - 1) <= pk as isize {
+                k - 1
+            } else {
+                p - r
+            };
             for j in j1..=j2 {
                 let idx = (rk + j as isize) as usize;
-                a[s2][j] = if ndu[pk + 1][idx] != 0.0 { (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx] } else { 0.0 };
+                a[s2][j] = if ndu[pk + 1][idx] != 0.0 {
+                    (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx]
+                } else {
+                    0.0
+                };
                 d += a[s2][j] * ndu[idx][pk];
             }
             if r <= pk {
-                a[s2][k] = if ndu[pk + 1][r] != 0.0 { -a[s1][k - 1] / ndu[pk + 1][r] } else { 0.0 };
+                a[s2][k] = if ndu[pk + 1][r] != 0.0 {
+                    -a[s1][k - 1] / ndu[pk + 1][r]
+                } else {
+                    0.0
+                };
                 d += a[s2][k] * ndu[r][pk];
             }
             out[k][r] = d;
@@ -118,13 +150,26 @@ impl Nurbs3 {
     pub fn from_truck(c: &TNurbsCurve<Vector4>) -> Nurbs3 {
         let degree = c.degree();
         let knots: Vec<f64> = c.knot_vec().iter().copied().collect();
-        let ctrl: Vec<[f64; 4]> = c.control_points().iter().map(|v| [v.x, v.y, v.z, v.w]).collect();
+        let ctrl: Vec<[f64; 4]> = c
+            .control_points()
+            .iter()
+            .map(|v| [v.x, v.y, v.z, v.w])
+            .collect();
         let rational = ctrl.iter().any(|p| (p[3] - ctrl[0][3]).abs() > 1e-14);
-        Nurbs3 { degree, knots, ctrl, rational }
+        Nurbs3 {
+            degree,
+            knots,
+            ctrl,
+            rational,
+        }
     }
     pub fn to_truck(&self) -> TNurbsCurve<Vector4> {
         let kv = KnotVec::from(self.knots.clone());
-        let cps = self.ctrl.iter().map(|p| Vector4::new(p[0], p[1], p[2], p[3])).collect();
+        let cps = self
+            .ctrl
+            .iter()
+            .map(|p| Vector4::new(p[0], p[1], p[2], p[3]))
+            .collect();
         TNurbsCurve::new(BSplineCurve::new_unchecked(kv, cps))
     }
     pub fn domain(&self) -> (f64, f64) {
@@ -210,14 +255,23 @@ impl NurbsSurf {
         let size = {
             let p = |c: &[f64; 4]| Point3::new(c[0] / c[3], c[1] / c[3], c[2] / c[3]);
             let a = p(&self.ctrl[0]);
-            self.ctrl.iter().map(|c| (p(c) - a).magnitude()).fold(0.0, f64::max)
+            self.ctrl
+                .iter()
+                .map(|c| (p(c) - a).magnitude())
+                .fold(0.0, f64::max)
         };
         let tol = 1e-9 * size.max(1e-3);
-        let same = |n: usize, a: &dyn Fn(f64) -> Point3, b: &dyn Fn(f64) -> Point3| (0..=n).all(|k| (a(k as f64 / n as f64) - b(k as f64 / n as f64)).magnitude() <= tol);
+        let same = |n: usize, a: &dyn Fn(f64) -> Point3, b: &dyn Fn(f64) -> Point3| {
+            (0..=n).all(|k| (a(k as f64 / n as f64) - b(k as f64 / n as f64)).magnitude() <= tol)
+        };
         let nu = 4 * self.nu;
         let nv = 4 * self.nv;
-        let cu = same(nv, &|t| self.ders(u0, v0 + (v1 - v0) * t).p, &|t| self.ders(u1, v0 + (v1 - v0) * t).p);
-        let cv = same(nu, &|t| self.ders(u0 + (u1 - u0) * t, v0).p, &|t| self.ders(u0 + (u1 - u0) * t, v1).p);
+        let cu = same(nv, &|t| self.ders(u0, v0 + (v1 - v0) * t).p, &|t| {
+            self.ders(u1, v0 + (v1 - v0) * t).p
+        });
+        let cv = same(nu, &|t| self.ders(u0 + (u1 - u0) * t, v0).p, &|t| {
+            self.ders(u0 + (u1 - u0) * t, v1).p
+        });
         self.closed = [cu, cv];
         self
     }
@@ -228,7 +282,10 @@ impl NurbsSurf {
         let cps = s.control_points();
         let nu = cps.len();
         let nv = cps[0].len();
-        let ctrl: Vec<[f64; 4]> = cps.iter().flat_map(|row| row.iter().map(|v| [v.x, v.y, v.z, v.w])).collect();
+        let ctrl: Vec<[f64; 4]> = cps
+            .iter()
+            .flat_map(|row| row.iter().map(|v| [v.x, v.y, v.z, v.w]))
+            .collect();
         let rational = ctrl.iter().any(|p| (p[3] - ctrl[0][3]).abs() > 1e-14);
         NurbsSurf {
             udeg,
@@ -245,10 +302,20 @@ impl NurbsSurf {
     }
     pub fn to_truck(&self) -> TNurbsSurface<Vector4> {
         let cps: Vec<Vec<Vector4>> = (0..self.nu)
-            .map(|i| (0..self.nv).map(|j| { let c = self.cp(i, j); Vector4::new(c[0], c[1], c[2], c[3]) }).collect())
+            .map(|i| {
+                (0..self.nv)
+                    .map(|j| {
+                        let c = self.cp(i, j);
+                        Vector4::new(c[0], c[1], c[2], c[3])
+                    })
+                    .collect()
+            })
             .collect();
         TNurbsSurface::new(BSplineSurface::new_unchecked(
-            (KnotVec::from(self.uknots.clone()), KnotVec::from(self.vknots.clone())),
+            (
+                KnotVec::from(self.uknots.clone()),
+                KnotVec::from(self.vknots.clone()),
+            ),
             cps,
         ))
     }
@@ -370,7 +437,17 @@ mod tests {
                 ctrl.push([x * w, y * w, z * w, w]);
             }
         }
-        let s = NurbsSurf { udeg: 3, vdeg: 2, uknots: uk, vknots: vk, nu, nv, ctrl, rational: true, closed: [false; 2] };
+        let s = NurbsSurf {
+            udeg: 3,
+            vdeg: 2,
+            uknots: uk,
+            vknots: vk,
+            nu,
+            nv,
+            ctrl,
+            rational: true,
+            closed: [false; 2],
+        };
         let h = 1e-5;
         for &(u, v) in &[(0.1, 0.2), (0.45, 0.55), (0.9, 0.77)] {
             let d = s.ders(u, v);
@@ -406,7 +483,11 @@ impl Nurbs3 {
                 q.push(self.ctrl[i - 1]);
             } else {
                 let den = self.knots[i + p] - self.knots[i];
-                let a = if den != 0.0 { (u - self.knots[i]) / den } else { 0.0 };
+                let a = if den != 0.0 {
+                    (u - self.knots[i]) / den
+                } else {
+                    0.0
+                };
                 let (pi, pm) = (self.ctrl[i], self.ctrl[i - 1]);
                 q.push([0, 1, 2, 3].map(|c| a * pi[c] + (1.0 - a) * pm[c]));
             }
@@ -464,13 +545,23 @@ mod bezier_tests {
     #[test]
     fn bezier_pieces_reproduce_the_curve() {
         // Cubic with inner knots, and an unclamped knot vector.
-        for knots in [vec![0.0, 0.0, 0.0, 0.0, 0.3, 0.7, 1.0, 1.0, 1.0, 1.0], vec![-0.3, -0.2, -0.1, 0.0, 0.25, 0.5, 0.75, 1.0, 1.1, 1.2]] {
-            let ctrl: Vec<[f64; 4]> = (0..6).map(|i| {
-                let w = 1.0 + 0.2 * (i % 2) as f64;
-                let (x, y) = (i as f64, ((i * i) % 5) as f64);
-                [x * w, y * w, 0.0, w]
-            }).collect();
-            let c = Nurbs3 { degree: 3, knots: knots.clone(), ctrl, rational: true };
+        for knots in [
+            vec![0.0, 0.0, 0.0, 0.0, 0.3, 0.7, 1.0, 1.0, 1.0, 1.0],
+            vec![-0.3, -0.2, -0.1, 0.0, 0.25, 0.5, 0.75, 1.0, 1.1, 1.2],
+        ] {
+            let ctrl: Vec<[f64; 4]> = (0..6)
+                .map(|i| {
+                    let w = 1.0 + 0.2 * (i % 2) as f64;
+                    let (x, y) = (i as f64, ((i * i) % 5) as f64);
+                    [x * w, y * w, 0.0, w]
+                })
+                .collect();
+            let c = Nurbs3 {
+                degree: 3,
+                knots: knots.clone(),
+                ctrl,
+                rational: true,
+            };
             let (d0, d1) = c.domain();
             let (a, b) = (d0 + 0.1 * (d1 - d0), d1 - 0.05 * (d1 - d0));
             let pieces = c.bezier_pieces(a, b);
@@ -491,7 +582,10 @@ mod bezier_tests {
                     }
                     let t = cuts[k] + s * (cuts[k + 1] - cuts[k]);
                     let pt = c.eval(t);
-                    assert!((q[0][0] / q[0][3] - pt.x).abs() < 1e-12 && (q[0][1] / q[0][3] - pt.y).abs() < 1e-12);
+                    assert!(
+                        (q[0][0] / q[0][3] - pt.x).abs() < 1e-12
+                            && (q[0][1] / q[0][3] - pt.y).abs() < 1e-12
+                    );
                 }
             }
         }

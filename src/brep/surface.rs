@@ -10,7 +10,6 @@ use std::f64::consts::{FRAC_PI_2, TAU};
 use std::sync::Arc;
 use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
 
-
 /// Fraction of a B-spline's parameter range it is continued past each end (see [`Surface::ders`]).
 pub const NURBS_EXTEND: f64 = 1e-3;
 #[derive(Clone, Debug)]
@@ -18,20 +17,43 @@ pub enum Surface {
     /// S = o + u x + v y.
     Plane(Frame),
     /// S = o + r (cos u x + sin u y) + v z.
-    Cylinder { f: Frame, r: f64 },
+    Cylinder {
+        f: Frame,
+        r: f64,
+    },
     /// S = o + (r + v tan a)(cos u x + sin u y) + v z; `tan` = tan of the semi-angle.
-    Cone { f: Frame, r: f64, tan: f64 },
+    Cone {
+        f: Frame,
+        r: f64,
+        tan: f64,
+    },
     /// S = o + r cos v (cos u x + sin u y) + r sin v z.
-    Sphere { f: Frame, r: f64 },
+    Sphere {
+        f: Frame,
+        r: f64,
+    },
     /// S = o + (major + minor cos v)(cos u x + sin u y) + minor sin v z.
-    Torus { f: Frame, major: f64, minor: f64 },
+    Torus {
+        f: Frame,
+        major: f64,
+        minor: f64,
+    },
     Nurbs(Arc<NurbsSurf>),
     /// S = C(u) + v d.
-    Extrusion { curve: Arc<Curve3>, d: Vector3 },
+    Extrusion {
+        curve: Arc<Curve3>,
+        d: Vector3,
+    },
     /// C(v) turned by angle u about the axis through `axis.o` along `axis.z`.
-    Revolution { curve: Arc<Curve3>, axis: Frame },
+    Revolution {
+        curve: Arc<Curve3>,
+        axis: Frame,
+    },
     /// S_base + distance * unit normal of the base.
-    Offset { base: Arc<Surface>, distance: f64 },
+    Offset {
+        base: Arc<Surface>,
+        distance: f64,
+    },
 }
 
 /// Parameter domain of a surface.
@@ -77,7 +99,11 @@ impl Surface {
                 let (s, c) = u.sin_cos();
                 let radial = f.x * c + f.y * s;
                 let rr = r + v * tan;
-                (f.o + radial * rr + f.z * v, (f.y * c - f.x * s) * rr, radial * *tan + f.z)
+                (
+                    f.o + radial * rr + f.z * v,
+                    (f.y * c - f.x * s) * rr,
+                    radial * *tan + f.z,
+                )
             }
             Surface::Sphere { f, r } => {
                 let (su, cu) = u.sin_cos();
@@ -109,8 +135,16 @@ impl Surface {
                 // the surface is held at its edge.
                 // A closed direction wraps instead.
                 let (mu, mv) = (NURBS_EXTEND * (u1 - u0), NURBS_EXTEND * (v1 - v0));
-                let u = if n.closed[0] { u0 + (u - u0).rem_euclid(u1 - u0) } else { u.clamp(u0 - mu, u1 + mu) };
-                let v = if n.closed[1] { v0 + (v - v0).rem_euclid(v1 - v0) } else { v.clamp(v0 - mv, v1 + mv) };
+                let u = if n.closed[0] {
+                    u0 + (u - u0).rem_euclid(u1 - u0)
+                } else {
+                    u.clamp(u0 - mu, u1 + mu)
+                };
+                let v = if n.closed[1] {
+                    v0 + (v - v0).rem_euclid(v1 - v0)
+                } else {
+                    v.clamp(v0 - mv, v1 + mv)
+                };
                 let d = n.ders(u, v);
                 (d.p, d.su, d.sv)
             }
@@ -123,7 +157,9 @@ impl Surface {
                 let l = axis.local(p);
                 let dl = Vector3::new(c1.dot(axis.x), c1.dot(axis.y), c1.dot(axis.z));
                 let (s, c) = u.sin_cos();
-                let rot = |w: Vector3| axis.x * (w.x * c - w.y * s) + axis.y * (w.x * s + w.y * c) + axis.z * w.z;
+                let rot = |w: Vector3| {
+                    axis.x * (w.x * c - w.y * s) + axis.y * (w.x * s + w.y * c) + axis.z * w.z
+                };
                 let pt = axis.o + rot(l);
                 let su = axis.x * (-l.x * s - l.y * c) + axis.y * (l.x * c - l.y * s);
                 (pt, su, rot(dl))
@@ -149,19 +185,48 @@ impl Surface {
         let (_, su, sv) = self.ders(u, v);
         let n = su.cross(sv);
         let m = n.magnitude();
-        if m > 1e-300 { n / m } else { Vector3::new(0.0, 0.0, 0.0) }
+        if m > 1e-300 {
+            n / m
+        } else {
+            Vector3::new(0.0, 0.0, 0.0)
+        }
     }
 
     pub fn domain(&self) -> Domain {
         let inf = (f64::NEG_INFINITY, f64::INFINITY);
         match self {
-            Surface::Plane(_) => Domain { u: inf, v: inf, u_period: None, v_period: None },
-            Surface::Cylinder { .. } | Surface::Cone { .. } => Domain { u: (0.0, TAU), v: inf, u_period: Some(TAU), v_period: None },
-            Surface::Sphere { .. } => Domain { u: (0.0, TAU), v: (-FRAC_PI_2, FRAC_PI_2), u_period: Some(TAU), v_period: None },
-            Surface::Torus { .. } => Domain { u: (0.0, TAU), v: (0.0, TAU), u_period: Some(TAU), v_period: Some(TAU) },
+            Surface::Plane(_) => Domain {
+                u: inf,
+                v: inf,
+                u_period: None,
+                v_period: None,
+            },
+            Surface::Cylinder { .. } | Surface::Cone { .. } => Domain {
+                u: (0.0, TAU),
+                v: inf,
+                u_period: Some(TAU),
+                v_period: None,
+            },
+            Surface::Sphere { .. } => Domain {
+                u: (0.0, TAU),
+                v: (-FRAC_PI_2, FRAC_PI_2),
+                u_period: Some(TAU),
+                v_period: None,
+            },
+            Surface::Torus { .. } => Domain {
+                u: (0.0, TAU),
+                v: (0.0, TAU),
+                u_period: Some(TAU),
+                v_period: Some(TAU),
+            },
             Surface::Nurbs(n) => {
                 let ((u0, u1), (v0, v1)) = (n.udomain(), n.vdomain());
-                Domain { u: (u0, u1), v: (v0, v1), u_period: n.closed[0].then_some(u1 - u0), v_period: n.closed[1].then_some(v1 - v0) }
+                Domain {
+                    u: (u0, u1),
+                    v: (v0, v1),
+                    u_period: n.closed[0].then_some(u1 - u0),
+                    v_period: n.closed[1].then_some(v1 - v0),
+                }
             }
             Surface::Extrusion { curve, .. } => Domain {
                 u: curve.domain(),
@@ -189,7 +254,10 @@ impl Surface {
                 let ((u0, u1), (v0, v1)) = (n.udomain(), n.vdomain());
                 let (mu, mv) = (NURBS_EXTEND * (u1 - u0), NURBS_EXTEND * (v1 - v0));
                 let inf = (f64::NEG_INFINITY, f64::INFINITY);
-                (if n.closed[0] { inf } else { (u0 - mu, u1 + mu) }, if n.closed[1] { inf } else { (v0 - mv, v1 + mv) })
+                (
+                    if n.closed[0] { inf } else { (u0 - mu, u1 + mu) },
+                    if n.closed[1] { inf } else { (v0 - mv, v1 + mv) },
+                )
             }
             Surface::Offset { base, .. } => base.eval_box(),
             _ => (inf, inf),
@@ -237,13 +305,21 @@ impl Surface {
             Surface::Sphere { f, .. } => {
                 let l = f.local(p);
                 let rho = (l.x * l.x + l.y * l.y).sqrt();
-                let u = if rho > 1e-15 { wrap_from(l.y.atan2(l.x), 0.0) } else { hint.map(|h| h.0).unwrap_or(0.0) };
+                let u = if rho > 1e-15 {
+                    wrap_from(l.y.atan2(l.x), 0.0)
+                } else {
+                    hint.map(|h| h.0).unwrap_or(0.0)
+                };
                 (u, l.z.atan2(rho))
             }
             Surface::Torus { f, major, .. } => {
                 let l = f.local(p);
                 let rho = (l.x * l.x + l.y * l.y).sqrt();
-                let u = if rho > 1e-15 { wrap_from(l.y.atan2(l.x), 0.0) } else { hint.map(|h| h.0).unwrap_or(0.0) };
+                let u = if rho > 1e-15 {
+                    wrap_from(l.y.atan2(l.x), 0.0)
+                } else {
+                    hint.map(|h| h.0).unwrap_or(0.0)
+                };
                 (u, wrap_from(l.z.atan2(rho - major), 0.0))
             }
             Surface::Revolution { curve, axis } => {
@@ -269,7 +345,13 @@ impl Surface {
 
     fn grid_guess(&self, p: Point3) -> (f64, f64) {
         let d = self.domain();
-        let fin = |r: (f64, f64)| if r.0.is_finite() && r.1.is_finite() { r } else { (-100.0, 100.0) };
+        let fin = |r: (f64, f64)| {
+            if r.0.is_finite() && r.1.is_finite() {
+                r
+            } else {
+                (-100.0, 100.0)
+            }
+        };
         let (u0, u1) = fin(d.u);
         let (v0, v1) = fin(d.v);
         let n = 24;
@@ -313,7 +395,8 @@ impl Surface {
             if d.v_period.is_none() {
                 nv = nv.clamp(d.v.0, d.v.1);
             }
-            let done = (nu - u).abs() < 1e-14 * (1.0 + u.abs()) && (nv - v).abs() < 1e-14 * (1.0 + v.abs());
+            let done = (nu - u).abs() < 1e-14 * (1.0 + u.abs())
+                && (nv - v).abs() < 1e-14 * (1.0 + v.abs());
             u = nu;
             v = nv;
             if done {
@@ -333,18 +416,41 @@ impl Surface {
         let s = t.scale();
         match self {
             Surface::Plane(f) => Surface::Plane(f.transformed(t)),
-            Surface::Cylinder { f, r } => Surface::Cylinder { f: f.transformed(t), r: r * s },
-            Surface::Cone { f, r, tan } => Surface::Cone { f: f.transformed(t), r: r * s, tan: *tan },
-            Surface::Sphere { f, r } => Surface::Sphere { f: f.transformed(t), r: r * s },
-            Surface::Torus { f, major, minor } => Surface::Torus { f: f.transformed(t), major: major * s, minor: minor * s },
+            Surface::Cylinder { f, r } => Surface::Cylinder {
+                f: f.transformed(t),
+                r: r * s,
+            },
+            Surface::Cone { f, r, tan } => Surface::Cone {
+                f: f.transformed(t),
+                r: r * s,
+                tan: *tan,
+            },
+            Surface::Sphere { f, r } => Surface::Sphere {
+                f: f.transformed(t),
+                r: r * s,
+            },
+            Surface::Torus { f, major, minor } => Surface::Torus {
+                f: f.transformed(t),
+                major: major * s,
+                minor: minor * s,
+            },
             Surface::Nurbs(n) => {
                 let mut m = (**n).clone();
                 m.transform(|p| t.point(p));
                 Surface::Nurbs(Arc::new(m))
             }
-            Surface::Extrusion { curve, d } => Surface::Extrusion { curve: Arc::new(curve.transformed(t)), d: t.vector(*d) },
-            Surface::Revolution { curve, axis } => Surface::Revolution { curve: Arc::new(curve.transformed(t)), axis: axis.transformed(t) },
-            Surface::Offset { base, distance } => Surface::Offset { base: Arc::new(base.transformed(t)), distance: distance * s },
+            Surface::Extrusion { curve, d } => Surface::Extrusion {
+                curve: Arc::new(curve.transformed(t)),
+                d: t.vector(*d),
+            },
+            Surface::Revolution { curve, axis } => Surface::Revolution {
+                curve: Arc::new(curve.transformed(t)),
+                axis: axis.transformed(t),
+            },
+            Surface::Offset { base, distance } => Surface::Offset {
+                base: Arc::new(base.transformed(t)),
+                distance: distance * s,
+            },
         }
     }
 }
@@ -354,7 +460,12 @@ mod tests {
     use super::*;
 
     fn tilted() -> Frame {
-        Frame::from_axis_ref(Point3::new(1.0, 2.0, 3.0), Some(Vector3::new(0.2, -0.3, 1.0)), Some(Vector3::new(1.0, 0.5, 0.0))).unwrap()
+        Frame::from_axis_ref(
+            Point3::new(1.0, 2.0, 3.0),
+            Some(Vector3::new(0.2, -0.3, 1.0)),
+            Some(Vector3::new(1.0, 0.5, 0.0)),
+        )
+        .unwrap()
     }
 
     #[test]
@@ -363,12 +474,26 @@ mod tests {
         let surfaces = [
             Surface::Plane(f),
             Surface::Cylinder { f, r: 3.0 },
-            Surface::Cone { f, r: 3.0, tan: 0.4 },
+            Surface::Cone {
+                f,
+                r: 3.0,
+                tan: 0.4,
+            },
             Surface::Sphere { f, r: 3.0 },
-            Surface::Torus { f, major: 5.0, minor: 1.5 },
-            Surface::Extrusion { curve: Arc::new(Curve3::Circle { f, r: 2.0 }), d: Vector3::new(0.0, 0.1, 1.0) },
+            Surface::Torus {
+                f,
+                major: 5.0,
+                minor: 1.5,
+            },
+            Surface::Extrusion {
+                curve: Arc::new(Curve3::Circle { f, r: 2.0 }),
+                d: Vector3::new(0.0, 0.1, 1.0),
+            },
             Surface::Revolution {
-                curve: Arc::new(Curve3::Line { o: Point3::new(3.0, 0.0, 0.0), d: Vector3::new(0.3, 0.0, 1.0) }),
+                curve: Arc::new(Curve3::Line {
+                    o: Point3::new(3.0, 0.0, 0.0),
+                    d: Vector3::new(0.3, 0.0, 1.0),
+                }),
                 axis: Frame::WORLD,
             },
         ];
@@ -381,7 +506,11 @@ mod tests {
                 assert!((nu - su).magnitude() < 1e-6, "{} su", s.kind());
                 assert!((nv - sv).magnitude() < 1e-6, "{} sv", s.kind());
                 let (iu, iv) = s.inverse(p, Some((u + 0.01, v - 0.01)));
-                assert!((s.eval(iu, iv) - p).magnitude() < 1e-9, "{} inverse", s.kind());
+                assert!(
+                    (s.eval(iu, iv) - p).magnitude() < 1e-9,
+                    "{} inverse",
+                    s.kind()
+                );
             }
         }
     }

@@ -102,7 +102,11 @@ impl Solid {
                             loops: f
                                 .loops
                                 .iter()
-                                .map(|l| Loop { id: l.id, edges: l.edges.clone(), vertex: l.vertex.map(|p| t.point(p)) })
+                                .map(|l| Loop {
+                                    id: l.id,
+                                    edges: l.edges.clone(),
+                                    vertex: l.vertex.map(|p| t.point(p)),
+                                })
                                 .collect(),
                         })
                         .collect(),
@@ -145,7 +149,9 @@ pub struct Instance {
 }
 
 /// Surface types counted for `inspect`.
-pub fn surface_kind_counts<'a>(faces: impl Iterator<Item = &'a Face>) -> Vec<(&'static str, usize)> {
+pub fn surface_kind_counts<'a>(
+    faces: impl Iterator<Item = &'a Face>,
+) -> Vec<(&'static str, usize)> {
     let mut v: Vec<(&'static str, usize)> = Vec::new();
     for f in faces {
         let k = f.surface.kind();

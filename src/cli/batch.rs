@@ -52,7 +52,16 @@ struct BatchSummary {
 
 /// File-system safe name of a part.
 pub fn safe_name(s: &str) -> String {
-    let n: String = s.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
+    let n: String = s
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
     let n = n.trim_matches('.').to_string();
     if n.is_empty() { "part".into() } else { n }
 }
@@ -62,7 +71,8 @@ pub fn run(a: &BatchArgs) -> Result<bool> {
     let progress = Progress::new(a.quiet);
     let profile = a.profile.load()?;
     let s = &profile.settings;
-    std::fs::create_dir_all(&a.out_dir).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", a.out_dir.display()))?;
+    std::fs::create_dir_all(&a.out_dir)
+        .map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", a.out_dir.display()))?;
     // Load every file (in parallel); a file that fails is one failed entry.
     let loaded: Vec<(PathBuf, Result<crate::brep::model::Model, String>, f64)> = a
         .models
@@ -78,20 +88,43 @@ pub fn run(a: &BatchArgs) -> Result<bool> {
     let mut used: HashMap<String, usize> = HashMap::new();
     for (fi, (path, r, load_s)) in loaded.iter().enumerate() {
         match r {
-            Err(e) => entries.push(Entry { file: path.display().to_string(), part: String::new(), instances: 0, ok: false, error: Some(e.clone()), summary: None }),
+            Err(e) => entries.push(Entry {
+                file: path.display().to_string(),
+                part: String::new(),
+                instances: 0,
+                ok: false,
+                error: Some(e.clone()),
+                summary: None,
+            }),
             Ok(m) => {
                 if !a.quiet {
                     for w in &m.warnings {
                         eprintln!("warning: {w}");
                     }
                 }
-                let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-                let parts: Vec<usize> = (0..m.parts.len()).filter(|p| !m.parts[*p].solids.is_empty()).collect();
+                let stem = path
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                let parts: Vec<usize> = (0..m.parts.len())
+                    .filter(|p| !m.parts[*p].solids.is_empty())
+                    .collect();
                 if parts.is_empty() {
-                    entries.push(Entry { file: path.display().to_string(), part: String::new(), instances: 0, ok: false, error: Some(format!("{}: no solid to slice", path.display())), summary: None });
+                    entries.push(Entry {
+                        file: path.display().to_string(),
+                        part: String::new(),
+                        instances: 0,
+                        ok: false,
+                        error: Some(format!("{}: no solid to slice", path.display())),
+                        summary: None,
+                    });
                 }
                 for p in parts {
-                    let base = safe_name(if m.parts[p].name.is_empty() { &stem } else { &m.parts[p].name });
+                    let base = safe_name(if m.parts[p].name.is_empty() {
+                        &stem
+                    } else {
+                        &m.parts[p].name
+                    });
                     let k = used.entry(base.clone()).or_insert(0);
                     *k += 1;
                     let name = if *k == 1 { base } else { format!("{base}_{k}") };
@@ -111,16 +144,37 @@ pub fn run(a: &BatchArgs) -> Result<bool> {
             let instances = m.instances_of(*p).count().max(1);
             let out = a.out_dir.join(format!("{name}.gcode"));
             let res = (|| -> Result<Summary> {
-                let sel = pipeline::Selection { name: m.parts[*p].name.clone(), slicer: pipeline::part_slicer(m, *p, 0.0) };
-                let t = Timings { load: *load_s, prepare: t0.elapsed().as_secs_f64(), ..Timings::default() };
+                let sel = pipeline::Selection {
+                    name: m.parts[*p].name.clone(),
+                    slicer: pipeline::part_slicer(m, *p, 0.0),
+                };
+                let t = Timings {
+                    load: *load_s,
+                    prepare: t0.elapsed().as_secs_f64(),
+                    ..Timings::default()
+                };
                 let (sum, _) = run_selection(&sel, instances, path, &out, s, None, quiet, t, t0)?;
                 Ok(sum)
             })();
             pb.inc(1);
             let part = m.parts[*p].name.clone();
             match res {
-                Ok(sum) => Entry { file: path.display().to_string(), part, instances, ok: true, error: None, summary: Some(sum) },
-                Err(e) => Entry { file: path.display().to_string(), part, instances, ok: false, error: Some(format!("{e:#}")), summary: None },
+                Ok(sum) => Entry {
+                    file: path.display().to_string(),
+                    part,
+                    instances,
+                    ok: true,
+                    error: None,
+                    summary: Some(sum),
+                },
+                Err(e) => Entry {
+                    file: path.display().to_string(),
+                    part,
+                    instances,
+                    ok: false,
+                    error: Some(format!("{e:#}")),
+                    summary: None,
+                },
             }
         })
         .collect();
@@ -143,24 +197,70 @@ pub fn run(a: &BatchArgs) -> Result<bool> {
         println!("{}", table(&summary, &a.out_dir));
     }
     for e in summary.entries.iter().filter(|e| !e.ok) {
-        eprintln!("error: {} {}: {}", e.file, e.part, e.error.as_deref().unwrap_or(""));
+        eprintln!(
+            "error: {} {}: {}",
+            e.file,
+            e.part,
+            e.error.as_deref().unwrap_or("")
+        );
     }
     Ok(failed == 0)
 }
 
 fn table(b: &BatchSummary, dir: &Path) -> String {
-    let mut out = format!("{:<36} {:>4} {:>6} {:>10} {:>9} {:>10} {:>8}  {}\n", "part", "inst", "layers", "time", "fil. m", "bytes", "wall s", "result");
+    let mut out = format!(
+        "{:<36} {:>4} {:>6} {:>10} {:>9} {:>10} {:>8}  {}\n",
+        "part", "inst", "layers", "time", "fil. m", "bytes", "wall s", "result"
+    );
     for e in &b.entries {
-        let name: String = if e.part.is_empty() { e.file.clone() } else { e.part.clone() };
+        let name: String = if e.part.is_empty() {
+            e.file.clone()
+        } else {
+            e.part.clone()
+        };
         match &e.summary {
-            Some(s) => out.push_str(&format!("{:<36} {:>4} {:>6} {:>10} {:>9.2} {:>10} {:>8.2}  {}\n", trunc(&name), e.instances, s.layers, s.estimated_time, s.filament_m, s.bytes, s.seconds.total, Path::new(&s.output).file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default())),
-            None => out.push_str(&format!("{:<36} {:>4} {:>6} {:>10} {:>9} {:>10} {:>8}  FAILED\n", trunc(&name), e.instances, "-", "-", "-", "-", "-")),
+            Some(s) => out.push_str(&format!(
+                "{:<36} {:>4} {:>6} {:>10} {:>9.2} {:>10} {:>8.2}  {}\n",
+                trunc(&name),
+                e.instances,
+                s.layers,
+                s.estimated_time,
+                s.filament_m,
+                s.bytes,
+                s.seconds.total,
+                Path::new(&s.output)
+                    .file_name()
+                    .map(|f| f.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+            )),
+            None => out.push_str(&format!(
+                "{:<36} {:>4} {:>6} {:>10} {:>9} {:>10} {:>8}  FAILED\n",
+                trunc(&name),
+                e.instances,
+                "-",
+                "-",
+                "-",
+                "-",
+                "-"
+            )),
         }
     }
-    out.push_str(&format!("{} parts from {} files, {} failed, {:.2} s on {} threads; summary in {}", b.parts, b.files, b.failed, b.wall_seconds, b.threads, dir.join("summary.json").display()));
+    out.push_str(&format!(
+        "{} parts from {} files, {} failed, {:.2} s on {} threads; summary in {}",
+        b.parts,
+        b.files,
+        b.failed,
+        b.wall_seconds,
+        b.threads,
+        dir.join("summary.json").display()
+    ));
     out
 }
 
 fn trunc(s: &str) -> String {
-    if s.chars().count() <= 36 { s.to_string() } else { s.chars().take(35).collect::<String>() + "~" }
+    if s.chars().count() <= 36 {
+        s.to_string()
+    } else {
+        s.chars().take(35).collect::<String>() + "~"
+    }
 }

@@ -55,9 +55,19 @@ struct Info {
 
 fn info(model: &Model) -> Info {
     let placed = model.placed_solids();
-    let slicer = crate::slice::Slicer { solids: placed.iter().map(|(i, s)| crate::slice::PreparedSolid::new(*i, s.clone())).collect() };
+    let slicer = crate::slice::Slicer {
+        solids: placed
+            .iter()
+            .map(|(i, s)| crate::slice::PreparedSolid::new(*i, s.clone()))
+            .collect(),
+    };
     let (zmin, zmax) = slicer.z_range();
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
     for (_, s) in &placed {
         for e in &s.edges {
             for k in 0..=32 {
@@ -71,7 +81,10 @@ fn info(model: &Model) -> Info {
             }
         }
     }
-    let all_faces = model.parts.iter().flat_map(|p| p.solids.iter().flat_map(|s| s.faces()));
+    let all_faces = model
+        .parts
+        .iter()
+        .flat_map(|p| p.solids.iter().flat_map(|s| s.faces()));
     Info {
         file: model.source.clone(),
         schema: model.schema.clone(),
@@ -90,7 +103,10 @@ fn info(model: &Model) -> Info {
                 solids: p.solids.len(),
                 faces: p.solids.iter().map(|s| s.face_count()).sum(),
                 instances: model.instances_of(i).count(),
-                face_types: surface_kind_counts(p.solids.iter().flat_map(|s| s.faces())).into_iter().map(|(k, n)| (k.to_string(), n)).collect(),
+                face_types: surface_kind_counts(p.solids.iter().flat_map(|s| s.faces()))
+                    .into_iter()
+                    .map(|(k, n)| (k.to_string(), n))
+                    .collect(),
             })
             .collect(),
         instances: model
@@ -98,13 +114,24 @@ fn info(model: &Model) -> Info {
             .iter()
             .map(|i| {
                 let (r, t) = (i.transform.r, i.transform.t);
-                InstanceInfo { path: i.path.clone(), part: model.parts[i.part].name.clone(), transform: [[r.x.x, r.y.x, r.z.x, t.x], [r.x.y, r.y.y, r.z.y, t.y], [r.x.z, r.y.z, r.z.z, t.z]] }
+                InstanceInfo {
+                    path: i.path.clone(),
+                    part: model.parts[i.part].name.clone(),
+                    transform: [
+                        [r.x.x, r.y.x, r.z.x, t.x],
+                        [r.x.y, r.y.y, r.z.y, t.y],
+                        [r.x.z, r.y.z, r.z.z, t.z],
+                    ],
+                }
             })
             .collect(),
         placed_solids: placed.len(),
         faces_in_file: model.file_faces,
         faces_loaded: model.loaded_faces,
-        face_types: surface_kind_counts(all_faces).into_iter().map(|(k, n)| (k.to_string(), n)).collect(),
+        face_types: surface_kind_counts(all_faces)
+            .into_iter()
+            .map(|(k, n)| (k.to_string(), n))
+            .collect(),
         warnings: model.warnings.clone(),
     }
 }
@@ -116,18 +143,68 @@ pub fn run(a: &InspectArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&i)?);
         return Ok(());
     }
-    println!("{}: {} ({}), units {} (x{} to mm)", i.file, i.schema, i.originating_system, i.unit_in_file, i.mm_per_unit);
+    println!(
+        "{}: {} ({}), units {} (x{} to mm)",
+        i.file, i.schema, i.originating_system, i.unit_in_file, i.mm_per_unit
+    );
     let b = i.bbox;
-    println!("bounding box (mm): x {:.4} .. {:.4}, y {:.4} .. {:.4}, z {:.4} .. {:.4}  ({:.3} x {:.3} x {:.3})", b[0], b[3], b[1], b[4], b[2], b[5], b[3] - b[0], b[4] - b[1], b[5] - b[2]);
-    println!("faces: {} in the file, {} loaded (distinct parts); {}", i.faces_in_file, i.faces_loaded, i.face_types.iter().map(|(k, n)| format!("{k} {n}")).collect::<Vec<_>>().join(", "));
+    println!(
+        "bounding box (mm): x {:.4} .. {:.4}, y {:.4} .. {:.4}, z {:.4} .. {:.4}  ({:.3} x {:.3} x {:.3})",
+        b[0],
+        b[3],
+        b[1],
+        b[4],
+        b[2],
+        b[5],
+        b[3] - b[0],
+        b[4] - b[1],
+        b[5] - b[2]
+    );
+    println!(
+        "faces: {} in the file, {} loaded (distinct parts); {}",
+        i.faces_in_file,
+        i.faces_loaded,
+        i.face_types
+            .iter()
+            .map(|(k, n)| format!("{k} {n}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     println!("parts ({}):", i.parts.len());
     for p in &i.parts {
-        println!("  {:<40} #{:<8} {} solid(s), {} faces, {} instance(s)", if p.name.is_empty() { "(unnamed)" } else { &p.name }, p.step_id, p.solids, p.faces, p.instances);
+        println!(
+            "  {:<40} #{:<8} {} solid(s), {} faces, {} instance(s)",
+            if p.name.is_empty() {
+                "(unnamed)"
+            } else {
+                &p.name
+            },
+            p.step_id,
+            p.solids,
+            p.faces,
+            p.instances
+        );
     }
     println!("instances ({}):", i.instances.len());
     for inst in &i.instances {
         let t = inst.transform;
-        println!("  {} [{}]: translate ({:.4}, {:.4}, {:.4}), rotation rows ({:.4} {:.4} {:.4}) ({:.4} {:.4} {:.4}) ({:.4} {:.4} {:.4})", inst.path, inst.part, t[0][3], t[1][3], t[2][3], t[0][0], t[0][1], t[0][2], t[1][0], t[1][1], t[1][2], t[2][0], t[2][1], t[2][2]);
+        println!(
+            "  {} [{}]: translate ({:.4}, {:.4}, {:.4}), rotation rows ({:.4} {:.4} {:.4}) ({:.4} {:.4} {:.4}) ({:.4} {:.4} {:.4})",
+            inst.path,
+            inst.part,
+            t[0][3],
+            t[1][3],
+            t[2][3],
+            t[0][0],
+            t[0][1],
+            t[0][2],
+            t[1][0],
+            t[1][1],
+            t[1][2],
+            t[2][0],
+            t[2][1],
+            t[2][2]
+        );
     }
     if !i.warnings.is_empty() {
         println!("warnings ({}):", i.warnings.len());

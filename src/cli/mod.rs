@@ -15,7 +15,11 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
-#[command(name = "nurbslice", version, about = "A slicer that never tessellates: exact STEP sections to G-code with arcs (G2/G3) and Beziers (G5)")]
+#[command(
+    name = "nurbslice",
+    version,
+    about = "A slicer that never tessellates: exact STEP sections to G-code with arcs (G2/G3) and Beziers (G5)"
+)]
 struct Cli {
     /// Worker threads for layers and parts (default: all cores).
     #[arg(long, global = true, value_name = "N")]
@@ -93,7 +97,10 @@ pub fn main() -> i32 {
             eprintln!("nurbslice: error: --threads must be at least 1");
             return 2;
         }
-        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global() {
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+        {
             eprintln!("nurbslice: error: --threads {n}: {e}");
             return 2;
         }
@@ -104,7 +111,9 @@ pub fn main() -> i32 {
         Cmd::Slice(a) => slice::run(a).map(|_| 0),
         Cmd::Batch(a) => batch::run(a).map(|ok| if ok { 0 } else { 1 }),
         Cmd::Preview(a) => preview::run(a).map(|_| 0),
-        Cmd::Profile { cmd: ProfileCmd::Show { profile } } => profile.load().map(|p| {
+        Cmd::Profile {
+            cmd: ProfileCmd::Show { profile },
+        } => profile.load().map(|p| {
             print!("{}", crate::config::show(&p));
             0
         }),
@@ -122,7 +131,11 @@ pub fn main() -> i32 {
 
 fn run_verify(v: &VerifyCmd) -> anyhow::Result<i32> {
     let model = crate::step::load(&v.model)?;
-    let stem = v.model.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = v
+        .model
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let sel = pipeline::select(&model, v.part.as_deref(), v.rotate_z, &stem)?;
     let tol = v.tolerance;
     let failure = std::sync::Mutex::new(None::<String>);

@@ -6,7 +6,10 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 /// Write `path` (or stdout for `-`) through `body`; returns what `body` returns.
-pub fn write_output<T, E>(path: &Path, body: impl FnOnce(&mut dyn Write) -> Result<T, E>) -> anyhow::Result<T>
+pub fn write_output<T, E>(
+    path: &Path,
+    body: impl FnOnce(&mut dyn Write) -> Result<T, E>,
+) -> anyhow::Result<T>
 where
     E: Into<anyhow::Error>,
 {
@@ -14,17 +17,23 @@ where
         let stdout = std::io::stdout();
         let mut w = BufWriter::new(stdout.lock());
         let r = body(&mut w).map_err(Into::into)?;
-        w.flush().map_err(|e| anyhow::anyhow!("writing to standard output: {e}"))?;
+        w.flush()
+            .map_err(|e| anyhow::anyhow!("writing to standard output: {e}"))?;
         return Ok(r);
     }
     let tmp = temp_path(path);
     let result = (|| -> anyhow::Result<T> {
-        let f = std::fs::File::create(&tmp).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", tmp.display()))?;
+        let f = std::fs::File::create(&tmp)
+            .map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", tmp.display()))?;
         let mut w = BufWriter::new(f);
         let r = body(&mut w).map_err(Into::into)?;
-        let f = w.into_inner().map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.error()))?;
-        f.sync_all().map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        std::fs::rename(&tmp, path).map_err(|e| anyhow::anyhow!("{}: cannot rename into place: {e}", path.display()))?;
+        let f = w
+            .into_inner()
+            .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.error()))?;
+        f.sync_all()
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        std::fs::rename(&tmp, path)
+            .map_err(|e| anyhow::anyhow!("{}: cannot rename into place: {e}", path.display()))?;
         Ok(r)
     })();
     if result.is_err() {
@@ -39,8 +48,14 @@ pub fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
 }
 
 fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     dir.join(format!(".{name}.{}.tmp", std::process::id()))
 }
 
@@ -60,7 +75,10 @@ mod tests {
         });
         assert!(r.is_err());
         assert_eq!(std::fs::read_to_string(&f).unwrap(), "old");
-        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(left.len(), 1, "{left:?}");
         std::fs::remove_dir_all(&dir).ok();
     }

@@ -24,7 +24,10 @@ pub struct Selection {
 /// Rotation about the z axis by `deg` degrees.
 pub fn rotation_z(deg: f64) -> Transform {
     let (s, c) = deg.to_radians().sin_cos();
-    Transform { r: Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0), t: Vector3::new(0.0, 0.0, 0.0) }
+    Transform {
+        r: Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0),
+        t: Vector3::new(0.0, 0.0, 0.0),
+    }
 }
 
 fn prepare(solids: Vec<(usize, Solid)>, rotate_z: f64) -> Slicer {
@@ -32,7 +35,11 @@ fn prepare(solids: Vec<(usize, Solid)>, rotate_z: f64) -> Slicer {
     let solids = solids
         .into_par_iter()
         .map(|(i, s)| {
-            let s = if rotate_z != 0.0 { s.transformed(&rot) } else { s };
+            let s = if rotate_z != 0.0 {
+                s.transformed(&rot)
+            } else {
+                s
+            };
             PreparedSolid::new(i, s)
         })
         .collect();
@@ -41,24 +48,44 @@ fn prepare(solids: Vec<(usize, Solid)>, rotate_z: f64) -> Slicer {
 
 /// Names of the distinct parts that hold solids.
 pub fn part_names(model: &Model) -> Vec<String> {
-    model.parts.iter().filter(|p| !p.solids.is_empty()).map(|p| p.name.clone()).collect()
+    model
+        .parts
+        .iter()
+        .filter(|p| !p.solids.is_empty())
+        .map(|p| p.name.clone())
+        .collect()
 }
 
 /// Index of the part called `name` (exact match, else a unique case-insensitive one).
 pub fn find_part(model: &Model, name: &str) -> Result<usize> {
     let with_solids = |i: &usize| !model.parts[*i].solids.is_empty();
-    if let Some(i) = (0..model.parts.len()).filter(with_solids).find(|i| model.parts[*i].name == name) {
+    if let Some(i) = (0..model.parts.len())
+        .filter(with_solids)
+        .find(|i| model.parts[*i].name == name)
+    {
         return Ok(i);
     }
-    let ci: Vec<usize> = (0..model.parts.len()).filter(with_solids).filter(|i| model.parts[*i].name.eq_ignore_ascii_case(name)).collect();
+    let ci: Vec<usize> = (0..model.parts.len())
+        .filter(with_solids)
+        .filter(|i| model.parts[*i].name.eq_ignore_ascii_case(name))
+        .collect();
     if ci.len() == 1 {
         return Ok(ci[0]);
     }
-    bail!("{}: no part named `{name}`; parts: {}", model.source, part_names(model).join(", "))
+    bail!(
+        "{}: no part named `{name}`; parts: {}",
+        model.source,
+        part_names(model).join(", ")
+    )
 }
 
 /// The whole model as placed by its assembly (`part` None), or one part in its own coordinates.
-pub fn select(model: &Model, part: Option<&str>, rotate_z: f64, file_stem: &str) -> Result<Selection> {
+pub fn select(
+    model: &Model,
+    part: Option<&str>,
+    rotate_z: f64,
+    file_stem: &str,
+) -> Result<Selection> {
     match part {
         None => {
             let solids = model.placed_solids();
@@ -66,19 +93,36 @@ pub fn select(model: &Model, part: Option<&str>, rotate_z: f64, file_stem: &str)
                 bail!("{}: the file holds no solid to slice", model.source);
             }
             let names = part_names(model);
-            let name = if names.len() == 1 && !names[0].is_empty() { names[0].clone() } else { file_stem.to_string() };
-            Ok(Selection { name, slicer: prepare(solids, rotate_z) })
+            let name = if names.len() == 1 && !names[0].is_empty() {
+                names[0].clone()
+            } else {
+                file_stem.to_string()
+            };
+            Ok(Selection {
+                name,
+                slicer: prepare(solids, rotate_z),
+            })
         }
         Some(n) => {
             let p = find_part(model, n)?;
-            Ok(Selection { name: model.parts[p].name.clone(), slicer: part_slicer(model, p, rotate_z) })
+            Ok(Selection {
+                name: model.parts[p].name.clone(),
+                slicer: part_slicer(model, p, rotate_z),
+            })
         }
     }
 }
 
 /// Part `p` alone, in its own coordinates.
 pub fn part_slicer(model: &Model, p: usize, rotate_z: f64) -> Slicer {
-    prepare(model.parts[p].solids.iter().map(|s| (0, s.clone())).collect(), rotate_z)
+    prepare(
+        model.parts[p]
+            .solids
+            .iter()
+            .map(|s| (0, s.clone()))
+            .collect(),
+        rotate_z,
+    )
 }
 
 /// Every layer of a selection, in model coordinates.
@@ -112,9 +156,16 @@ pub fn layer_planes(total_height: f64, s: &Settings) -> Vec<(f64, f64, f64)> {
 /// The material at model height `z`: each solid's contours nested into regions, and regions of
 /// different solids that overlap (interpenetrating or touching parts of an assembly) merged into
 /// their exact union, so every point is printed once.
-pub fn regions_at(slicer: &Slicer, z: f64, tol: f64) -> Result<Vec<Region>, crate::slice::SliceError> {
+pub fn regions_at(
+    slicer: &Slicer,
+    z: f64,
+    tol: f64,
+) -> Result<Vec<Region>, crate::slice::SliceError> {
     let sections = slicer.section(z, &SliceOptions { tolerance: tol })?;
-    let regions: Vec<Region> = sections.iter().flat_map(|s| nest_contours(s.contours.clone(), tol.max(1e-4))).collect();
+    let regions: Vec<Region> = sections
+        .iter()
+        .flat_map(|s| nest_contours(s.contours.clone(), tol.max(1e-4)))
+        .collect();
     if sections.len() < 2 {
         return Ok(regions);
     }
@@ -134,10 +185,16 @@ pub fn slice_layers(sel: &Selection, s: &Settings, progress: Progress) -> Result
         .par_iter()
         .enumerate()
         .map(|(index, &(plane, top, height))| {
-            let regions = regions_at(&sel.slicer, zmin + plane, s.tolerance).with_context(|| format!("layer {index}"))?;
+            let regions = regions_at(&sel.slicer, zmin + plane, s.tolerance)
+                .with_context(|| format!("layer {index}"))?;
             done.fetch_add(1, Ordering::Relaxed);
             pb.inc(1);
-            Ok(LayerInput { index, z: zmin + top, height, regions })
+            Ok(LayerInput {
+                index,
+                z: zmin + top,
+                height,
+                regions,
+            })
         })
         .collect::<Result<_>>()?;
     pb.finish_and_clear();
@@ -150,7 +207,12 @@ pub fn slice_layers(sel: &Selection, s: &Settings, progress: Progress) -> Result
     if footprint.is_empty() {
         bail!("no layer has any material (z {zmin:.3} .. {zmax:.3} mm)");
     }
-    Ok(Sliced { layers, zmin, zmax, footprint })
+    Ok(Sliced {
+        layers,
+        zmin,
+        zmax,
+        footprint,
+    })
 }
 
 /// Model -> machine translation that lays the part on the bed (lowest point at z = 0) with its
@@ -169,17 +231,32 @@ pub fn placement(sliced: &Sliced, s: &Settings, at: Option<[f64; 2]>) -> Result<
     let height = sliced.zmax - sliced.zmin;
     let mut over = Vec::new();
     let ex = [(f.min.x + dx, f.max.x + dx), (f.min.y + dy, f.max.y + dy)];
-    for (axis, (lo, hi), (blo, bhi)) in [("x", ex[0], (bb.min.x, bb.max.x)), ("y", ex[1], (bb.min.y, bb.max.y))] {
+    for (axis, (lo, hi), (blo, bhi)) in [
+        ("x", ex[0], (bb.min.x, bb.max.x)),
+        ("y", ex[1], (bb.min.y, bb.max.y)),
+    ] {
         let by = (blo - lo).max(0.0) + (hi - bhi).max(0.0);
         if by > 1e-9 {
-            over.push(format!("{by:.3} mm in {axis} (part {:.3} mm, bed {:.3} mm .. {:.3} mm)", hi - lo, blo, bhi));
+            over.push(format!(
+                "{by:.3} mm in {axis} (part {:.3} mm, bed {:.3} mm .. {:.3} mm)",
+                hi - lo,
+                blo,
+                bhi
+            ));
         }
     }
     if height > s.max_print_height + 1e-9 {
-        over.push(format!("{:.3} mm in z (part {height:.3} mm, max_print_height {:.3} mm)", height - s.max_print_height, s.max_print_height));
+        over.push(format!(
+            "{:.3} mm in z (part {height:.3} mm, max_print_height {:.3} mm)",
+            height - s.max_print_height,
+            s.max_print_height
+        ));
     }
     if !over.is_empty() {
-        bail!("the part does not fit the bed: too large by {}", over.join(", "));
+        bail!(
+            "the part does not fit the bed: too large by {}",
+            over.join(", ")
+        );
     }
     Ok([dx, dy, dz])
 }

@@ -30,15 +30,36 @@ pub fn run(a: &PreviewArgs) -> Result<()> {
     let profile = a.profile.load()?;
     let s = &profile.settings;
     let model = crate::step::load(&a.model)?;
-    let stem = a.model.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = a
+        .model
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let sel = pipeline::select(&model, a.part.as_deref(), 0.0, &stem)?;
     let quiet = Progress { visible: false };
     let sliced = pipeline::slice_layers(&sel, s, quiet)?;
     if a.layer >= sliced.layers.len() {
-        bail!("--layer {}: the model has {} layers (0 .. {})", a.layer, sliced.layers.len(), sliced.layers.len().saturating_sub(1));
+        bail!(
+            "--layer {}: the model has {} layers (0 .. {})",
+            a.layer,
+            sliced.layers.len(),
+            sliced.layers.len().saturating_sub(1)
+        );
     }
     let l = &sliced.layers[a.layer];
-    let paths = if a.contours_only { None } else { Some(crate::toolpath::plan_layer(&sliced.layers, a.layer, s)?) };
-    let title = format!("{} layer {} (model z {:.4} mm)", sel.name, a.layer, l.z - 0.5 * l.height);
-    write_text(&a.output, &crate::preview::layer_svg(&l.regions, paths.as_ref(), &title))
+    let paths = if a.contours_only {
+        None
+    } else {
+        Some(crate::toolpath::plan_layer(&sliced.layers, a.layer, s)?)
+    };
+    let title = format!(
+        "{} layer {} (model z {:.4} mm)",
+        sel.name,
+        a.layer,
+        l.z - 0.5 * l.height
+    );
+    write_text(
+        &a.output,
+        &crate::preview::layer_svg(&l.regions, paths.as_ref(), &title),
+    )
 }

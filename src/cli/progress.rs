@@ -10,16 +10,26 @@ pub struct Progress {
 
 impl Progress {
     pub fn new(quiet: bool) -> Progress {
-        Progress { visible: !quiet && std::io::stderr().is_terminal() }
+        Progress {
+            visible: !quiet && std::io::stderr().is_terminal(),
+        }
     }
     /// A bar of `len` steps named `what` (a spinner when `len` is 0).
     pub fn bar(&self, what: &str, len: u64) -> ProgressBar {
         if !self.visible {
             return ProgressBar::hidden();
         }
-        let pb = if len == 0 { ProgressBar::new_spinner() } else { ProgressBar::new(len) };
+        let pb = if len == 0 {
+            ProgressBar::new_spinner()
+        } else {
+            ProgressBar::new(len)
+        };
         pb.set_draw_target(ProgressDrawTarget::stderr());
-        let style = if len == 0 { ProgressStyle::with_template("{prefix:>8} {spinner} {elapsed}") } else { ProgressStyle::with_template("{prefix:>8} [{bar:40}] {pos}/{len} {elapsed}") };
+        let style = if len == 0 {
+            ProgressStyle::with_template("{prefix:>8} {spinner} {elapsed}")
+        } else {
+            ProgressStyle::with_template("{prefix:>8} [{bar:40}] {pos}/{len} {elapsed}")
+        };
         if let Ok(s) = style {
             pb.set_style(s.progress_chars("=> "));
         }

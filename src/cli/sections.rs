@@ -12,7 +12,13 @@ use std::time::Instant;
 pub struct SectionsArgs {
     pub model: PathBuf,
     /// Heights, mm (model coordinates), comma separated.
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, conflicts_with = "layer_height", required_unless_present = "layer_height")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        conflicts_with = "layer_height",
+        required_unless_present = "layer_height"
+    )]
     pub z: Vec<f64>,
     /// Every layer: z = zmin + H (k + 1/2), k = 0, 1, ... below zmax.
     #[arg(long, value_name = "H")]
@@ -28,17 +34,41 @@ pub struct SectionsArgs {
 #[derive(Serialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 enum Seg {
-    Line { from: [f64; 2], to: [f64; 2] },
-    Arc { from: [f64; 2], to: [f64; 2], center: [f64; 2], ccw: bool, radius: f64, sweep: f64 },
-    Cubic { points: [[f64; 2]; 4] },
+    Line {
+        from: [f64; 2],
+        to: [f64; 2],
+    },
+    Arc {
+        from: [f64; 2],
+        to: [f64; 2],
+        center: [f64; 2],
+        ccw: bool,
+        radius: f64,
+        sweep: f64,
+    },
+    Cubic {
+        points: [[f64; 2]; 4],
+    },
 }
 
 fn seg(s: &Segment) -> Seg {
     let p = |p: crate::geom2d::Point| [p.x, p.y];
     match s {
-        Segment::Line(l) => Seg::Line { from: p(l.from), to: p(l.to) },
-        Segment::Arc(a) => Seg::Arc { from: p(a.from()), to: p(a.to()), center: p(a.center), ccw: a.sweep > 0.0, radius: a.radius, sweep: a.sweep },
-        Segment::Cubic(c) => Seg::Cubic { points: [p(c.p[0]), p(c.p[1]), p(c.p[2]), p(c.p[3])] },
+        Segment::Line(l) => Seg::Line {
+            from: p(l.from),
+            to: p(l.to),
+        },
+        Segment::Arc(a) => Seg::Arc {
+            from: p(a.from()),
+            to: p(a.to()),
+            center: p(a.center),
+            ccw: a.sweep > 0.0,
+            radius: a.radius,
+            sweep: a.sweep,
+        },
+        Segment::Cubic(c) => Seg::Cubic {
+            points: [p(c.p[0]), p(c.p[1]), p(c.p[2]), p(c.p[3])],
+        },
     }
 }
 
@@ -77,14 +107,22 @@ struct Out {
 
 pub fn run(a: &SectionsArgs) -> Result<()> {
     if !(a.tolerance.is_finite() && (1e-6..=0.1).contains(&a.tolerance)) {
-        bail!("--tolerance {} is out of range [0.000001, 0.1] mm", a.tolerance);
+        bail!(
+            "--tolerance {} is out of range [0.000001, 0.1] mm",
+            a.tolerance
+        );
     }
     let t0 = Instant::now();
     let model = crate::step::load(&a.model)?;
     let load_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let placed = model.placed_solids();
-    let slicer = Slicer { solids: placed.into_par_iter().map(|(i, s)| crate::slice::PreparedSolid::new(i, s)).collect() };
+    let slicer = Slicer {
+        solids: placed
+            .into_par_iter()
+            .map(|(i, s)| crate::slice::PreparedSolid::new(i, s))
+            .collect(),
+    };
     let prepare_s = t1.elapsed().as_secs_f64();
     let zs: Vec<f64> = match a.layer_height {
         Some(h) => {
@@ -105,9 +143,15 @@ pub fn run(a: &SectionsArgs) -> Result<()> {
     if let Some(z) = zs.iter().find(|z| !z.is_finite()) {
         bail!("--z {z} is not a finite height");
     }
-    let opts = SliceOptions { tolerance: a.tolerance };
+    let opts = SliceOptions {
+        tolerance: a.tolerance,
+    };
     let t2 = Instant::now();
-    let secs: Vec<_> = zs.par_iter().map(|&z| slicer.section(z, &opts)).collect::<Result<_, _>>().map_err(|e| anyhow::anyhow!("{}: {e}", a.model.display()))?;
+    let secs: Vec<_> = zs
+        .par_iter()
+        .map(|&z| slicer.section(z, &opts))
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", a.model.display()))?;
     let slice_s = t2.elapsed().as_secs_f64();
     let name_of = |inst: usize| -> (String, String) {
         let i = &model.instances[inst];
@@ -122,13 +166,31 @@ pub fn run(a: &SectionsArgs) -> Result<()> {
                 .iter()
                 .flat_map(|s| {
                     let (part, instance) = name_of(s.instance);
-                    s.contours.iter().map(move |c| JContour { part: part.clone(), instance: instance.clone(), solid: s.solid, hole: c.signed_area() < 0.0, area: c.signed_area(), segments: c.segments.iter().map(seg).collect() })
+                    s.contours.iter().map(move |c| JContour {
+                        part: part.clone(),
+                        instance: instance.clone(),
+                        solid: s.solid,
+                        hole: c.signed_area() < 0.0,
+                        area: c.signed_area(),
+                        segments: c.segments.iter().map(seg).collect(),
+                    })
                 })
                 .collect(),
         })
         .collect();
     if a.json {
-        let out = Out { unit: "mm", tolerance: a.tolerance, timing: JTiming { load_s, prepare_s, slice_s, layers: zs.len(), threads: rayon::current_num_threads() }, sections };
+        let out = Out {
+            unit: "mm",
+            tolerance: a.tolerance,
+            timing: JTiming {
+                load_s,
+                prepare_s,
+                slice_s,
+                layers: zs.len(),
+                threads: rayon::current_num_threads(),
+            },
+            sections,
+        };
         println!("{}", serde_json::to_string(&out)?);
     } else {
         for s in &sections {
@@ -143,9 +205,22 @@ pub fn run(a: &SectionsArgs) -> Result<()> {
                 }
             }
             let area: f64 = s.contours.iter().map(|c| c.area).sum();
-            println!("z {:.6}: {} contours ({} holes), net area {:.6} mm2; {} lines, {} arcs, {} cubics", s.z, s.contours.len(), s.contours.iter().filter(|c| c.hole).count(), area, l, ar, cu);
+            println!(
+                "z {:.6}: {} contours ({} holes), net area {:.6} mm2; {} lines, {} arcs, {} cubics",
+                s.z,
+                s.contours.len(),
+                s.contours.iter().filter(|c| c.hole).count(),
+                area,
+                l,
+                ar,
+                cu
+            );
         }
-        eprintln!("load {load_s:.3} s, prepare {prepare_s:.3} s, slice {slice_s:.3} s for {} layers on {} threads", zs.len(), rayon::current_num_threads());
+        eprintln!(
+            "load {load_s:.3} s, prepare {prepare_s:.3} s, slice {slice_s:.3} s for {} layers on {} threads",
+            zs.len(),
+            rayon::current_num_threads()
+        );
     }
     Ok(())
 }

@@ -26,7 +26,12 @@ pub struct SliceArgs {
     #[arg(long, value_name = "X,Y", value_parser = parse_xy)]
     pub at: Option<[f64; 2]>,
     /// Rotate the model about the z axis first, degrees counter-clockwise.
-    #[arg(long, default_value_t = 0.0, value_name = "DEG", allow_hyphen_values = true)]
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        value_name = "DEG",
+        allow_hyphen_values = true
+    )]
     pub rotate_z: f64,
     /// No progress bars.
     #[arg(long, short = 'q')]
@@ -48,14 +53,23 @@ pub struct ProfileArgs {
 
 impl ProfileArgs {
     pub fn load(&self) -> Result<Profile> {
-        Ok(crate::config::load_profile(self.profile.as_deref(), &self.set)?)
+        Ok(crate::config::load_profile(
+            self.profile.as_deref(),
+            &self.set,
+        )?)
     }
 }
 
 pub fn parse_xy(s: &str) -> Result<[f64; 2], String> {
     let (x, y) = s.split_once(',').ok_or("expected X,Y")?;
-    let x: f64 = x.trim().parse().map_err(|_| format!("`{x}` is not a number"))?;
-    let y: f64 = y.trim().parse().map_err(|_| format!("`{y}` is not a number"))?;
+    let x: f64 = x
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{x}` is not a number"))?;
+    let y: f64 = y
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{y}` is not a number"))?;
     if !(x.is_finite() && y.is_finite()) {
         return Err("not finite".into());
     }
@@ -135,7 +149,17 @@ impl Summary {
 
 /// Slice, place, plan and write one selection; `t` carries load/prepare times already spent.
 #[allow(clippy::too_many_arguments)]
-pub fn run_selection(sel: &Selection, instances: usize, model_path: &Path, output: &Path, s: &Settings, at: Option<[f64; 2]>, progress: Progress, mut t: Timings, start: Instant) -> Result<(Summary, GcodeStats)> {
+pub fn run_selection(
+    sel: &Selection,
+    instances: usize,
+    model_path: &Path,
+    output: &Path,
+    s: &Settings,
+    at: Option<[f64; 2]>,
+    progress: Progress,
+    mut t: Timings,
+    start: Instant,
+) -> Result<(Summary, GcodeStats)> {
     let t0 = Instant::now();
     let sliced = pipeline::slice_layers(sel, s, progress)?;
     t.slice = t0.elapsed().as_secs_f64();
@@ -156,7 +180,11 @@ pub fn run_selection(sel: &Selection, instances: usize, model_path: &Path, outpu
         output: output.display().to_string(),
         instances,
         layers: stats.layers,
-        first_layer_z: sliced.layers.first().map(|l| l.z + placement[2]).unwrap_or(0.0),
+        first_layer_z: sliced
+            .layers
+            .first()
+            .map(|l| l.z + placement[2])
+            .unwrap_or(0.0),
         estimated_seconds: stats.estimated_seconds,
         estimated_time: hms(stats.estimated_seconds),
         filament_m: stats.filament_mm / 1000.0,
@@ -180,7 +208,10 @@ pub fn run(a: &SliceArgs) -> Result<()> {
     let pb = progress.bar("load", 0);
     let model = crate::step::load(&a.model)?;
     pb.finish_and_clear();
-    let mut t = Timings { load: start.elapsed().as_secs_f64(), ..Timings::default() };
+    let mut t = Timings {
+        load: start.elapsed().as_secs_f64(),
+        ..Timings::default()
+    };
     if !a.quiet {
         for w in &model.warnings {
             eprintln!("warning: {w}");
@@ -188,22 +219,35 @@ pub fn run(a: &SliceArgs) -> Result<()> {
     }
     let t0 = Instant::now();
     let pb = progress.bar("prepare", 0);
-    let stem = a.model.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = a
+        .model
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let sel = pipeline::select(&model, a.part.as_deref(), a.rotate_z, &stem)?;
     pb.finish_and_clear();
     t.prepare = t0.elapsed().as_secs_f64();
     let instances = match &a.part {
         None => model.instances.len(),
-        Some(n) => pipeline::find_part(&model, n).map(|p| model.instances_of(p).count()).unwrap_or(1),
+        Some(n) => pipeline::find_part(&model, n)
+            .map(|p| model.instances_of(p).count())
+            .unwrap_or(1),
     };
-    let (summary, stats) = run_selection(&sel, instances, &a.model, &a.output, s, a.at, progress, t, start).with_context(|| a.model.display().to_string())?;
+    let (summary, stats) = run_selection(
+        &sel, instances, &a.model, &a.output, s, a.at, progress, t, start,
+    )
+    .with_context(|| a.model.display().to_string())?;
     if let Some(w) = &stats.warning {
         eprintln!("{w}");
     }
     let to_stdout = a.output.as_os_str() == "-";
     if a.json {
         let j = serde_json::to_string_pretty(&summary)?;
-        if to_stdout { eprintln!("{j}") } else { println!("{j}") }
+        if to_stdout {
+            eprintln!("{j}")
+        } else {
+            println!("{j}")
+        }
     } else if !a.quiet || !to_stdout {
         eprintln!("{}", summary.text());
     }

@@ -3,5 +3,8 @@
 mod profile;
 mod settings;
 
-pub use profile::{Profile, ProfileError, SettingSource, bed_polygon, load_profile, nearest_key, parse_set, setting_keys, show};
+pub use profile::{
+    Profile, ProfileError, SettingSource, bed_polygon, load_profile, nearest_key, parse_set,
+    setting_keys, show,
+};
 pub use settings::{DEFAULT_END_GCODE, DEFAULT_START_GCODE, Dialect, G5Feed, Seam, Settings};

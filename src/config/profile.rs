@@ -43,9 +43,17 @@ pub enum ProfileError {
     #[error("{path}: not valid TOML: {err}")]
     Syntax { path: String, err: String },
     #[error("{origin}: unknown setting `{key}`{}", suggestion.as_ref().map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default())]
-    UnknownKey { origin: String, key: String, suggestion: Option<String> },
+    UnknownKey {
+        origin: String,
+        key: String,
+        suggestion: Option<String>,
+    },
     #[error("{origin}: setting `{key}`: {why}")]
-    BadValue { origin: String, key: String, why: String },
+    BadValue {
+        origin: String,
+        key: String,
+        why: String,
+    },
     #[error("--set `{0}`: expected key=value")]
     BadSet(String),
 }
@@ -68,7 +76,9 @@ fn levenshtein(a: &str, b: &str) -> usize {
     for (i, ca) in a.chars().enumerate() {
         let mut cur = vec![i + 1; b.len() + 1];
         for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + usize::from(ca != *cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
+            cur[j + 1] = (prev[j] + usize::from(ca != *cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
         }
         prev = cur;
     }
@@ -78,11 +88,15 @@ fn levenshtein(a: &str, b: &str) -> usize {
 /// The valid key nearest to `key` (edit distance, or a key containing it).
 pub fn nearest_key(key: &str) -> Option<String> {
     let keys = setting_keys();
-    let best = keys.iter().map(|k| (levenshtein(key, k), k)).min_by_key(|(d, _)| *d)?;
+    let best = keys
+        .iter()
+        .map(|k| (levenshtein(key, k), k))
+        .min_by_key(|(d, _)| *d)?;
     if best.0 <= (key.len() / 2).max(3) {
         return Some(best.1.clone());
     }
-    keys.into_iter().find(|k| k.contains(key) || key.contains(k.as_str()))
+    keys.into_iter()
+        .find(|k| k.contains(key) || key.contains(k.as_str()))
 }
 
 fn percent(v: &toml::Value) -> Option<f64> {
@@ -115,17 +129,23 @@ fn coerce(key: &str, v: &toml::Value, d: &toml::Value, nozzle: f64) -> Result<to
         return Ok(V::Float(p * nozzle));
     }
     match d {
-        V::Float(_) => as_f64(v).map(V::Float).ok_or_else(|| format!("expected a number, got {v}")),
+        V::Float(_) => as_f64(v)
+            .map(V::Float)
+            .ok_or_else(|| format!("expected a number, got {v}")),
         V::Integer(_) => match v {
             V::Integer(i) if *i >= 0 => Ok(V::Integer(*i)),
             V::Float(f) if f.fract() == 0.0 && *f >= 0.0 && *f < 1e9 => Ok(V::Integer(*f as i64)),
-            V::String(s) if s.trim().parse::<u32>().is_ok() => Ok(V::Integer(s.trim().parse::<i64>().unwrap_or(0))),
+            V::String(s) if s.trim().parse::<u32>().is_ok() => {
+                Ok(V::Integer(s.trim().parse::<i64>().unwrap_or(0)))
+            }
             _ => Err(format!("expected a whole number >= 0, got {v}")),
         },
         V::Boolean(_) => match v {
             V::Boolean(b) => Ok(V::Boolean(*b)),
             V::Integer(i) if *i == 0 || *i == 1 => Ok(V::Boolean(*i == 1)),
-            V::String(s) if s == "true" || s == "false" || s == "1" || s == "0" => Ok(V::Boolean(s == "true" || s == "1")),
+            V::String(s) if s == "true" || s == "false" || s == "1" || s == "0" => {
+                Ok(V::Boolean(s == "true" || s == "1"))
+            }
             _ => Err(format!("expected true or false, got {v}")),
         },
         V::String(_) => match v {
@@ -142,7 +162,21 @@ fn enum_values(key: &str) -> Option<&'static [&'static str]> {
         "dialect" => Some(&["marlin", "arcs", "lines"]),
         "g5_feed" => Some(&["compensate", "plain"]),
         "seam" => Some(&["aligned", "nearest", "rear"]),
-        "gcode_flavor" => Some(&["marlin", "marlin2", "klipper", "reprapfirmware", "repetier", "smoothie", "sprinter", "teacup", "makerware", "sailfish", "mach3", "machinekit", "no-extrusion"]),
+        "gcode_flavor" => Some(&[
+            "marlin",
+            "marlin2",
+            "klipper",
+            "reprapfirmware",
+            "repetier",
+            "smoothie",
+            "sprinter",
+            "teacup",
+            "makerware",
+            "sailfish",
+            "mach3",
+            "machinekit",
+            "no-extrusion",
+        ]),
         _ => None,
     }
 }
@@ -151,21 +185,40 @@ fn enum_values(key: &str) -> Option<&'static [&'static str]> {
 fn check_ranges(s: &Settings) -> Result<(), (String, String)> {
     let bad = |k: &str, why: String| Err((k.to_string(), why));
     let pos = |k: &str, v: f64, hi: f64| -> Result<(), (String, String)> {
-        if v.is_finite() && v > 0.0 && v <= hi { Ok(()) } else { Err((k.to_string(), format!("{v} is out of range (0, {hi}]"))) }
+        if v.is_finite() && v > 0.0 && v <= hi {
+            Ok(())
+        } else {
+            Err((k.to_string(), format!("{v} is out of range (0, {hi}]")))
+        }
     };
     let nonneg = |k: &str, v: f64, hi: f64| -> Result<(), (String, String)> {
-        if v.is_finite() && (0.0..=hi).contains(&v) { Ok(()) } else { Err((k.to_string(), format!("{v} is out of range [0, {hi}]"))) }
+        if v.is_finite() && (0.0..=hi).contains(&v) {
+            Ok(())
+        } else {
+            Err((k.to_string(), format!("{v} is out of range [0, {hi}]")))
+        }
     };
     pos("nozzle_diameter", s.nozzle_diameter, 5.0)?;
     pos("layer_height", s.layer_height, s.nozzle_diameter)?;
-    pos("first_layer_height", s.first_layer_height, s.nozzle_diameter)?;
-    pos("extrusion_width", s.extrusion_width, 5.0 * s.nozzle_diameter)?;
+    pos(
+        "first_layer_height",
+        s.first_layer_height,
+        s.nozzle_diameter,
+    )?;
+    pos(
+        "extrusion_width",
+        s.extrusion_width,
+        5.0 * s.nozzle_diameter,
+    )?;
     pos("filament_diameter", s.filament_diameter, 10.0)?;
     pos("filament_density", s.filament_density, 30.0)?;
     pos("max_print_height", s.max_print_height, 10_000.0)?;
     nonneg("fill_density", s.fill_density, 1.0)?;
     if !(0.0..1.0).contains(&s.infill_overlap) {
-        return bad("infill_overlap", format!("{} is out of range [0, 1)", s.infill_overlap));
+        return bad(
+            "infill_overlap",
+            format!("{} is out of range [0, 1)", s.infill_overlap),
+        );
     }
     if !s.fill_angle.is_finite() {
         return bad("fill_angle", "must be a finite angle in degrees".into());
@@ -204,7 +257,10 @@ fn check_ranges(s: &Settings) -> Result<(), (String, String)> {
     pos("max_acceleration", s.max_acceleration, 1e6)?;
     pos("junction_deviation", s.junction_deviation, 10.0)?;
     if !(s.tolerance.is_finite() && (1e-6..=0.1).contains(&s.tolerance)) {
-        return bad("tolerance", format!("{} is out of range [0.000001, 0.1] mm", s.tolerance));
+        return bad(
+            "tolerance",
+            format!("{} is out of range [0.000001, 0.1] mm", s.tolerance),
+        );
     }
     if let Err(e) = bed_polygon(&s.bed_shape) {
         return bad("bed_shape", e);
@@ -217,7 +273,9 @@ pub fn bed_polygon(shape: &str) -> Result<Vec<[f64; 2]>, String> {
     let mut pts = Vec::new();
     for p in shape.split(',') {
         let p = p.trim();
-        let (x, y) = p.split_once('x').ok_or_else(|| format!("point `{p}` is not XxY (e.g. 0x0,200x0,200x200,0x200)"))?;
+        let (x, y) = p
+            .split_once('x')
+            .ok_or_else(|| format!("point `{p}` is not XxY (e.g. 0x0,200x0,200x200,0x200)"))?;
         let (x, y): (f64, f64) = match (x.trim().parse(), y.trim().parse()) {
             (Ok(x), Ok(y)) => (x, y),
             _ => return Err(format!("point `{p}` is not two numbers")),
@@ -241,7 +299,11 @@ fn flatten(table: &toml::Table, origin: &str) -> Result<Vec<(String, toml::Value
             toml::Value::Table(t) => {
                 for (k2, v2) in t {
                     if v2.is_table() {
-                        return Err(ProfileError::BadValue { origin: origin.into(), key: format!("{k}.{k2}"), why: "nested tables are not settings".into() });
+                        return Err(ProfileError::BadValue {
+                            origin: origin.into(),
+                            key: format!("{k}.{k2}"),
+                            why: "nested tables are not settings".into(),
+                        });
                     }
                     out.push((k2.clone(), v2.clone()));
                 }
@@ -254,7 +316,9 @@ fn flatten(table: &toml::Table, origin: &str) -> Result<Vec<(String, toml::Value
 
 /// Parse one `--set key=value`: the value is read as TOML when it is valid TOML, else as a string.
 pub fn parse_set(s: &str) -> Result<(String, toml::Value), ProfileError> {
-    let (k, v) = s.split_once('=').ok_or_else(|| ProfileError::BadSet(s.into()))?;
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| ProfileError::BadSet(s.into()))?;
     let (k, v) = (k.trim(), v.trim());
     if k.is_empty() {
         return Err(ProfileError::BadSet(s.into()));
@@ -271,8 +335,14 @@ pub fn load_profile(path: Option<&Path>, sets: &[String]) -> Result<Profile, Pro
     let mut entries: Vec<(String, toml::Value, SettingSource)> = Vec::new();
     if let Some(p) = path {
         let name = p.display().to_string();
-        let text = std::fs::read_to_string(p).map_err(|err| ProfileError::Read { path: name.clone(), err })?;
-        let table: toml::Table = toml::from_str(&text).map_err(|e| ProfileError::Syntax { path: name.clone(), err: e.to_string().trim().to_string() })?;
+        let text = std::fs::read_to_string(p).map_err(|err| ProfileError::Read {
+            path: name.clone(),
+            err,
+        })?;
+        let table: toml::Table = toml::from_str(&text).map_err(|e| ProfileError::Syntax {
+            path: name.clone(),
+            err: e.to_string().trim().to_string(),
+        })?;
         for (k, v) in flatten(&table, &name)? {
             entries.push((k, v, SettingSource::Profile(p.to_path_buf())));
         }
@@ -287,7 +357,10 @@ pub fn load_profile(path: Option<&Path>, sets: &[String]) -> Result<Profile, Pro
 fn apply(entries: Vec<(String, toml::Value, SettingSource)>) -> Result<Profile, ProfileError> {
     let defaults = defaults_table();
     let mut table = defaults.clone();
-    let mut sources: BTreeMap<String, SettingSource> = defaults.keys().map(|k| (k.clone(), SettingSource::Default)).collect();
+    let mut sources: BTreeMap<String, SettingSource> = defaults
+        .keys()
+        .map(|k| (k.clone(), SettingSource::Default))
+        .collect();
     // The nozzle diameter first: percentages of it must see the final value.
     let mut nozzle = Settings::default().nozzle_diameter;
     for (k, v, _) in &entries {
@@ -300,20 +373,42 @@ fn apply(entries: Vec<(String, toml::Value, SettingSource)>) -> Result<Profile, 
     for (key, v, src) in entries {
         let origin = src.to_string();
         let Some(d) = defaults.get(&key) else {
-            return Err(ProfileError::UnknownKey { origin, suggestion: nearest_key(&key), key });
+            return Err(ProfileError::UnknownKey {
+                origin,
+                suggestion: nearest_key(&key),
+                key,
+            });
         };
-        let value = coerce(&key, &v, d, nozzle).map_err(|why| ProfileError::BadValue { origin: origin.clone(), key: key.clone(), why })?;
+        let value = coerce(&key, &v, d, nozzle).map_err(|why| ProfileError::BadValue {
+            origin: origin.clone(),
+            key: key.clone(),
+            why,
+        })?;
         if let (Some(allowed), Some(s)) = (enum_values(&key), value.as_str())
             && !allowed.contains(&s)
         {
-            return Err(ProfileError::BadValue { origin, key, why: format!("`{s}` is not one of {}", allowed.join(", ")) });
+            return Err(ProfileError::BadValue {
+                origin,
+                key,
+                why: format!("`{s}` is not one of {}", allowed.join(", ")),
+            });
         }
         table.insert(key.clone(), value);
         sources.insert(key, src);
     }
-    let settings: Settings = toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| ProfileError::BadValue { origin: "profile".into(), key: "?".into(), why: e.to_string() })?;
+    let settings: Settings =
+        toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| ProfileError::BadValue {
+                origin: "profile".into(),
+                key: "?".into(),
+                why: e.to_string(),
+            })?;
     if let Err((key, why)) = check_ranges(&settings) {
-        let origin = sources.get(&key).map(|s| s.to_string()).unwrap_or_else(|| "profile".into());
+        let origin = sources
+            .get(&key)
+            .map(|s| s.to_string())
+            .unwrap_or_else(|| "profile".into());
         return Err(ProfileError::BadValue { origin, key, why });
     }
     Ok(Profile { settings, sources })
@@ -327,7 +422,11 @@ pub fn show(profile: &Profile) -> String {
     };
     let mut out = String::new();
     for (k, v) in &table {
-        let src = profile.sources.get(k).map(|s| s.to_string()).unwrap_or_default();
+        let src = profile
+            .sources
+            .get(k)
+            .map(|s| s.to_string())
+            .unwrap_or_default();
         let val = match v {
             toml::Value::String(s) if s.contains('\n') => format!("\"{}\"", s.escape_default()),
             _ => v.to_string(),
@@ -343,22 +442,45 @@ mod tests {
 
     #[test]
     fn unknown_key_suggests_nearest() {
-        let e = load_profile(None, &["layer_heigth=0.2".into()]).unwrap_err().to_string();
-        assert!(e.contains("layer_heigth") && e.contains("did you mean `layer_height`"), "{e}");
-        let e = load_profile(None, &["perimeter=3".into()]).unwrap_err().to_string();
+        let e = load_profile(None, &["layer_heigth=0.2".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("layer_heigth") && e.contains("did you mean `layer_height`"),
+            "{e}"
+        );
+        let e = load_profile(None, &["perimeter=3".into()])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("`perimeters`"), "{e}");
     }
 
     #[test]
     fn values_are_typed_and_ranged() {
-        let p = load_profile(None, &["fill_density=35%".into(), "extrusion_width=110%".into(), "perimeters=3".into(), "dialect=arcs".into()]).unwrap();
+        let p = load_profile(
+            None,
+            &[
+                "fill_density=35%".into(),
+                "extrusion_width=110%".into(),
+                "perimeters=3".into(),
+                "dialect=arcs".into(),
+            ],
+        )
+        .unwrap();
         assert!((p.settings.fill_density - 0.35).abs() < 1e-12);
         assert!((p.settings.extrusion_width - 0.44).abs() < 1e-12);
         assert_eq!(p.settings.perimeters, 3);
         assert_eq!(p.settings.dialect, crate::config::Dialect::Arcs);
         assert_eq!(p.sources["perimeters"], SettingSource::CommandLine);
         assert_eq!(p.sources["infill_speed"], SettingSource::Default);
-        for bad in ["layer_height=-1", "layer_height=0.9", "dialect=gcode", "perimeters=two", "fill_density=150%", "bed_shape=0x0,10"] {
+        for bad in [
+            "layer_height=-1",
+            "layer_height=0.9",
+            "dialect=gcode",
+            "perimeters=two",
+            "fill_density=150%",
+            "bed_shape=0x0,10",
+        ] {
             let e = load_profile(None, &[bad.into()]).unwrap_err().to_string();
             let key = bad.split('=').next().unwrap();
             assert!(e.contains(key), "{bad}: {e}");
@@ -374,7 +496,10 @@ mod tests {
         let p = load_profile(Some(&f), &["layer_height=0.25".into()]).unwrap();
         assert_eq!(p.settings.nozzle_diameter, 0.6);
         assert_eq!(p.settings.layer_height, 0.25);
-        assert_eq!(p.sources["nozzle_diameter"], SettingSource::Profile(f.clone()));
+        assert_eq!(
+            p.sources["nozzle_diameter"],
+            SettingSource::Profile(f.clone())
+        );
         std::fs::write(&f, "layer_height = 0.2\nfil_density = 0.3\n").unwrap();
         let e = load_profile(Some(&f), &[]).unwrap_err().to_string();
         assert!(e.contains("p.toml") && e.contains("fill_density"), "{e}");

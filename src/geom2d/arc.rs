@@ -144,12 +144,12 @@ impl Arc {
         if de < best.1 {
             best = (1.0, de);
         }
-        if v.hypot() > 0.0 {
-            if let Some(t) = self.param_of_angle(v.atan2()) {
-                let d = (v.hypot() - self.radius).abs();
-                if d < best.1 {
-                    best = (t, d);
-                }
+        if v.hypot() > 0.0
+            && let Some(t) = self.param_of_angle(v.atan2())
+        {
+            let d = (v.hypot() - self.radius).abs();
+            if d < best.1 {
+                best = (t, d);
             }
         }
         best

@@ -130,7 +130,7 @@ pub fn biarc(p0: Point, t0: Vec2, p1: Point, t1: Vec2) -> Option<Vec<Segment>> {
         }
         (-vt + disc.sqrt()) / a
     };
-    if !(d > 0.0) || !d.is_finite() {
+    if d.is_nan() || d <= 0.0 || !d.is_finite() {
         return None;
     }
     // Straight: both tangents along the chord.

@@ -6,7 +6,9 @@
 //! resolved by the material side: a piece shared by two regions facing the same way is kept
 //! once, facing opposite ways it is dropped (the two regions merge across it).
 
-use super::{BBox, Contour, Point, Region, Segment, Vec2, cross, intersect::line_hits, nest_contours};
+use super::{
+    BBox, Contour, Point, Region, Segment, Vec2, cross, intersect::line_hits, nest_contours,
+};
 
 /// Distance (mm) at which the side tests probe next to a piece.
 const SIDE_EPS: f64 = 1e-6;
@@ -14,7 +16,10 @@ const SIDE_EPS: f64 = 1e-6;
 const JOIN_EPS: f64 = 1e-6;
 
 fn overlaps(a: &BBox, b: &BBox, pad: f64) -> bool {
-    a.min.x <= b.max.x + pad && b.min.x <= a.max.x + pad && a.min.y <= b.max.y + pad && b.min.y <= a.max.y + pad
+    a.min.x <= b.max.x + pad
+        && b.min.x <= a.max.x + pad
+        && a.min.y <= b.max.y + pad
+        && b.min.y <= a.max.y + pad
 }
 
 /// Parameters (t on `a`, u on `b`) where two segments cross, by subdivision and Newton polish.
@@ -67,7 +72,10 @@ fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
     }
     // Same curve (two solids sharing a face): the ends of each on the other are the cuts.
     let on = |s: &Segment, p: Point| s.distance(p) < 1e-7;
-    if (on(b, a.start()) || on(a, b.start())) && (on(b, a.end()) || on(a, b.end())) && (on(b, a.eval(0.5)) || on(a, b.eval(0.5))) {
+    if (on(b, a.start()) || on(a, b.start()))
+        && (on(b, a.end()) || on(a, b.end()))
+        && (on(b, a.eval(0.5)) || on(a, b.eval(0.5)))
+    {
         coincident(a, b, out);
         return;
     }
@@ -108,7 +116,11 @@ fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
                 t = (t + dt).clamp(0.0, 1.0);
                 u = (u + du).clamp(0.0, 1.0);
             }
-            if (ok || (a.eval(t) - b.eval(u)).hypot() < 1e-9) && !found.iter().any(|&(ft, fu)| (ft - t).abs() < 1e-9 && (fu - u).abs() < 1e-9) {
+            if (ok || (a.eval(t) - b.eval(u)).hypot() < 1e-9)
+                && !found
+                    .iter()
+                    .any(|&(ft, fu)| (ft - t).abs() < 1e-9 && (fu - u).abs() < 1e-9)
+            {
                 found.push((t, u));
             }
             continue;
@@ -282,7 +294,12 @@ fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
     }
     let inside_other = |ri: usize, p: Point, below: bool| -> bool {
         rs.iter().enumerate().any(|(rj, r)| {
-            (if below { rj < ri } else { rj != ri }) && p.x >= region_boxes[rj].min.x && p.x <= region_boxes[rj].max.x && p.y >= region_boxes[rj].min.y && p.y <= region_boxes[rj].max.y && inside(r, p)
+            (if below { rj < ri } else { rj != ri })
+                && p.x >= region_boxes[rj].min.x
+                && p.x <= region_boxes[rj].max.x
+                && p.y >= region_boxes[rj].min.y
+                && p.y <= region_boxes[rj].max.y
+                && inside(r, p)
         })
     };
     // A piece is kept when its outer side is outside every other region and no earlier region
@@ -321,7 +338,11 @@ fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
         }
     }
     // Chain the pieces (starts sorted by x for the look-up).
-    let mut by_x: Vec<(f64, usize)> = pieces.iter().enumerate().map(|(k, p)| (p.start().x, k)).collect();
+    let mut by_x: Vec<(f64, usize)> = pieces
+        .iter()
+        .enumerate()
+        .map(|(k, p)| (p.start().x, k))
+        .collect();
     by_x.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut used = vec![false; pieces.len()];
     let next_from = |end: Point, used: &[bool]| -> Option<usize> {
@@ -349,7 +370,10 @@ fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
         loop {
             let end = c.last().map(|p| p.end()).unwrap_or(start);
             let closed = (end - start).hypot() < JOIN_EPS;
-            if closed && (c.len() > 1 || matches!(c[0], Segment::Arc(a) if a.sweep.abs() > std::f64::consts::TAU - 1e-9)) {
+            if closed
+                && (c.len() > 1
+                    || matches!(c[0], Segment::Arc(a) if a.sweep.abs() > std::f64::consts::TAU - 1e-9))
+            {
                 break;
             }
             match next_from(end, &used) {
@@ -372,14 +396,34 @@ mod tests {
     use crate::geom2d::Arc;
 
     fn rect(x0: f64, y0: f64, x1: f64, y1: f64) -> Contour {
-        let p = [Point::new(x0, y0), Point::new(x1, y0), Point::new(x1, y1), Point::new(x0, y1)];
-        Contour::new((0..4).map(|i| Segment::line(p[i], p[(i + 1) % 4])).collect())
+        let p = [
+            Point::new(x0, y0),
+            Point::new(x1, y0),
+            Point::new(x1, y1),
+            Point::new(x0, y1),
+        ];
+        Contour::new(
+            (0..4)
+                .map(|i| Segment::line(p[i], p[(i + 1) % 4]))
+                .collect(),
+        )
     }
 
     #[test]
     fn square_and_circle_union_is_exact() {
-        let sq = Region { outer: rect(0.0, 0.0, 10.0, 10.0), holes: vec![] };
-        let c = Region { outer: Contour::new(vec![Segment::Arc(Arc::circle(Point::new(10.0, 5.0), 3.0, 0.0, true))]), holes: vec![] };
+        let sq = Region {
+            outer: rect(0.0, 0.0, 10.0, 10.0),
+            holes: vec![],
+        };
+        let c = Region {
+            outer: Contour::new(vec![Segment::Arc(Arc::circle(
+                Point::new(10.0, 5.0),
+                3.0,
+                0.0,
+                true,
+            ))]),
+            holes: vec![],
+        };
         let u = union_regions(vec![sq, c], 1e-3);
         assert_eq!(u.len(), 1);
         let a = u[0].area();
@@ -392,26 +436,56 @@ mod tests {
     #[test]
     fn overlapping_squares_with_hole_and_touching() {
         // A with a hole; B covers part of the hole.
-        let a = Region { outer: rect(0.0, 0.0, 10.0, 10.0), holes: vec![rect(2.0, 2.0, 8.0, 8.0).reversed()] };
-        let b = Region { outer: rect(6.0, 4.0, 14.0, 6.0), holes: vec![] };
+        let a = Region {
+            outer: rect(0.0, 0.0, 10.0, 10.0),
+            holes: vec![rect(2.0, 2.0, 8.0, 8.0).reversed()],
+        };
+        let b = Region {
+            outer: rect(6.0, 4.0, 14.0, 6.0),
+            holes: vec![],
+        };
         let u = union_regions(vec![a, b], 1e-3);
         let area: f64 = u.iter().map(|r| r.area()).sum();
         // 100 - 36 + (hole part covered 2x2) + (outside part 4x2)
         assert!((area - (64.0 + 4.0 + 8.0)).abs() < 1e-9, "{area}");
         // Two squares sharing an edge merge into one rectangle.
-        let l = Region { outer: rect(0.0, 0.0, 5.0, 5.0), holes: vec![] };
-        let r = Region { outer: rect(5.0, 0.0, 10.0, 5.0), holes: vec![] };
+        let l = Region {
+            outer: rect(0.0, 0.0, 5.0, 5.0),
+            holes: vec![],
+        };
+        let r = Region {
+            outer: rect(5.0, 0.0, 10.0, 5.0),
+            holes: vec![],
+        };
         let u = union_regions(vec![l, r], 1e-3);
         assert_eq!(u.len(), 1);
         assert!((u[0].area() - 50.0).abs() < 1e-9);
         // Identical discs (a part placed twice at the same spot) give one disc.
-        let d = || Region { outer: Contour::new(vec![Segment::Arc(Arc::circle(Point::new(1.0, 2.0), 3.0, 0.3, true))]), holes: vec![] };
+        let d = || Region {
+            outer: Contour::new(vec![Segment::Arc(Arc::circle(
+                Point::new(1.0, 2.0),
+                3.0,
+                0.3,
+                true,
+            ))]),
+            holes: vec![],
+        };
         let u = union_regions(vec![d(), d()], 1e-3);
         assert_eq!(u.len(), 1);
-        assert!((u[0].area() - std::f64::consts::PI * 9.0).abs() < 1e-9, "{}", u[0].area());
+        assert!(
+            (u[0].area() - std::f64::consts::PI * 9.0).abs() < 1e-9,
+            "{}",
+            u[0].area()
+        );
         // Disjoint boxes stay as they are.
-        let l = Region { outer: rect(0.0, 0.0, 1.0, 1.0), holes: vec![] };
-        let r = Region { outer: rect(3.0, 0.0, 4.0, 1.0), holes: vec![] };
+        let l = Region {
+            outer: rect(0.0, 0.0, 1.0, 1.0),
+            holes: vec![],
+        };
+        let r = Region {
+            outer: rect(3.0, 0.0, 4.0, 1.0),
+            holes: vec![],
+        };
         assert_eq!(union_regions(vec![l, r], 1e-3).len(), 2);
     }
 }

@@ -21,8 +21,8 @@ mod region;
 mod segment;
 
 pub use arc::Arc;
-pub use boolean::union_regions;
 pub use biarc::{arc_from_tangent, biarc, cubic_to_arcs, to_arcs};
+pub use boolean::union_regions;
 pub use contour::Contour;
 pub use cubic::Cubic;
 pub use intersect::{LineHit, line_hits, segment_meets};

@@ -65,7 +65,7 @@ pub fn nest_contours(contours: Vec<Contour>, tol: f64) -> Vec<Region> {
     let mut regions: Vec<Region> = Vec::new();
     for i in 0..n {
         let mut c = std::mem::take(&mut items[i].1);
-        if depth[i] % 2 == 0 {
+        if depth[i].is_multiple_of(2) {
             if !c.is_ccw() {
                 c.reverse();
             }

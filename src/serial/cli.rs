@@ -61,7 +61,14 @@ pub struct SendArgs {
 }
 
 fn secs(v: f64, fallback: f64) -> Duration {
-    Duration::from_secs_f64(if v.is_finite() && v > 0.0 { v } else { fallback }.min(86_400.0))
+    Duration::from_secs_f64(
+        if v.is_finite() && v > 0.0 {
+            v
+        } else {
+            fallback
+        }
+        .min(86_400.0),
+    )
 }
 
 impl SendArgs {
@@ -122,7 +129,8 @@ pub fn run(args: &SendArgs) -> i32 {
         use std::io::Write;
         let stdout = std::io::stdout();
         let mut out = std::io::BufWriter::new(stdout.lock());
-        let m110 = crate::serial::wire::numbered(job.line_base, &format!("M110 N{}", job.line_base));
+        let m110 =
+            crate::serial::wire::numbered(job.line_base, &format!("M110 N{}", job.line_base));
         let _ = writeln!(out, "{m110}");
         for i in 0..job.lines.len() {
             let _ = out.write_all(job.wire(i).as_bytes());
@@ -201,14 +209,18 @@ pub fn run(args: &SendArgs) -> i32 {
         Err(e) => {
             eprintln!("error: {}", e.message);
             if let Some(r) = &e.resume {
-                eprintln!("resume from file line {}:\n  {}", r.line, resume_cmd(r.line));
-                if let Some(u) = r.sent_until {
-                    if u >= r.line {
-                        eprintln!(
-                            "(file lines {} to {u} were sent but not confirmed: they may have run)",
-                            r.line
-                        );
-                    }
+                eprintln!(
+                    "resume from file line {}:\n  {}",
+                    r.line,
+                    resume_cmd(r.line)
+                );
+                if let Some(u) = r.sent_until
+                    && u >= r.line
+                {
+                    eprintln!(
+                        "(file lines {} to {u} were sent but not confirmed: they may have run)",
+                        r.line
+                    );
                 }
             }
             match e.kind {

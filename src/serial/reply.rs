@@ -171,24 +171,27 @@ pub fn parse(line: &str) -> Reply {
     // M114: `X:10.00 Y:5.00 Z:0.20 E:3.00 Count X:...` (also found after garbage on the line)
     if let Some(i) = t.find("X:") {
         let p = &t[i..];
-        if p.contains(" Y:") && p.contains(" Z:") && p.contains(" E:") && !lower.starts_with("ok") {
-            if let (Some(x), Some(y), Some(z), Some(e)) = (
+        if p.contains(" Y:")
+            && p.contains(" Z:")
+            && p.contains(" E:")
+            && !lower.starts_with("ok")
+            && let (Some(x), Some(y), Some(z), Some(e)) = (
                 number_after(p, "X:"),
                 number_after(p, " Y:"),
                 number_after(p, " Z:"),
                 number_after(p, " E:"),
-            ) {
-                return Reply::Position([x, y, z, e]);
-            }
+            )
+        {
+            return Reply::Position([x, y, z, e]);
         }
     }
-    if t.starts_with("T:") || t.starts_with("T0:") || t.starts_with("B:") {
-        if let Some(temps) = parse_temps(t) {
-            return Reply::Temperature {
-                temps,
-                waiting: t.contains(" W:"),
-            };
-        }
+    if (t.starts_with("T:") || t.starts_with("T0:") || t.starts_with("B:"))
+        && let Some(temps) = parse_temps(t)
+    {
+        return Reply::Temperature {
+            temps,
+            waiting: t.contains(" W:"),
+        };
     }
     Reply::Other(t.to_string())
 }

@@ -123,10 +123,11 @@ struct CtrlC<'a> {
 
 impl crate::serial::host::Observer for CtrlC<'_> {
     fn event(&mut self, e: &crate::serial::host::Event) {
-        if let (Some(k), crate::serial::host::Event::Progress { done, .. }) = (self.after, e) {
-            if *done >= k && self.flag.get() == 0 {
-                self.flag.set(1);
-            }
+        if let (Some(k), crate::serial::host::Event::Progress { done, .. }) = (self.after, e)
+            && *done >= k
+            && self.flag.get() == 0
+        {
+            self.flag.set(1);
         }
     }
 }

@@ -121,7 +121,12 @@ impl<P: serialport::SerialPort> Transport for SerialTransport<P> {
         while !rest.is_empty() {
             let _ = self.port.set_timeout(Duration::from_millis(500));
             match self.port.write(rest) {
-                Ok(0) => return Err(LinkError(format!("{}: the port accepts no data", self.name))),
+                Ok(0) => {
+                    return Err(LinkError(format!(
+                        "{}: the port accepts no data",
+                        self.name
+                    )));
+                }
                 Ok(n) => rest = &rest[n..],
                 Err(e)
                     if matches!(
@@ -145,19 +150,26 @@ impl<P: serialport::SerialPort> Transport for SerialTransport<P> {
     }
 
     fn read(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, LinkError> {
-        let _ = self.port.set_timeout(timeout.max(Duration::from_micros(100)));
+        let _ = self
+            .port
+            .set_timeout(timeout.max(Duration::from_micros(100)));
         match self.port.read(buf) {
             Ok(0) => Err(LinkError(format!("{}: the port was closed", self.name))),
             Ok(n) => Ok(n),
             Err(e)
                 if matches!(
                     e.kind(),
-                    io::ErrorKind::Interrupted | io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock
+                    io::ErrorKind::Interrupted
+                        | io::ErrorKind::TimedOut
+                        | io::ErrorKind::WouldBlock
                 ) =>
             {
                 Ok(0)
             }
-            Err(e) => Err(LinkError(format!("{}: {e} (the port vanished?)", self.name))),
+            Err(e) => Err(LinkError(format!(
+                "{}: {e} (the port vanished?)",
+                self.name
+            ))),
         }
     }
 }

@@ -51,7 +51,11 @@ impl ZProfile {
             ts.push(t);
             zs.push(e.curve.eval(t).z);
         }
-        let (mut zmin, mut zmax) = zs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| (a.min(*z), b.max(*z)));
+        let (mut zmin, mut zmax) = zs
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| {
+                (a.min(*z), b.max(*z))
+            });
         // Conics bulge between samples: use their exact z range.
         if let Curve3::Circle { f, r } = &e.curve {
             let amp = *r * (f.x.z * f.x.z + f.y.z * f.y.z).sqrt();
@@ -91,11 +95,21 @@ pub fn edge_crossings(idx: usize, e: &Edge, prof: &ZProfile, h: f64, out: &mut V
     }
     let gap = |s: f64, zc: f64, zv: f64, out: &mut Vec<Crossing>| {
         if (zc - h) * (zv - h) < 0.0 {
-            let (t, p) = if s == 0.0 { (e.t0, e.start) } else { (e.t1, e.end) };
+            let (t, p) = if s == 0.0 {
+                (e.t0, e.start)
+            } else {
+                (e.t1, e.end)
+            };
             // Along the edge the gap runs from the vertex to the curve at the start, from the
             // curve to the vertex at the end.
             let dz = if s == 0.0 { zc - zv } else { zv - zc };
-            out.push(Crossing { edge: idx, t, s, p: Point3::new(p.x, p.y, h), dir: Vector3::new(0.0, 0.0, dz) });
+            out.push(Crossing {
+                edge: idx,
+                t,
+                s,
+                p: Point3::new(p.x, p.y, h),
+                dir: Vector3::new(0.0, 0.0, dz),
+            });
         }
     };
     gap(0.0, e.start.z, vz0, out);
@@ -118,7 +132,13 @@ fn edge_crossings_of_curve(idx: usize, e: &Edge, prof: &ZProfile, h: f64, out: &
         if !(0.0..=1.0).contains(&s) {
             return;
         }
-        out.push(Crossing { edge: idx, t, s, p, dir: d1 * len });
+        out.push(Crossing {
+            edge: idx,
+            t,
+            s,
+            p,
+            dir: d1 * len,
+        });
     };
     match &e.curve {
         Curve3::Line { o, d } => {
@@ -148,7 +168,11 @@ fn edge_crossings_of_curve(idx: usize, e: &Edge, prof: &ZProfile, h: f64, out: &
             let mut roots: Vec<f64> = Vec::new();
             for base in [phi + d, phi - d] {
                 // into the edge's range
-                let (lo, hi) = if e.t1 >= e.t0 { (e.t0, e.t1) } else { (e.t1, e.t0) };
+                let (lo, hi) = if e.t1 >= e.t0 {
+                    (e.t0, e.t1)
+                } else {
+                    (e.t1, e.t0)
+                };
                 let mut t = base;
                 let tau = std::f64::consts::TAU;
                 t += ((lo - t) / tau).ceil() * tau;
@@ -161,7 +185,8 @@ fn edge_crossings_of_curve(idx: usize, e: &Edge, prof: &ZProfile, h: f64, out: &
                 // tangential touch (plane at the top or bottom of the conic)
                 return;
             }
-            let mut keyed: Vec<(f64, f64)> = roots.into_iter().map(|t| ((t - e.t0) / len, t)).collect();
+            let mut keyed: Vec<(f64, f64)> =
+                roots.into_iter().map(|t| ((t - e.t0) / len, t)).collect();
             keyed.sort_by(|x, y| x.0.total_cmp(&y.0));
             keyed.dedup_by(|x, y| (x.0 - y.0).abs() < 1e-12);
             for (_, t) in keyed {
@@ -201,7 +226,11 @@ pub fn refine_root(c: &Curve3, mut a: f64, mut b: f64, mut fa: f64, _fb: f64, h:
             b = t;
         }
         let nt = if d.z != 0.0 { t - f / d.z } else { f64::NAN };
-        let next = if nt.is_finite() && (nt - a) * (nt - b) < 0.0 { nt } else { 0.5 * (a + b) };
+        let next = if nt.is_finite() && (nt - a) * (nt - b) < 0.0 {
+            nt
+        } else {
+            0.5 * (a + b)
+        };
         if (next - t).abs() <= 1e-15 * (1.0 + t.abs()) || (b - a).abs() <= 1e-15 * (1.0 + t.abs()) {
             return next;
         }
@@ -225,10 +254,28 @@ mod tests {
     #[test]
     fn a_plane_through_the_gap_at_a_vertex_crosses_once() {
         let v = Point3::new(1.0, 0.0, 1.0);
-        let line = |a: Point3, b: Point3, va: Point3, vb: Point3| Edge { id: 0, curve: Curve3::Line { o: a, d: b - a }, t0: 0.0, t1: 1.0, start: a, end: b, vertices: [va, vb] };
+        let line = |a: Point3, b: Point3, va: Point3, vb: Point3| Edge {
+            id: 0,
+            curve: Curve3::Line { o: a, d: b - a },
+            t0: 0.0,
+            t1: 1.0,
+            start: a,
+            end: b,
+            vertices: [va, vb],
+        };
         // Up to just below the vertex, then on from just above it.
-        let e0 = line(Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 1.0 - 2e-4), Point3::new(0.0, 0.0, 0.0), v);
-        let e1 = line(Point3::new(1.0, 0.0, 1.0 + 2e-4), Point3::new(2.0, 0.0, 2.0), v, Point3::new(2.0, 0.0, 2.0));
+        let e0 = line(
+            Point3::new(0.0, 0.0, 0.0),
+            Point3::new(1.0, 0.0, 1.0 - 2e-4),
+            Point3::new(0.0, 0.0, 0.0),
+            v,
+        );
+        let e1 = line(
+            Point3::new(1.0, 0.0, 1.0 + 2e-4),
+            Point3::new(2.0, 0.0, 2.0),
+            v,
+            Point3::new(2.0, 0.0, 2.0),
+        );
         for (h, which) in [(1.0 - 1e-4, 0), (1.0 + 1e-4, 1)] {
             let mut out = Vec::new();
             edge_crossings(0, &e0, &ZProfile::new(&e0), h, &mut out);

@@ -56,30 +56,44 @@ fn ruled_vertical(n: &crate::brep::nurbs::NurbsSurf) -> Option<(Curve3, bool)> {
     // v direction ruled (rows along u, two columns)
     if n.vdeg == 1 && n.nv == 2 {
         let dz = n.cp(0, 1)[2] / n.cp(0, 1)[3] - n.cp(0, 0)[2] / n.cp(0, 0)[3];
-        if dz.abs() > tol && (0..n.nu).all(|i| {
-            let (a, b) = (n.cp(i, 0), n.cp(i, 1));
-            (a[3] - b[3]).abs() < 1e-12
-                && (a[0] / a[3] - b[0] / b[3]).abs() < tol
-                && (a[1] / a[3] - b[1] / b[3]).abs() < tol
-                && ((b[2] / b[3] - a[2] / a[3]) - dz).abs() < tol
-        }) {
+        if dz.abs() > tol
+            && (0..n.nu).all(|i| {
+                let (a, b) = (n.cp(i, 0), n.cp(i, 1));
+                (a[3] - b[3]).abs() < 1e-12
+                    && (a[0] / a[3] - b[0] / b[3]).abs() < tol
+                    && (a[1] / a[3] - b[1] / b[3]).abs() < tol
+                    && ((b[2] / b[3] - a[2] / a[3]) - dz).abs() < tol
+            })
+        {
             return Some((
-                Curve3::Nurbs(std::sync::Arc::new(Nurbs3 { degree: n.udeg, knots: n.uknots.clone(), ctrl: (0..n.nu).map(|i| *n.cp(i, 0)).collect(), rational: n.rational })),
+                Curve3::Nurbs(std::sync::Arc::new(Nurbs3 {
+                    degree: n.udeg,
+                    knots: n.uknots.clone(),
+                    ctrl: (0..n.nu).map(|i| *n.cp(i, 0)).collect(),
+                    rational: n.rational,
+                })),
                 true,
             ));
         }
     }
     if n.udeg == 1 && n.nu == 2 {
         let dz = n.cp(1, 0)[2] / n.cp(1, 0)[3] - n.cp(0, 0)[2] / n.cp(0, 0)[3];
-        if dz.abs() > tol && (0..n.nv).all(|j| {
-            let (a, b) = (n.cp(0, j), n.cp(1, j));
-            (a[3] - b[3]).abs() < 1e-12
-                && (a[0] / a[3] - b[0] / b[3]).abs() < tol
-                && (a[1] / a[3] - b[1] / b[3]).abs() < tol
-                && ((b[2] / b[3] - a[2] / a[3]) - dz).abs() < tol
-        }) {
+        if dz.abs() > tol
+            && (0..n.nv).all(|j| {
+                let (a, b) = (n.cp(0, j), n.cp(1, j));
+                (a[3] - b[3]).abs() < 1e-12
+                    && (a[0] / a[3] - b[0] / b[3]).abs() < tol
+                    && (a[1] / a[3] - b[1] / b[3]).abs() < tol
+                    && ((b[2] / b[3] - a[2] / a[3]) - dz).abs() < tol
+            })
+        {
             return Some((
-                Curve3::Nurbs(std::sync::Arc::new(Nurbs3 { degree: n.vdeg, knots: n.vknots.clone(), ctrl: (0..n.nv).map(|j| *n.cp(0, j)).collect(), rational: n.rational })),
+                Curve3::Nurbs(std::sync::Arc::new(Nurbs3 {
+                    degree: n.vdeg,
+                    knots: n.vknots.clone(),
+                    ctrl: (0..n.nv).map(|j| *n.cp(0, j)).collect(),
+                    rational: n.rational,
+                })),
                 false,
             ));
         }
@@ -101,7 +115,10 @@ pub fn classify(s: &Surface, sign: f64) -> FaceKind {
         Surface::Cylinder { f, .. } => {
             let d = axis_dot(f).abs();
             if d > VERTICAL {
-                FaceKind::VerticalRevolution { cx: f.o.x, cy: f.o.y }
+                FaceKind::VerticalRevolution {
+                    cx: f.o.x,
+                    cy: f.o.y,
+                }
             } else if d < HORIZONTAL {
                 FaceKind::HorizontalCylinder
             } else {
@@ -110,7 +127,10 @@ pub fn classify(s: &Surface, sign: f64) -> FaceKind {
         }
         Surface::Cone { f, .. } | Surface::Torus { f, .. } => {
             if axis_dot(f).abs() > VERTICAL {
-                FaceKind::VerticalRevolution { cx: f.o.x, cy: f.o.y }
+                FaceKind::VerticalRevolution {
+                    cx: f.o.x,
+                    cy: f.o.y,
+                }
             } else {
                 FaceKind::Generic
             }
@@ -118,7 +138,10 @@ pub fn classify(s: &Surface, sign: f64) -> FaceKind {
         Surface::Sphere { f, r } => FaceKind::Sphere { c: f.o, r: *r },
         Surface::Revolution { axis, .. } => {
             if axis.z.z.abs() > VERTICAL {
-                FaceKind::VerticalRevolution { cx: axis.o.x, cy: axis.o.y }
+                FaceKind::VerticalRevolution {
+                    cx: axis.o.x,
+                    cy: axis.o.y,
+                }
             } else {
                 FaceKind::Generic
             }
@@ -127,10 +150,17 @@ pub fn classify(s: &Surface, sign: f64) -> FaceKind {
             let dn = d.normalize();
             if dn.z.abs() > VERTICAL {
                 let (a, b) = curve.domain();
-                let um = if a.is_finite() && b.is_finite() { 0.5 * (a + b) } else { 0.0 };
+                let um = if a.is_finite() && b.is_finite() {
+                    0.5 * (a + b)
+                } else {
+                    0.0
+                };
                 let t = z.cross(s.unit_normal(um, 0.0) * sign);
                 let forward = t.dot(curve.deriv(um)) > 0.0;
-                FaceKind::VerticalExtrusion { profile: (**curve).clone(), forward }
+                FaceKind::VerticalExtrusion {
+                    profile: (**curve).clone(),
+                    forward,
+                }
             } else {
                 FaceKind::Generic
             }
@@ -139,7 +169,11 @@ pub fn classify(s: &Surface, sign: f64) -> FaceKind {
             Some((profile, along_u)) => {
                 let (u0, u1) = n.udomain();
                 let (v0, v1) = n.vdomain();
-                let (u, v) = if along_u { (0.5 * (u0 + u1), v0) } else { (u0, 0.5 * (v0 + v1)) };
+                let (u, v) = if along_u {
+                    (0.5 * (u0 + u1), v0)
+                } else {
+                    (u0, 0.5 * (v0 + v1))
+                };
                 let (_, su, sv) = s.ders(u, v);
                 let t = z.cross(s.unit_normal(u, v) * sign);
                 let forward = t.dot(if along_u { su } else { sv }) > 0.0;
@@ -152,7 +186,12 @@ pub fn classify(s: &Surface, sign: f64) -> FaceKind {
 }
 
 impl PreparedFace {
-    pub fn new(solid: &Solid, index: usize, face: &Face, edge_ranges: &[(f64, f64)]) -> PreparedFace {
+    pub fn new(
+        solid: &Solid,
+        index: usize,
+        face: &Face,
+        edge_ranges: &[(f64, f64)],
+    ) -> PreparedFace {
         let sign = if face.same_sense { 1.0 } else { -1.0 };
         let kind = classify(&face.surface, sign);
         let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -189,7 +228,12 @@ impl PreparedFace {
             Surface::Plane(_) | Surface::Cylinder { .. } | Surface::Cone { .. } => {
                 // Extremes of planes, cylinders and cones lie on the boundary, except the
                 // curved silhouettes of tilted cylinders/cones between boundary samples: pad.
-                if !matches!(kind, FaceKind::VerticalRevolution { .. } | FaceKind::Plane | FaceKind::HorizontalPlane { .. }) {
+                if !matches!(
+                    kind,
+                    FaceKind::VerticalRevolution { .. }
+                        | FaceKind::Plane
+                        | FaceKind::HorizontalPlane { .. }
+                ) {
                     let pad = (zmax - zmin).abs() * 0.05 + 1e-6;
                     zmin -= pad;
                     zmax += pad;
@@ -202,7 +246,10 @@ impl PreparedFace {
                 if u0.is_finite() && v0.is_finite() {
                     for i in 0..=16 {
                         for j in 0..=16 {
-                            let p = face.surface.eval(u0 + (u1 - u0) * i as f64 / 16.0, v0 + (v1 - v0) * j as f64 / 16.0);
+                            let p = face.surface.eval(
+                                u0 + (u1 - u0) * i as f64 / 16.0,
+                                v0 + (v1 - v0) * j as f64 / 16.0,
+                            );
                             zmin = zmin.min(p.z);
                             zmax = zmax.max(p.z);
                         }
@@ -213,7 +260,14 @@ impl PreparedFace {
                 zmax += pad;
             }
         }
-        PreparedFace { index, kind, zmin, zmax, sign, uv }
+        PreparedFace {
+            index,
+            kind,
+            zmin,
+            zmax,
+            sign,
+            uv,
+        }
     }
 
     pub fn uv<'a>(&'a self, solid: &Solid, face: &Face) -> &'a UvBoundary {
@@ -246,7 +300,11 @@ pub fn critical_heights(solid: &Solid) -> Vec<f64> {
                 z.push(fr.o.z + r);
                 z.push(fr.o.z - r);
             }
-            Surface::Torus { f: fr, major, minor } if fr.z.z.abs() > VERTICAL => {
+            Surface::Torus {
+                f: fr,
+                major,
+                minor,
+            } if fr.z.z.abs() > VERTICAL => {
                 z.push(fr.o.z + minor);
                 z.push(fr.o.z - minor);
                 let _ = major;

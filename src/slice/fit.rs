@@ -34,7 +34,16 @@ pub fn fit_cubics(src: &dyn Source, tol: f64, out: &mut Vec<Segment>) -> f64 {
 const MAX_FITS: usize = 4096;
 
 #[allow(clippy::too_many_arguments)]
-fn fit_span(src: &dyn Source, t0: f64, t1: f64, tol: f64, depth: u32, budget: &mut usize, worst: &mut f64, out: &mut Vec<Segment>) {
+fn fit_span(
+    src: &dyn Source,
+    t0: f64,
+    t1: f64,
+    tol: f64,
+    depth: u32,
+    budget: &mut usize,
+    worst: &mut f64,
+    out: &mut Vec<Segment>,
+) {
     let (c, err) = fit_one(src, t0, t1);
     *budget = budget.saturating_sub(1);
     let last = depth == 0 || *budget == 0;
@@ -44,7 +53,9 @@ fn fit_span(src: &dyn Source, t0: f64, t1: f64, tol: f64, depth: u32, budget: &m
         // rather than a cubic that may stray. A spent budget is a real miss: report it.
         let chord = Segment::line(c.p[0], c.p[3]);
         if *budget == 0 {
-            let dev = (0..=16).map(|i| chord.distance(src.eval(t0 + (t1 - t0) * i as f64 / 16.0).0)).fold(0.0, f64::max);
+            let dev = (0..=16)
+                .map(|i| chord.distance(src.eval(t0 + (t1 - t0) * i as f64 / 16.0).0))
+                .fold(0.0, f64::max);
             if dev > tol {
                 *worst = worst.max(dev);
             }
@@ -75,7 +86,9 @@ fn fit_one(src: &dyn Source, t0: f64, t1: f64) -> (Cubic, f64) {
     let (p0, d0) = src.eval(t0);
     let (p3, d3) = src.eval(t1);
     let (tan0, tan1) = (unit(d0), unit(d3));
-    let q: Vec<Point> = (0..=SAMPLES).map(|i| src.eval(t0 + (t1 - t0) * i as f64 / SAMPLES as f64).0).collect();
+    let q: Vec<Point> = (0..=SAMPLES)
+        .map(|i| src.eval(t0 + (t1 - t0) * i as f64 / SAMPLES as f64).0)
+        .collect();
     // Chord-length parameters of the samples.
     let mut s: Vec<f64> = vec![0.0];
     for i in 1..q.len() {
@@ -112,11 +125,23 @@ fn fit_one(src: &dyn Source, t0: f64, t1: f64) -> (Cubic, f64) {
             x2 += a2.dot(r);
         }
         let det = c11 * c22 - c12 * c12;
-        let (mut a, mut b) = if det.abs() > 1e-300 { ((x1 * c22 - x2 * c12) / det, (c11 * x2 - c12 * x1) / det) } else { (chord / 3.0, chord / 3.0) };
+        let (mut a, mut b) = if det.abs() > 1e-300 {
+            ((x1 * c22 - x2 * c12) / det, (c11 * x2 - c12 * x1) / det)
+        } else {
+            (chord / 3.0, chord / 3.0)
+        };
         let eps = 1e-6 * chord;
         // A handle longer than the arc itself is never a fit of a smooth piece: it comes from
         // an ill-conditioned solve (nearly parallel or opposed end tangents on a tiny span).
-        if !(a > eps) || !(b > eps) || !a.is_finite() || !b.is_finite() || a > total || b > total {
+        if a.is_nan()
+            || b.is_nan()
+            || a <= eps
+            || b <= eps
+            || !a.is_finite()
+            || !b.is_finite()
+            || a > total
+            || b > total
+        {
             a = chord / 3.0;
             b = chord / 3.0;
         }
@@ -195,13 +220,21 @@ mod tests {
         fn eval(&self, t: f64) -> (Point, Vec2) {
             let th = self.t0 + t * (self.t1 - self.t0);
             let k = self.t1 - self.t0;
-            (Point::new(self.a * th.cos(), self.b * th.sin()), Vec2::new(-self.a * th.sin() * k, self.b * th.cos() * k))
+            (
+                Point::new(self.a * th.cos(), self.b * th.sin()),
+                Vec2::new(-self.a * th.sin() * k, self.b * th.cos() * k),
+            )
         }
     }
 
     #[test]
     fn ellipse_within_tolerance_both_ways() {
-        let e = Ellipse { a: 20.0, b: 7.0, t0: 0.2, t1: 5.9 };
+        let e = Ellipse {
+            a: 20.0,
+            b: 7.0,
+            t0: 0.2,
+            t1: 5.9,
+        };
         for tol in [1e-2, 1e-3, 1e-4] {
             let mut segs = Vec::new();
             fit_cubics(&e, tol, &mut segs);
@@ -212,7 +245,10 @@ mod tests {
             // dense check against the exact ellipse
             for i in 0..=4000 {
                 let p = e.eval(i as f64 / 4000.0).0;
-                let d = segs.iter().map(|s| s.distance(p)).fold(f64::INFINITY, f64::min);
+                let d = segs
+                    .iter()
+                    .map(|s| s.distance(p))
+                    .fold(f64::INFINITY, f64::min);
                 assert!(d <= tol * 1.01, "tol {tol}: {d}");
             }
             for s in &segs {

@@ -36,7 +36,9 @@ pub struct SliceOptions {
 
 impl Default for SliceOptions {
     fn default() -> Self {
-        SliceOptions { tolerance: crate::DEFAULT_TOLERANCE }
+        SliceOptions {
+            tolerance: crate::DEFAULT_TOLERANCE,
+        }
     }
 }
 
@@ -49,7 +51,11 @@ pub struct SliceError {
 
 impl fmt::Display for SliceError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "section at z = {:.6} of solid #{}: {}", self.z, self.solid, self.message)
+        write!(
+            f,
+            "section at z = {:.6} of solid #{}: {}",
+            self.z, self.solid, self.message
+        )
     }
 }
 impl std::error::Error for SliceError {}
@@ -70,32 +76,64 @@ impl PreparedSolid {
         let solid = orient_voids(solid);
         let profiles: Vec<ZProfile> = solid.edges.iter().map(ZProfile::new).collect();
         let ranges: Vec<(f64, f64)> = profiles.iter().map(|p| (p.zmin, p.zmax)).collect();
-        let faces: Vec<PreparedFace> = solid.faces().enumerate().map(|(i, f)| PreparedFace::new(&solid, i, f, &ranges)).collect();
+        let faces: Vec<PreparedFace> = solid
+            .faces()
+            .enumerate()
+            .map(|(i, f)| PreparedFace::new(&solid, i, f, &ranges))
+            .collect();
         let zmin = faces.iter().map(|f| f.zmin).fold(f64::INFINITY, f64::min);
-        let zmax = faces.iter().map(|f| f.zmax).fold(f64::NEG_INFINITY, f64::max);
+        let zmax = faces
+            .iter()
+            .map(|f| f.zmax)
+            .fold(f64::NEG_INFINITY, f64::max);
         let critical = critical_heights(&solid);
         // Tight z range from the edges, vertices and the faces' interior extremes.
         let (zlo, zhi) = tight_z_range(&solid, &faces, &profiles);
-        let (zlo, zhi) = if zlo <= zhi { (zlo.max(zmin), zhi.min(zmax)) } else { (zmin, zmax) };
-        PreparedSolid { instance, solid, faces, profiles, critical, zmin: zlo, zmax: zhi }
+        let (zlo, zhi) = if zlo <= zhi {
+            (zlo.max(zmin), zhi.min(zmax))
+        } else {
+            (zmin, zmax)
+        };
+        PreparedSolid {
+            instance,
+            solid,
+            faces,
+            profiles,
+            critical,
+            zmin: zlo,
+            zmax: zhi,
+        }
     }
 
     fn near_critical(&self, h: f64) -> Option<f64> {
         let i = self.critical.partition_point(|z| *z < h - Z_EPS);
-        self.critical.get(i).copied().filter(|z| (z - h).abs() < Z_EPS)
+        self.critical
+            .get(i)
+            .copied()
+            .filter(|z| (z - h).abs() < Z_EPS)
     }
 
     /// Closed contours of the solid at height `z` (unnested, oriented with material on the left).
     pub fn section(&self, z: f64, opts: &SliceOptions) -> Result<Vec<Contour>, SliceError> {
-        let err = |m: String| SliceError { z, solid: self.solid.id, message: m };
+        let err = |m: String| SliceError {
+            z,
+            solid: self.solid.id,
+            message: m,
+        };
         if z < self.zmin - Z_EPS || z > self.zmax + Z_EPS {
             return Ok(Vec::new());
         }
         let run = |h: f64| -> Result<Vec<Contour>, SliceError> {
-            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.section_at(h, opts))) {
+            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                self.section_at(h, opts)
+            })) {
                 Ok(r) => r.map_err(err),
                 Err(p) => {
-                    let msg = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_default();
+                    let msg = p
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| p.downcast_ref::<String>().cloned())
+                        .unwrap_or_default();
                     Err(err(format!("internal failure ({msg})")))
                 }
             }
@@ -137,28 +175,63 @@ impl PreparedSolid {
                 continue;
             }
             let fc = face_crossings(face, &crossings, &first_of_edge);
-            let cx = FaceCtx { solid: &self.solid, face, pf, h, tol: opts.tolerance };
+            let cx = FaceCtx {
+                solid: &self.solid,
+                face,
+                pf,
+                h,
+                tol: opts.tolerance,
+            };
             let dbg_t = std::time::Instant::now();
             let dbg_n = pieces.len();
             match &pf.kind {
                 FaceKind::HorizontalPlane { .. } => {}
                 FaceKind::Plane => pieces::plane_pieces(&cx, &fc, &mut pieces),
-                FaceKind::VerticalRevolution { cx: x, cy: y } => pieces::revolution_pieces(&cx, crate::geom2d::Point::new(*x, *y), &fc, &mut pieces),
+                FaceKind::VerticalRevolution { cx: x, cy: y } => pieces::revolution_pieces(
+                    &cx,
+                    crate::geom2d::Point::new(*x, *y),
+                    &fc,
+                    &mut pieces,
+                ),
                 FaceKind::Sphere { c, r } => pieces::sphere_pieces(&cx, *c, *r, &fc, &mut pieces),
-                FaceKind::HorizontalCylinder => pieces::horizontal_cylinder_pieces(&cx, &fc, &mut pieces),
-                FaceKind::VerticalExtrusion { profile, forward } => pieces::extrusion_pieces(&cx, profile, *forward, &fc, &mut pieces)?,
+                FaceKind::HorizontalCylinder => {
+                    pieces::horizontal_cylinder_pieces(&cx, &fc, &mut pieces)
+                }
+                FaceKind::VerticalExtrusion { profile, forward } => {
+                    pieces::extrusion_pieces(&cx, profile, *forward, &fc, &mut pieces)?
+                }
                 FaceKind::Generic => trace::traced_pieces(&cx, &fc, &mut pieces)?,
             }
             if std::env::var_os("NURBSLICE_DEBUG").is_some() {
                 let segs: usize = pieces[dbg_n..].iter().map(|p| p.segs.len()).sum();
-                eprintln!("face #{} {} {:?}: {} crossings ({} entering), {} pieces, {} segs, {:?}", face.id, face.surface.kind(), std::mem::discriminant(&pf.kind), fc.len(), fc.iter().filter(|c| c.entering).count(), pieces.len() - dbg_n, segs, dbg_t.elapsed());
+                eprintln!(
+                    "face #{} {} {:?}: {} crossings ({} entering), {} pieces, {} segs, {:?}",
+                    face.id,
+                    face.surface.kind(),
+                    std::mem::discriminant(&pf.kind),
+                    fc.len(),
+                    fc.iter().filter(|c| c.entering).count(),
+                    pieces.len() - dbg_n,
+                    segs,
+                    dbg_t.elapsed()
+                );
             }
         }
         // 3. Stitch.
         if std::env::var("NURBSLICE_DEBUG").as_deref() == Ok("2") {
             for p in &pieces {
                 let (a, b) = (p.segs[0].start(), p.segs.last().unwrap().end());
-                eprintln!("piece face #{} {:?} -> {:?}  ({:.5},{:.5}) -> ({:.5},{:.5}) {} segs", p.face, p.start, p.end, a.x, a.y, b.x, b.y, p.segs.len());
+                eprintln!(
+                    "piece face #{} {:?} -> {:?}  ({:.5},{:.5}) -> ({:.5},{:.5}) {} segs",
+                    p.face,
+                    p.start,
+                    p.end,
+                    a.x,
+                    a.y,
+                    b.x,
+                    b.y,
+                    p.segs.len()
+                );
             }
         }
         let (contours, open) = stitch::stitch(pieces);
@@ -176,20 +249,33 @@ impl PreparedSolid {
         }
         // Degenerate specks (a plane grazing a sphere's top) carry no material.
         let tol = opts.tolerance;
-        Ok(contours.into_iter().filter(|c| c.area() > tol * tol || c.bbox().width().max(c.bbox().height()) > 10.0 * tol).collect())
+        Ok(contours
+            .into_iter()
+            .filter(|c| {
+                c.area() > tol * tol || c.bbox().width().max(c.bbox().height()) > 10.0 * tol
+            })
+            .collect())
     }
 }
 
 /// The crossings on a face's boundary with their entering flags: a crossing enters the face
 /// where the loop runs downward (see [`pieces`]).
-fn face_crossings(face: &Face, crossings: &[Crossing], first_of_edge: &[(usize, usize)]) -> Vec<FaceCrossing> {
+fn face_crossings(
+    face: &Face,
+    crossings: &[Crossing],
+    first_of_edge: &[(usize, usize)],
+) -> Vec<FaceCrossing> {
     let mut out = Vec::new();
     for l in &face.loops {
         for oe in &l.edges {
             let (a, b) = first_of_edge[oe.edge];
             for (k, c) in crossings[a..b].iter().enumerate() {
                 let dz = if oe.forward { c.dir.z } else { -c.dir.z };
-                out.push(FaceCrossing { id: a + k, p: c.p, entering: dz < 0.0 });
+                out.push(FaceCrossing {
+                    id: a + k,
+                    p: c.p,
+                    entering: dz < 0.0,
+                });
             }
         }
     }
@@ -219,7 +305,10 @@ fn orient_voids(mut solid: Solid) -> Solid {
             for i in 0..=n {
                 for j in 0..=n {
                     // Slightly inside the uv box: boundary samples are ambiguous at edges.
-                    let (a, b) = ((i as f64 + 0.05) / (n as f64 + 0.1), (j as f64 + 0.05) / (n as f64 + 0.1));
+                    let (a, b) = (
+                        (i as f64 + 0.05) / (n as f64 + 0.1),
+                        (j as f64 + 0.05) / (n as f64 + 0.1),
+                    );
                     let (u, v) = (u0 + (u1 - u0) * a, v0 + (v1 - v0) * b);
                     if uvb.contains(u, v) != Some(true) {
                         continue;
@@ -269,9 +358,16 @@ fn edge_z_range(e: &crate::brep::topology::Edge, prof: &ZProfile) -> (f64, f64) 
             let (ca, cb) = (a * f.x.z, b * f.y.z);
             let amp = ca.hypot(cb);
             let phi = cb.atan2(ca);
-            let (t0, t1) = if e.t1 >= e.t0 { (e.t0, e.t1) } else { (e.t1, e.t0) };
+            let (t0, t1) = if e.t1 >= e.t0 {
+                (e.t0, e.t1)
+            } else {
+                (e.t1, e.t0)
+            };
             let tau = std::f64::consts::TAU;
-            for (base, z) in [(phi, f.o.z + amp), (phi + std::f64::consts::PI, f.o.z - amp)] {
+            for (base, z) in [
+                (phi, f.o.z + amp),
+                (phi + std::f64::consts::PI, f.o.z - amp),
+            ] {
                 let t = base + ((t0 - base) / tau).ceil() * tau;
                 if t <= t1 {
                     lo = lo.min(z);
@@ -392,7 +488,10 @@ fn tight_z_range(solid: &Solid, faces: &[PreparedFace], profiles: &[ZProfile]) -
             let mut best: Option<(f64, f64, f64)> = None;
             for i in 0..=n {
                 for j in 0..=n {
-                    let (u, v) = (u0 + (u1 - u0) * i as f64 / n as f64, v0 + (v1 - v0) * j as f64 / n as f64);
+                    let (u, v) = (
+                        u0 + (u1 - u0) * i as f64 / n as f64,
+                        v0 + (v1 - v0) * j as f64 / n as f64,
+                    );
                     if inside(u, v) {
                         let val = sign * z(u, v);
                         if best.is_none_or(|b| val > b.2) {
@@ -401,7 +500,9 @@ fn tight_z_range(solid: &Solid, faces: &[PreparedFace], profiles: &[ZProfile]) -
                     }
                 }
             }
-            let Some((mut u, mut v, mut val)) = best else { continue };
+            let Some((mut u, mut v, mut val)) = best else {
+                continue;
+            };
             let (mut du, mut dv) = ((u1 - u0) / n as f64, (v1 - v0) / n as f64);
             for _ in 0..400 {
                 let mut moved = false;
@@ -433,7 +534,12 @@ fn tight_z_range(solid: &Solid, faces: &[PreparedFace], profiles: &[ZProfile]) -
                 continue;
             }
             if std::env::var_os("NURBSLICE_DEBUG").is_some() {
-                eprintln!("face #{} ({}) reaches z = {:.9} inside, at (u, v) = ({u:.6}, {v:.6})", f.id, f.surface.kind(), sign * val);
+                eprintln!(
+                    "face #{} ({}) reaches z = {:.9} inside, at (u, v) = ({u:.6}, {v:.6})",
+                    f.id,
+                    f.surface.kind(),
+                    sign * val
+                );
             }
             if sign > 0.0 {
                 hi = hi.max(val);
@@ -460,10 +566,20 @@ pub struct Slicer {
 
 impl Slicer {
     pub fn new(model: &Model) -> Slicer {
-        Slicer { solids: model.placed_solids().into_iter().map(|(i, s)| PreparedSolid::new(i, s)).collect() }
+        Slicer {
+            solids: model
+                .placed_solids()
+                .into_iter()
+                .map(|(i, s)| PreparedSolid::new(i, s))
+                .collect(),
+        }
     }
     pub fn z_range(&self) -> (f64, f64) {
-        self.solids.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), s| (a.min(s.zmin), b.max(s.zmax)))
+        self.solids
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), s| {
+                (a.min(s.zmin), b.max(s.zmax))
+            })
     }
     /// The section of every solid at `z`.
     pub fn section(&self, z: f64, opts: &SliceOptions) -> Result<Vec<SolidSection>, SliceError> {
@@ -471,7 +587,11 @@ impl Slicer {
         for s in &self.solids {
             let contours = s.section(z, opts)?;
             if !contours.is_empty() {
-                out.push(SolidSection { instance: s.instance, solid: s.solid.id, contours });
+                out.push(SolidSection {
+                    instance: s.instance,
+                    solid: s.solid.id,
+                    contours,
+                });
             }
         }
         Ok(out)
@@ -480,6 +600,10 @@ impl Slicer {
 
 /// Nest the contours of each instance into regions (outer CCW, holes CW).
 pub fn regions_of(sections: &[SolidSection], instance: Option<usize>, tol: f64) -> Vec<Region> {
-    let contours: Vec<Contour> = sections.iter().filter(|s| instance.is_none_or(|i| i == s.instance)).flat_map(|s| s.contours.iter().cloned()).collect();
+    let contours: Vec<Contour> = sections
+        .iter()
+        .filter(|s| instance.is_none_or(|i| i == s.instance))
+        .flat_map(|s| s.contours.iter().cloned())
+        .collect();
     nest_contours(contours, tol.max(1e-4))
 }

@@ -83,24 +83,37 @@ fn sort_crossings(mut v: Vec<(f64, FaceCrossing)>, scale: f64) -> Vec<(f64, Face
 
 /// Which consecutive pairs (i, i+1) bound pieces inside the face.
 /// `period` is Some for a closed carrier (circle, closed profile), None for an open one.
-fn inside_pairs(list: &[(f64, FaceCrossing)], period: Option<f64>, mid_inside: &dyn Fn(f64, f64) -> Option<bool>) -> Vec<(usize, usize)> {
+fn inside_pairs(
+    list: &[(f64, FaceCrossing)],
+    period: Option<f64>,
+    mid_inside: &dyn Fn(f64, f64) -> Option<bool>,
+) -> Vec<(usize, usize)> {
     let closed = period.is_some();
     let n = list.len();
-    let pairs: Vec<(usize, usize)> = if closed { (0..n).map(|i| (i, (i + 1) % n)).collect() } else { (0..n.saturating_sub(1)).map(|i| (i, i + 1)).collect() };
-    let alternating = n % 2 == 0
-        && pairs.iter().all(|&(i, j)| list[i].1.entering != list[j].1.entering)
+    let pairs: Vec<(usize, usize)> = if closed {
+        (0..n).map(|i| (i, (i + 1) % n)).collect()
+    } else {
+        (0..n.saturating_sub(1)).map(|i| (i, i + 1)).collect()
+    };
+    let alternating = n.is_multiple_of(2)
+        && pairs
+            .iter()
+            .all(|&(i, j)| list[i].1.entering != list[j].1.entering)
         && (closed || n == 0 || (list[0].1.entering && !list[n - 1].1.entering));
     if alternating {
-        return pairs.into_iter().filter(|&(i, _)| list[i].1.entering).collect();
+        return pairs
+            .into_iter()
+            .filter(|&(i, _)| list[i].1.entering)
+            .collect();
     }
     pairs
         .into_iter()
         .filter(|&(i, j)| {
             let (a, mut b) = (list[i].0, list[j].0);
-            if let Some(p) = period {
-                if j <= i || b <= a {
-                    b += p;
-                }
+            if let Some(p) = period
+                && (j <= i || b <= a)
+            {
+                b += p;
             }
             mid_inside(a, b).unwrap_or(list[i].1.entering)
         })
@@ -135,7 +148,11 @@ fn revolution_radii(s: &Surface, h: f64) -> Vec<f64> {
             // Roots of the profile's axial coordinate.
             let target = (h - axis.o.z) / axis.z.z;
             let (a, b) = curve.domain();
-            let (a, b) = if a.is_finite() && b.is_finite() { (a, b) } else { (-1e4, 1e4) };
+            let (a, b) = if a.is_finite() && b.is_finite() {
+                (a, b)
+            } else {
+                (-1e4, 1e4)
+            };
             let n = 400;
             let f = |t: f64| axis.local(curve.eval(t)).z - target;
             let mut out = Vec::new();
@@ -175,12 +192,22 @@ fn revolution_radii(s: &Surface, h: f64) -> Vec<f64> {
 }
 
 /// Circles: vertical-axis revolutions and spheres.
-pub fn circle_pieces(cx: &FaceCtx, center: Point, radii: &[f64], crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
+pub fn circle_pieces(
+    cx: &FaceCtx,
+    center: Point,
+    radii: &[f64],
+    crossings: &[FaceCrossing],
+    out: &mut Vec<Piece>,
+) {
     // Assign each crossing to the circle with the nearest radius.
     let mut per: Vec<Vec<(f64, FaceCrossing)>> = vec![Vec::new(); radii.len()];
     for c in crossings {
         let d = (xy(c.p) - center).hypot();
-        if let Some((k, _)) = radii.iter().enumerate().min_by(|a, b| (a.1 - d).abs().total_cmp(&(b.1 - d).abs())) {
+        if let Some((k, _)) = radii
+            .iter()
+            .enumerate()
+            .min_by(|a, b| (a.1 - d).abs().total_cmp(&(b.1 - d).abs()))
+        {
             per[k].push((0.0, *c));
         }
     }
@@ -202,7 +229,12 @@ pub fn circle_pieces(cx: &FaceCtx, center: Point, radii: &[f64], crossings: &[Fa
         let list = sort_crossings(list, TAU);
         if list.is_empty() {
             if cx.inside(at(0.3), None).unwrap_or(false) {
-                out.push(Piece { segs: vec![Segment::Arc(Arc::circle(center, r, 0.3, ccw))], start: None, end: None, face: cx.face.id });
+                out.push(Piece {
+                    segs: vec![Segment::Arc(Arc::circle(center, r, 0.3, ccw))],
+                    start: None,
+                    end: None,
+                    face: cx.face.id,
+                });
             }
             continue;
         }
@@ -215,17 +247,33 @@ pub fn circle_pieces(cx: &FaceCtx, center: Point, radii: &[f64], crossings: &[Fa
                 sweep += TAU;
             }
             let a0 = sgn * ta;
-            out.push(Piece { segs: vec![Segment::Arc(Arc::new(center, r, a0, sgn * sweep))], start: Some(ca.id), end: Some(cb.id), face: cx.face.id });
+            out.push(Piece {
+                segs: vec![Segment::Arc(Arc::new(center, r, a0, sgn * sweep))],
+                start: Some(ca.id),
+                end: Some(cb.id),
+                face: cx.face.id,
+            });
         }
     }
 }
 
-pub fn revolution_pieces(cx: &FaceCtx, cxy: Point, crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
+pub fn revolution_pieces(
+    cx: &FaceCtx,
+    cxy: Point,
+    crossings: &[FaceCrossing],
+    out: &mut Vec<Piece>,
+) {
     let radii = revolution_radii(&cx.face.surface, cx.h);
     circle_pieces(cx, cxy, &radii, crossings, out);
 }
 
-pub fn sphere_pieces(cx: &FaceCtx, c: Point3, r: f64, crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
+pub fn sphere_pieces(
+    cx: &FaceCtx,
+    c: Point3,
+    r: f64,
+    crossings: &[FaceCrossing],
+    out: &mut Vec<Piece>,
+) {
     let w = cx.h - c.z;
     if w.abs() >= r {
         return;
@@ -237,8 +285,17 @@ pub fn sphere_pieces(cx: &FaceCtx, c: Point3, r: f64, crossings: &[FaceCrossing]
 }
 
 /// Straight lines: a point on the line and the unit direction of travel.
-pub fn line_pieces(cx: &FaceCtx, p0: Point3, dir: Vector3, crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
-    let list: Vec<(f64, FaceCrossing)> = crossings.iter().map(|c| ((c.p - p0).dot(dir), *c)).collect();
+pub fn line_pieces(
+    cx: &FaceCtx,
+    p0: Point3,
+    dir: Vector3,
+    crossings: &[FaceCrossing],
+    out: &mut Vec<Piece>,
+) {
+    let list: Vec<(f64, FaceCrossing)> = crossings
+        .iter()
+        .map(|c| ((c.p - p0).dot(dir), *c))
+        .collect();
     let scale = list.iter().map(|x| x.0.abs()).fold(1.0, f64::max);
     let list = sort_crossings(list, scale);
     if list.is_empty() {
@@ -248,13 +305,20 @@ pub fn line_pieces(cx: &FaceCtx, p0: Point3, dir: Vector3, crossings: &[FaceCros
     for (i, j) in inside_pairs(&list, None, &mid) {
         let (ca, cb) = (list[i].1, list[j].1);
         if (xy(ca.p) - xy(cb.p)).hypot() > 0.0 {
-            out.push(Piece { segs: vec![Segment::line(xy(ca.p), xy(cb.p))], start: Some(ca.id), end: Some(cb.id), face: cx.face.id });
+            out.push(Piece {
+                segs: vec![Segment::line(xy(ca.p), xy(cb.p))],
+                start: Some(ca.id),
+                end: Some(cb.id),
+                face: cx.face.id,
+            });
         }
     }
 }
 
 pub fn plane_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
-    let Surface::Plane(f) = &cx.face.surface else { return };
+    let Surface::Plane(f) = &cx.face.surface else {
+        return;
+    };
     let n = f.z * cx.pf.sign;
     let z = Vector3::new(0.0, 0.0, 1.0);
     let g = z - f.z * f.z.z; // steepest ascent in the plane
@@ -269,7 +333,9 @@ pub fn plane_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Piec
 }
 
 pub fn horizontal_cylinder_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
-    let Surface::Cylinder { f, r } = &cx.face.surface else { return };
+    let Surface::Cylinder { f, r } = &cx.face.surface else {
+        return;
+    };
     let a = Vector3::new(f.z.x, f.z.y, 0.0).normalize();
     let w = cx.h - f.o.z;
     if w.abs() >= *r {
@@ -286,16 +352,30 @@ pub fn horizontal_cylinder_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out:
             continue;
         }
         let dir = dir.normalize();
-        let mine: Vec<FaceCrossing> = crossings.iter().copied().filter(|c| (c.p - f.o).dot(b) * k > 0.0).collect();
+        let mine: Vec<FaceCrossing> = crossings
+            .iter()
+            .copied()
+            .filter(|c| (c.p - f.o).dot(b) * k > 0.0)
+            .collect();
         line_pieces(cx, pk, dir, &mine, out);
     }
 }
 
 /// Vertical extrusion: the profile curve's xy projection, split at the crossings.
-pub fn extrusion_pieces(cx: &FaceCtx, profile: &Curve3, forward: bool, crossings: &[FaceCrossing], out: &mut Vec<Piece>) -> Result<(), String> {
+pub fn extrusion_pieces(
+    cx: &FaceCtx,
+    profile: &Curve3,
+    forward: bool,
+    crossings: &[FaceCrossing],
+    out: &mut Vec<Piece>,
+) -> Result<(), String> {
     let mut worst: f64 = 0.0;
     let (a, b) = profile.domain();
-    let (a, b) = if a.is_finite() && b.is_finite() { (a, b) } else { return Ok(()) };
+    let (a, b) = if a.is_finite() && b.is_finite() {
+        (a, b)
+    } else {
+        return Ok(());
+    };
     let closed = profile.is_closed(1e-9);
     let len = b - a;
     let list: Vec<(f64, FaceCrossing)> = crossings
@@ -316,8 +396,19 @@ pub fn extrusion_pieces(cx: &FaceCtx, profile: &Curve3, forward: bool, crossings
     if list.is_empty() {
         if closed && cx.inside(point(0.37 * len), None).unwrap_or(false) {
             let mut segs = Vec::new();
-            worst = worst.max(profile_segments(profile, from_s(0.0), from_s(len), cx.tol, &mut segs));
-            out.push(Piece { segs, start: None, end: None, face: cx.face.id });
+            worst = worst.max(profile_segments(
+                profile,
+                from_s(0.0),
+                from_s(len),
+                cx.tol,
+                &mut segs,
+            ));
+            out.push(Piece {
+                segs,
+                start: None,
+                end: None,
+                face: cx.face.id,
+            });
         }
         return fit_check(cx, worst);
     }
@@ -331,14 +422,37 @@ pub fn extrusion_pieces(cx: &FaceCtx, profile: &Curve3, forward: bool, crossings
         }
         let mut segs = Vec::new();
         if closed && sb > len {
-            worst = worst.max(profile_segments(profile, from_s(sa), from_s(len), cx.tol, &mut segs));
-            worst = worst.max(profile_segments(profile, from_s(0.0), from_s(sb - len), cx.tol, &mut segs));
+            worst = worst.max(profile_segments(
+                profile,
+                from_s(sa),
+                from_s(len),
+                cx.tol,
+                &mut segs,
+            ));
+            worst = worst.max(profile_segments(
+                profile,
+                from_s(0.0),
+                from_s(sb - len),
+                cx.tol,
+                &mut segs,
+            ));
         } else {
-            worst = worst.max(profile_segments(profile, from_s(sa), from_s(sb), cx.tol, &mut segs));
+            worst = worst.max(profile_segments(
+                profile,
+                from_s(sa),
+                from_s(sb),
+                cx.tol,
+                &mut segs,
+            ));
         }
         segs.retain(|s| s.length() > 0.0);
         if !segs.is_empty() {
-            out.push(Piece { segs, start: Some(ca.id), end: Some(cb.id), face: cx.face.id });
+            out.push(Piece {
+                segs,
+                start: Some(ca.id),
+                end: Some(cb.id),
+                face: cx.face.id,
+            });
         }
     }
     fit_check(cx, worst)
@@ -347,7 +461,10 @@ pub fn extrusion_pieces(cx: &FaceCtx, profile: &Curve3, forward: bool, crossings
 /// A profile curve's fit that missed the tolerance is an error naming the face.
 fn fit_check(cx: &FaceCtx, worst: f64) -> Result<(), String> {
     if worst > cx.tol {
-        return Err(format!("face #{}: its profile curve cannot be fitted within the tolerance {} mm (a span stays {:.6} mm off)", cx.face.id, cx.tol, worst));
+        return Err(format!(
+            "face #{}: its profile curve cannot be fitted within the tolerance {} mm (a span stays {:.6} mm off)",
+            cx.face.id, cx.tol, worst
+        ));
     }
     Ok(())
 }

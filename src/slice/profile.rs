@@ -10,7 +10,6 @@ use super::fit::{Source, fit_cubics};
 use crate::brep::curve::Curve3;
 use crate::geom2d::{Arc, Cubic, Point, Segment, Vec2};
 
-
 fn xy(p: truck_base::cgmath64::Point3) -> Point {
     Point::new(p.x, p.y)
 }
@@ -58,7 +57,10 @@ fn segments_into(c: &Curve3, a: f64, b: f64, tol: f64, out: &mut Vec<Segment>, w
             }
             ts.push(hi);
             let _ = n;
-            let mut segs: Vec<Segment> = ts.windows(2).map(|w| Segment::line(xy(c.eval(w[0])), xy(c.eval(w[1])))).collect();
+            let mut segs: Vec<Segment> = ts
+                .windows(2)
+                .map(|w| Segment::line(xy(c.eval(w[0])), xy(c.eval(w[1]))))
+                .collect();
             if b < a {
                 segs.reverse();
                 for s in segs.iter_mut() {
@@ -77,7 +79,14 @@ fn segments_into(c: &Curve3, a: f64, b: f64, tol: f64, out: &mut Vec<Segment>, w
                     continue;
                 }
                 let k = p.t1 - p.t0;
-                segments_into(&p.curve, p.t0 + (x0 - s0) * k, p.t0 + (x1 - s0) * k, tol, &mut segs, worst);
+                segments_into(
+                    &p.curve,
+                    p.t0 + (x0 - s0) * k,
+                    p.t0 + (x1 - s0) * k,
+                    tol,
+                    &mut segs,
+                    worst,
+                );
             }
             if b < a {
                 segs.reverse();
@@ -107,7 +116,10 @@ fn segments_into(c: &Curve3, a: f64, b: f64, tol: f64, out: &mut Vec<Segment>, w
 
 /// One Bezier piece (homogeneous control points) projected to xy, exactly where possible.
 fn bezier_piece(h: &[[f64; 4]], tol: f64, out: &mut Vec<Segment>) -> f64 {
-    let p: Vec<Point> = h.iter().map(|c| Point::new(c[0] / c[3], c[1] / c[3])).collect();
+    let p: Vec<Point> = h
+        .iter()
+        .map(|c| Point::new(c[0] / c[3], c[1] / c[3]))
+        .collect();
     let w: Vec<f64> = h.iter().map(|c| c[3]).collect();
     let rational = w.iter().any(|x| (x - w[0]).abs() > 1e-12 * w[0].abs());
     let deg = p.len() - 1;
@@ -118,7 +130,12 @@ fn bezier_piece(h: &[[f64; 4]], tol: f64, out: &mut Vec<Segment>) -> f64 {
                 return 0.0;
             }
             2 => {
-                let c = Cubic::new(p[0], p[0] + (p[1] - p[0]) * (2.0 / 3.0), p[2] + (p[1] - p[2]) * (2.0 / 3.0), p[2]);
+                let c = Cubic::new(
+                    p[0],
+                    p[0] + (p[1] - p[0]) * (2.0 / 3.0),
+                    p[2] + (p[1] - p[2]) * (2.0 / 3.0),
+                    p[2],
+                );
                 push_cubic(c, out);
                 return 0.0;
             }
@@ -128,11 +145,11 @@ fn bezier_piece(h: &[[f64; 4]], tol: f64, out: &mut Vec<Segment>) -> f64 {
             }
             _ => {}
         }
-    } else if deg == 2 {
-        if let Some(a) = circular_arc(&p, &w) {
-            out.push(Segment::Arc(a));
-            return 0.0;
-        }
+    } else if deg == 2
+        && let Some(a) = circular_arc(&p, &w)
+    {
+        out.push(Segment::Arc(a));
+        return 0.0;
     }
     // Fit the exact rational / high-degree piece.
     struct Bz<'a>(&'a [[f64; 4]]);

@@ -34,7 +34,10 @@ pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
                 contours.push(close_gaps(c));
                 continue;
             }
-            open_pieces.push(Piece { segs: c.segments, ..p });
+            open_pieces.push(Piece {
+                segs: c.segments,
+                ..p
+            });
         } else {
             open_pieces.push(p);
         }
@@ -52,13 +55,12 @@ pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
     let mut next: Vec<Option<usize>> = vec![None; n];
     let mut has_prev = vec![false; n];
     for i in 0..n {
-        if let Some(e) = open_pieces[i].end {
-            if let Some(cands) = by_start.get(&e) {
-                if let Some(&j) = cands.iter().find(|&&j| !has_prev[j]) {
-                    next[i] = Some(j);
-                    has_prev[j] = true;
-                }
-            }
+        if let Some(e) = open_pieces[i].end
+            && let Some(cands) = by_start.get(&e)
+            && let Some(&j) = cands.iter().find(|&&j| !has_prev[j])
+        {
+            next[i] = Some(j);
+            has_prev[j] = true;
         }
     }
     // Geometric matching for the rest, nearest first.
@@ -104,7 +106,10 @@ pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
             cur = nx;
         }
         if closed {
-            let segs: Vec<Segment> = chain.iter().flat_map(|&k| open_pieces[k].segs.iter().copied()).collect();
+            let segs: Vec<Segment> = chain
+                .iter()
+                .flat_map(|&k| open_pieces[k].segs.iter().copied())
+                .collect();
             contours.push(close_gaps(Contour::new(segs)));
         } else {
             open.push(OpenChain {
@@ -120,7 +125,11 @@ pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
 /// Make consecutive segments meet exactly: lines and cubics move their end points, a gap
 /// between two arcs larger than JOIN_EPS gets a short line.
 pub fn close_gaps(c: Contour) -> Contour {
-    let segs: Vec<Segment> = c.segments.into_iter().filter(|s| s.length() > 1e-12).collect();
+    let segs: Vec<Segment> = c
+        .segments
+        .into_iter()
+        .filter(|s| s.length() > 1e-12)
+        .collect();
     let n = segs.len();
     if n == 0 {
         return Contour::new(segs);

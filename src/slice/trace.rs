@@ -28,7 +28,12 @@ const MAX_STEPS: usize = 200_000;
 /// a parameter on a side of the box that the step pushes outward is held there and the step is
 /// taken along the other one (projected Newton), so a crossing just past a B-spline's edge
 /// corrects onto the plane along that edge instead of failing.
-fn correct(s: &Surface, h: f64, mut u: f64, mut v: f64) -> Option<(f64, f64, Point3, Vector3, Vector3)> {
+fn correct(
+    s: &Surface,
+    h: f64,
+    mut u: f64,
+    mut v: f64,
+) -> Option<(f64, f64, Point3, Vector3, Vector3)> {
     let (bu, bv) = s.eval_box();
     u = u.clamp(bu.0, bu.1);
     v = v.clamp(bv.0, bv.1);
@@ -40,7 +45,9 @@ fn correct(s: &Surface, h: f64, mut u: f64, mut v: f64) -> Option<(f64, f64, Poi
         }
         let (mut gu, mut gv) = (su.z, sv.z);
         // Held sides: at the box edge with the Newton step pointing out of it.
-        let held = |x: f64, b: (f64, f64), g: f64| (x <= b.0 && -f * g < 0.0) || (x >= b.1 && -f * g > 0.0);
+        let held = |x: f64, b: (f64, f64), g: f64| {
+            (x <= b.0 && -f * g < 0.0) || (x >= b.1 && -f * g > 0.0)
+        };
         if held(u, bu, gu) {
             gu = 0.0;
         }
@@ -58,7 +65,11 @@ fn correct(s: &Surface, h: f64, mut u: f64, mut v: f64) -> Option<(f64, f64, Poi
         }
     }
     let (p, su, sv) = s.ders(u, v);
-    if (p.z - h).abs() < 1e-9 { Some((u, v, p, su, sv)) } else { None }
+    if (p.z - h).abs() < 1e-9 {
+        Some((u, v, p, su, sv))
+    } else {
+        None
+    }
 }
 
 /// Unit direction of travel at a surface point and the (u, v) rate giving unit speed along it.
@@ -98,7 +109,12 @@ fn domain_of(cx: &FaceCtx) -> Domain {
     // Unbounded directions (planes, cylinders, cones, extrusions) are not a stop: the exit
     // crossings are.
     let clip = |r: (f64, f64)| (r.0.max(-1e9), r.1.min(1e9));
-    Domain { u: clip(d.u), v: clip(d.v), up: d.u_period.is_some(), vp: d.v_period.is_some() }
+    Domain {
+        u: clip(d.u),
+        v: clip(d.v),
+        up: d.u_period.is_some(),
+        vp: d.v_period.is_some(),
+    }
 }
 
 enum End {
@@ -109,7 +125,14 @@ enum End {
 
 /// Walk from (u, v) until an exit crossing, the start (closed), or the domain edge. `aims[k]` is
 /// exit k's foot on the traced level set (see [`level_foot`]).
-fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], aims: &[Point3], closed_seed: bool, size: f64) -> Result<(Trace, End), String> {
+fn walk(
+    cx: &FaceCtx,
+    start: (f64, f64),
+    exits: &[FaceCrossing],
+    aims: &[Point3],
+    closed_seed: bool,
+    size: f64,
+) -> Result<(Trace, End), String> {
     let s = &cx.face.surface;
     let h = cx.h;
     let dom = domain_of(cx);
@@ -119,12 +142,27 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], aims: &[Point3]
             if std::env::var_os("NURBSLICE_DEBUG").is_some() {
                 let (p0, su0, sv0) = s.ders(start.0, start.1);
                 let d = s.domain();
-                eprintln!("face #{} ({}): start uv ({:.9}, {:.9}) dom {:?} {:?} p {:?} z-h {:.3e} su {:?} sv {:?}", cx.face.id, s.kind(), start.0, start.1, d.u, d.v, p0, p0.z - h, su0, sv0);
+                eprintln!(
+                    "face #{} ({}): start uv ({:.9}, {:.9}) dom {:?} {:?} p {:?} z-h {:.3e} su {:?} sv {:?}",
+                    cx.face.id,
+                    s.kind(),
+                    start.0,
+                    start.1,
+                    d.u,
+                    d.v,
+                    p0,
+                    p0.z - h,
+                    su0,
+                    sv0
+                );
             }
             return Err("trace start is not on the plane".into());
         }
     };
-    let mut tr = Trace { pts: vec![p], uv: vec![(u, v)] };
+    let mut tr = Trace {
+        pts: vec![p],
+        uv: vec![(u, v)],
+    };
     let l_max = (size / 16.0).max(cx.tol * 20.0);
     let l_min = 1e-9 * size.max(1.0);
     let mut l = (size / 64.0).max(cx.tol * 4.0).min(l_max);
@@ -135,17 +173,18 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], aims: &[Point3]
     let mut outside_from = 0.0;
     let outside_max = (0.05 * size).max(20.0 * cx.tol).min(2.0);
     for _ in 0..MAX_STEPS {
-        let (t0, du, dv) = direction(su, sv, cx.pf.sign).ok_or("the surface is singular along the section")?;
+        let (t0, du, dv) =
+            direction(su, sv, cx.pf.sign).ok_or("the surface is singular along the section")?;
         // Predictor-corrector with step control on the turn of the tangent.
         let next = loop {
             let (nu, nv) = (u + du * l, v + dv * l);
-            if let Some((cu, cv, cp, csu, csv)) = correct(s, h, nu, nv) {
-                if let Some((t1, _, _)) = direction(csu, csv, cx.pf.sign) {
-                    let turn = t0.dot(t1).clamp(-1.0, 1.0).acos();
-                    let chord = (cp - p).magnitude();
-                    if turn <= MAX_TURN && chord > 0.25 * l && chord < 2.0 * l {
-                        break Some((cu, cv, cp, csu, csv, turn));
-                    }
+            if let Some((cu, cv, cp, csu, csv)) = correct(s, h, nu, nv)
+                && let Some((t1, _, _)) = direction(csu, csv, cx.pf.sign)
+            {
+                let turn = t0.dot(t1).clamp(-1.0, 1.0).acos();
+                let chord = (cp - p).magnitude();
+                if turn <= MAX_TURN && chord > 0.25 * l && chord < 2.0 * l {
+                    break Some((cu, cv, cp, csu, csv, turn));
                 }
             }
             if l <= l_min {
@@ -158,10 +197,17 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], aims: &[Point3]
                 // Stalled on the extrapolated surface: where the face's boundary is there, within
                 // what STEP writers leave between a face's edges and its surface (real files:
                 // up to ~0.07 mm), the exit is that crossing.
-                let near = exits.iter().enumerate().map(|(i, x)| (i, (x.p - p).magnitude())).min_by(|a, b| a.1.total_cmp(&b.1));
+                let near = exits
+                    .iter()
+                    .enumerate()
+                    .map(|(i, x)| (i, (x.p - p).magnitude()))
+                    .min_by(|a, b| a.1.total_cmp(&b.1));
                 if let Some((i, d)) = near.filter(|n| n.1 <= EDGE_GAP) {
                     if std::env::var_os("NURBSLICE_DEBUG").is_some() {
-                        eprintln!("face #{}: outside the domain, joined exit crossing {} at {:.2e} mm", cx.face.id, exits[i].id, d);
+                        eprintln!(
+                            "face #{}: outside the domain, joined exit crossing {} at {:.2e} mm",
+                            cx.face.id, exits[i].id, d
+                        );
                     }
                     let x = exits[i];
                     let (xu, xv) = s.inverse(x.p, Some((u, v)));
@@ -171,7 +217,10 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], aims: &[Point3]
                 }
                 // Otherwise end on the domain edge after all.
                 if std::env::var_os("NURBSLICE_DEBUG").is_some() {
-                    eprintln!("face #{}: stalled outside the domain at ({:.6}, {:.6})", cx.face.id, p.x, p.y);
+                    eprintln!(
+                        "face #{}: stalled outside the domain at ({:.6}, {:.6})",
+                        cx.face.id, p.x, p.y
+                    );
                 }
                 tr.pts.truncate(k);
                 tr.uv.truncate(k);
@@ -179,7 +228,18 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], aims: &[Point3]
                 tr.uv.push(euv);
                 return Ok((tr, End::DomainEdge));
             }
-            return Err(format!("trace stalled at ({:.6}, {:.6}, {:.6}), (u, v) = ({u:.9}, {v:.9}) in [{:.6}, {:.6}] x [{:.6}, {:.6}], |Su| = {:.3e}, |Sv| = {:.3e}", p.x, p.y, p.z, dom.u.0, dom.u.1, dom.v.0, dom.v.1, su.magnitude(), sv.magnitude()));
+            return Err(format!(
+                "trace stalled at ({:.6}, {:.6}, {:.6}), (u, v) = ({u:.9}, {v:.9}) in [{:.6}, {:.6}] x [{:.6}, {:.6}], |Su| = {:.3e}, |Sv| = {:.3e}",
+                p.x,
+                p.y,
+                p.z,
+                dom.u.0,
+                dom.u.1,
+                dom.v.0,
+                dom.v.1,
+                su.magnitude(),
+                sv.magnitude()
+            ));
         };
         // Left the parameter domain?
         let out_u = !dom.up && (nu < dom.u.0 || nu > dom.u.1);
@@ -193,7 +253,11 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], aims: &[Point3]
             // The crossing itself or its foot on the level set: a face's edges lie off its
             // surface by the writer's tolerance, which can be more than the test's slack.
             let near = |q: Point3| {
-                let lam = if ab2 > 0.0 { ((q - a).dot(ab) / ab2).clamp(0.0, 1.0) } else { 0.0 };
+                let lam = if ab2 > 0.0 {
+                    ((q - a).dot(ab) / ab2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
                 (lam, (a + ab * lam - q).magnitude())
             };
             let (l0, d0) = near(x.p);
@@ -216,13 +280,17 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], aims: &[Point3]
             let (mut lo, mut hi) = (0.0, 1.0);
             let inside = |f: f64| {
                 let (uu, vv) = (u + (nu - u) * f, v + (nv - v) * f);
-                (dom.up || (uu >= dom.u.0 && uu <= dom.u.1)) && (dom.vp || (vv >= dom.v.0 && vv <= dom.v.1))
+                (dom.up || (uu >= dom.u.0 && uu <= dom.u.1))
+                    && (dom.vp || (vv >= dom.v.0 && vv <= dom.v.1))
             };
             for _ in 0..60 {
                 let m = 0.5 * (lo + hi);
                 if inside(m) { lo = m } else { hi = m }
             }
-            let (eu, ev) = ((u + (nu - u) * lo).clamp(dom.u.0, dom.u.1), (v + (nv - v) * lo).clamp(dom.v.0, dom.v.1));
+            let (eu, ev) = (
+                (u + (nu - u) * lo).clamp(dom.u.0, dom.u.1),
+                (v + (nv - v) * lo).clamp(dom.v.0, dom.v.1),
+            );
             let ep = s.eval(eu, ev);
             let ep = Point3::new(ep.x, ep.y, h);
             if exits.is_empty() {
@@ -242,7 +310,13 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], aims: &[Point3]
             && travelled - outside_from > outside_max
         {
             if std::env::var_os("NURBSLICE_DEBUG").is_some() {
-                eprintln!("face #{}: {:.4} mm outside the domain without an exit, at ({:.6}, {:.6}), uv ({nu:.6}, {nv:.6})", cx.face.id, travelled - outside_from, np.x, np.y);
+                eprintln!(
+                    "face #{}: {:.4} mm outside the domain without an exit, at ({:.6}, {:.6}), uv ({nu:.6}, {nv:.6})",
+                    cx.face.id,
+                    travelled - outside_from,
+                    np.x,
+                    np.y
+                );
             }
             tr.pts.truncate(k);
             tr.uv.truncate(k);
@@ -251,7 +325,10 @@ fn walk(cx: &FaceCtx, start: (f64, f64), exits: &[FaceCrossing], aims: &[Point3]
             return Ok((tr, End::DomainEdge));
         }
         travelled += (np - p).magnitude();
-        if closed_seed && travelled > 3.0 * l && (np - p_start).magnitude() < 0.5 * l.max((np - p).magnitude()) {
+        if closed_seed
+            && travelled > 3.0 * l
+            && (np - p_start).magnitude() < 0.5 * l.max((np - p).magnitude())
+        {
             // The start again, its periodic parameters unwrapped next to the last point so the
             // closing step does not run back around the surface.
             let d = s.domain();
@@ -303,7 +380,11 @@ impl Source for TraceSource<'_> {
             Err(i) => i.saturating_sub(1).min(self.cum.len() - 2),
         };
         let seg = self.cum[i + 1] - self.cum[i];
-        let lam = if seg > 0.0 { (sv - self.cum[i]) / seg } else { 0.0 };
+        let lam = if seg > 0.0 {
+            (sv - self.cum[i]) / seg
+        } else {
+            0.0
+        };
         let (p, tan) = if lam <= 0.0 {
             (self.tr.pts[i], None)
         } else if lam >= 1.0 {
@@ -313,7 +394,10 @@ impl Source for TraceSource<'_> {
             let (u1, v1) = self.tr.uv[i + 1];
             match correct(self.s, self.h, u0 + (u1 - u0) * lam, v0 + (v1 - v0) * lam) {
                 Some((_, _, p, su, sv)) => (p, direction(su, sv, self.sign).map(|d| d.0)),
-                None => (self.tr.pts[i] + (self.tr.pts[i + 1] - self.tr.pts[i]) * lam, None),
+                None => (
+                    self.tr.pts[i] + (self.tr.pts[i + 1] - self.tr.pts[i]) * lam,
+                    None,
+                ),
             }
         };
         let tan = tan.unwrap_or_else(|| {
@@ -321,16 +405,22 @@ impl Source for TraceSource<'_> {
             let k = if lam >= 1.0 { i + 1 } else { i };
             let (u, v) = self.tr.uv[k];
             let (_, su, sv) = self.s.ders(u, v);
-            direction(su, sv, self.sign).map(|d| d.0).unwrap_or_else(|| {
-                let d = self.tr.pts[(i + 1).min(self.tr.pts.len() - 1)] - self.tr.pts[i];
-                d / d.magnitude().max(1e-300)
-            })
+            direction(su, sv, self.sign)
+                .map(|d| d.0)
+                .unwrap_or_else(|| {
+                    let d = self.tr.pts[(i + 1).min(self.tr.pts.len() - 1)] - self.tr.pts[i];
+                    d / d.magnitude().max(1e-300)
+                })
         });
         (Point::new(p.x, p.y), Vec2::new(tan.x, tan.y) * total)
     }
 }
 
-fn fit_trace(cx: &FaceCtx, tr: &Trace, out: &mut Vec<crate::geom2d::Segment>) -> Result<(), String> {
+fn fit_trace(
+    cx: &FaceCtx,
+    tr: &Trace,
+    out: &mut Vec<crate::geom2d::Segment>,
+) -> Result<(), String> {
     let mut cum = vec![0.0];
     for w in tr.pts.windows(2) {
         let l = cum.last().unwrap() + (w[1] - w[0]).magnitude();
@@ -339,11 +429,20 @@ fn fit_trace(cx: &FaceCtx, tr: &Trace, out: &mut Vec<crate::geom2d::Segment>) ->
     if *cum.last().unwrap() <= 0.0 {
         return Ok(());
     }
-    let src = TraceSource { s: &cx.face.surface, h: cx.h, sign: cx.pf.sign, tr, cum };
+    let src = TraceSource {
+        s: &cx.face.surface,
+        h: cx.h,
+        sign: cx.pf.sign,
+        tr,
+        cum,
+    };
     let worst = fit_cubics(&src, cx.tol, out);
     if worst > cx.tol {
         let p = tr.pts[0];
-        return Err(format!("face #{}: the section from ({:.6}, {:.6}) cannot be fitted within the tolerance {} mm (a span stays {:.6} mm off: the surface is not smooth there)", cx.face.id, p.x, p.y, cx.tol, worst));
+        return Err(format!(
+            "face #{}: the section from ({:.6}, {:.6}) cannot be fitted within the tolerance {} mm (a span stays {:.6} mm off: the surface is not smooth there)",
+            cx.face.id, p.x, p.y, cx.tol, worst
+        ));
     }
     Ok(())
 }
@@ -369,16 +468,28 @@ fn start_uv(s: &Surface, p: Point3, hint: Option<(f64, f64)>, size: f64) -> (f64
 fn level_foot(cx: &FaceCtx, p: Point3, hint: Option<(f64, f64)>, size: f64) -> Point3 {
     let s = &cx.face.surface;
     let (u, v) = start_uv(s, p, hint, size);
-    correct(s, cx.h, u, v).map(|r| r.2).filter(|q| (q - p).magnitude() <= EDGE_GAP).unwrap_or(p)
+    correct(s, cx.h, u, v)
+        .map(|r| r.2)
+        .filter(|q| (q - p).magnitude() <= EDGE_GAP)
+        .unwrap_or(p)
 }
 
 /// Pieces of a free-form face.
-pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Piece>) -> Result<(), String> {
+pub fn traced_pieces(
+    cx: &FaceCtx,
+    crossings: &[FaceCrossing],
+    out: &mut Vec<Piece>,
+) -> Result<(), String> {
     let uvb = cx.pf.uv(cx.solid, cx.face);
     let (bu0, bv0, bu1, bv1) = uvb.bbox;
     // Face size in mm, for step control.
     let size = {
-        let mut b = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let mut b = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         for pts in &uvb.points {
             for p in pts {
                 b = (b.0.min(p.x), b.1.max(p.x), b.2.min(p.y), b.3.max(p.y));
@@ -387,15 +498,29 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
         ((b.1 - b.0).powi(2) + (b.3 - b.2).powi(2)).sqrt().max(1e-3)
     };
     let exits: Vec<FaceCrossing> = crossings.iter().copied().filter(|c| !c.entering).collect();
-    let aims: Vec<Point3> = exits.iter().map(|x| level_foot(cx, x.p, uvb.hint(x.p), size)).collect();
+    let aims: Vec<Point3> = exits
+        .iter()
+        .map(|x| level_foot(cx, x.p, uvb.hint(x.p), size))
+        .collect();
     let mut used_exit = vec![false; exits.len()];
     let mut traces: Vec<Trace> = Vec::new();
     for c in crossings.iter().filter(|c| c.entering) {
         let hint = uvb.hint(c.p);
         let (u, v) = start_uv(&cx.face.surface, c.p, hint, size);
-        let avail: Vec<FaceCrossing> = exits.iter().zip(&used_exit).filter(|(_, u)| !**u).map(|(x, _)| *x).collect();
-        let avail_aims: Vec<Point3> = aims.iter().zip(&used_exit).filter(|(_, u)| !**u).map(|(x, _)| *x).collect();
-        let (mut tr, end) = walk(cx, (u, v), &avail, &avail_aims, false, size).map_err(|e| format!("face #{}: {e}", cx.face.id))?;
+        let avail: Vec<FaceCrossing> = exits
+            .iter()
+            .zip(&used_exit)
+            .filter(|(_, u)| !**u)
+            .map(|(x, _)| *x)
+            .collect();
+        let avail_aims: Vec<Point3> = aims
+            .iter()
+            .zip(&used_exit)
+            .filter(|(_, u)| !**u)
+            .map(|(x, _)| *x)
+            .collect();
+        let (mut tr, end) = walk(cx, (u, v), &avail, &avail_aims, false, size)
+            .map_err(|e| format!("face #{}: {e}", cx.face.id))?;
         // First point exactly on the crossing.
         tr.pts[0] = c.p;
         let end_id = match end {
@@ -408,9 +533,19 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
             }
             _ => {
                 let last = *tr.pts.last().unwrap();
-                let near = avail.iter().map(|x| (x, (x.p - last).magnitude())).min_by(|a, b| a.1.total_cmp(&b.1));
+                let near = avail
+                    .iter()
+                    .map(|x| (x, (x.p - last).magnitude()))
+                    .min_by(|a, b| a.1.total_cmp(&b.1));
                 if std::env::var_os("NURBSLICE_DEBUG").is_some() {
-                    eprintln!("face #{}: trace from crossing {} ended off any crossing at ({:.6}, {:.6}); nearest exit {:?}", cx.face.id, c.id, last.x, last.y, near.map(|(x, d)| (x.id, x.p.x, x.p.y, d)));
+                    eprintln!(
+                        "face #{}: trace from crossing {} ended off any crossing at ({:.6}, {:.6}); nearest exit {:?}",
+                        cx.face.id,
+                        c.id,
+                        last.x,
+                        last.y,
+                        near.map(|(x, d)| (x.id, x.p.x, x.p.y, d))
+                    );
                 }
                 None
             }
@@ -418,7 +553,12 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
         let mut segs = Vec::new();
         fit_trace(cx, &tr, &mut segs)?;
         if !segs.is_empty() {
-            out.push(Piece { segs, start: Some(c.id), end: end_id, face: cx.face.id });
+            out.push(Piece {
+                segs,
+                start: Some(c.id),
+                end: end_id,
+                face: cx.face.id,
+            });
         }
         traces.push(tr);
     }
@@ -439,15 +579,24 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
         }
         let i = ((u - bu0) / du).floor();
         let j = ((v - bv0) / dv).floor();
-        if i >= 0.0 && j >= 0.0 && (i as usize) < n && (j as usize) < n { Some((i as usize, j as usize)) } else { None }
+        if i >= 0.0 && j >= 0.0 && (i as usize) < n && (j as usize) < n {
+            Some((i as usize, j as usize))
+        } else {
+            None
+        }
     };
     let mut marked = vec![false; n * n];
     let mark = |tr: &Trace, marked: &mut Vec<bool>| {
         for w in tr.uv.windows(2) {
-            let steps = ((((w[1].0 - w[0].0) / du).abs() + ((w[1].1 - w[0].1) / dv).abs()) * 2.0).ceil().clamp(1.0, 1e4) as usize;
+            let steps = ((((w[1].0 - w[0].0) / du).abs() + ((w[1].1 - w[0].1) / dv).abs()) * 2.0)
+                .ceil()
+                .clamp(1.0, 1e4) as usize;
             for k in 0..=steps {
                 let f = k as f64 / steps as f64;
-                if let Some((i, j)) = cell(w[0].0 + (w[1].0 - w[0].0) * f, w[0].1 + (w[1].1 - w[0].1) * f) {
+                if let Some((i, j)) = cell(
+                    w[0].0 + (w[1].0 - w[0].0) * f,
+                    w[0].1 + (w[1].1 - w[0].1) * f,
+                ) {
                     marked[i * n + j] = true;
                 }
             }
@@ -462,13 +611,20 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
             tr.pts.windows(2).any(|w| {
                 let ab = w[1] - w[0];
                 let l2 = ab.magnitude2();
-                let lam = if l2 > 0.0 { ((p - w[0]).dot(ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+                let lam = if l2 > 0.0 {
+                    ((p - w[0]).dot(ab) / l2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
                 (w[0] + ab * lam - p).magnitude() <= 0.02 * l2.sqrt() + 10.0 * cx.tol
             })
         })
     };
     let s = &cx.face.surface;
-    let z: Vec<f64> = (0..=n).flat_map(|i| (0..=n).map(move |j| (i, j))).map(|(i, j)| s.eval(bu0 + du * i as f64, bv0 + dv * j as f64).z - cx.h).collect();
+    let z: Vec<f64> = (0..=n)
+        .flat_map(|i| (0..=n).map(move |j| (i, j)))
+        .map(|(i, j)| s.eval(bu0 + du * i as f64, bv0 + dv * j as f64).z - cx.h)
+        .collect();
     let zat = |i: usize, j: usize| z[i * (n + 1) + j];
     for i in 0..n {
         for j in 0..n {
@@ -486,24 +642,40 @@ pub fn traced_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Pie
                     continue;
                 }
                 let f = za / (za - zb);
-                let (su, sv) = (bu0 + du * (a0 as f64 + (b0 as f64 - a0 as f64) * f), bv0 + dv * (a1 as f64 + (b1 as f64 - a1 as f64) * f));
-                let Some((cu, cv, cp, _, _)) = correct(s, cx.h, su, sv) else { continue };
+                let (su, sv) = (
+                    bu0 + du * (a0 as f64 + (b0 as f64 - a0 as f64) * f),
+                    bv0 + dv * (a1 as f64 + (b1 as f64 - a1 as f64) * f),
+                );
+                let Some((cu, cv, cp, _, _)) = correct(s, cx.h, su, sv) else {
+                    continue;
+                };
                 if uvb.contains(cu, cv) != Some(true) || on_trace(cp, &traces) {
                     marked[i * n + j] = true;
                     continue;
                 }
-                let Ok((tr, end)) = walk(cx, (cu, cv), &[], &[], true, size) else { continue };
+                let Ok((tr, end)) = walk(cx, (cu, cv), &[], &[], true, size) else {
+                    continue;
+                };
                 mark(&tr, &mut marked);
                 marked[i * n + j] = true;
                 // A closed level curve belongs to the face only if it lies inside the face's
                 // boundary all the way round (the boundary does not cross this height, so a
                 // curve partly outside means the seed was outside).
-                let inside_all = tr.uv.iter().step_by((tr.uv.len() / 24).max(1)).all(|&(u, v)| uvb.contains(u, v) == Some(true));
+                let inside_all = tr
+                    .uv
+                    .iter()
+                    .step_by((tr.uv.len() / 24).max(1))
+                    .all(|&(u, v)| uvb.contains(u, v) == Some(true));
                 if matches!(end, End::Closed) && inside_all {
                     let mut segs = Vec::new();
                     fit_trace(cx, &tr, &mut segs)?;
                     if !segs.is_empty() {
-                        out.push(Piece { segs, start: None, end: None, face: cx.face.id });
+                        out.push(Piece {
+                            segs,
+                            start: None,
+                            end: None,
+                            face: cx.face.id,
+                        });
                     }
                 }
                 traces.push(tr);

@@ -52,7 +52,12 @@ impl UvBoundary {
         let d = s.domain();
         let mut loops = Vec::new();
         let mut points = Vec::new();
-        let mut bbox = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+        let mut bbox = (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        );
         for l in &face.loops {
             let mut poly: Vec<(f64, f64)> = Vec::new();
             let mut pts = Vec::new();
@@ -84,10 +89,19 @@ impl UvBoundary {
             }
         }
         // Singular points inside the face (a cone's apex, a sphere's poles) belong to its box.
-        let mut uvb = UvBoundary { loops, points, u_period: d.u_period, v_period: d.v_period, sign: if face.same_sense { 1.0 } else { -1.0 }, bbox };
+        let mut uvb = UvBoundary {
+            loops,
+            points,
+            u_period: d.u_period,
+            v_period: d.v_period,
+            sign: if face.same_sense { 1.0 } else { -1.0 },
+            bbox,
+        };
         let singular: Vec<f64> = match s {
             Surface::Cone { r, tan, .. } => vec![-r / tan],
-            Surface::Sphere { .. } => vec![std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2],
+            Surface::Sphere { .. } => {
+                vec![std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2]
+            }
             _ => vec![],
         };
         for vs in singular {
@@ -130,10 +144,10 @@ impl UvBoundary {
         // (distance along the ray, inside?) of the nearest crossing per direction.
         let mut best: Option<(f64, bool)> = None;
         for dir in 0..4 {
-            if let Some(hit) = self.cast(u, v, dir) {
-                if best.is_none_or(|b| hit.0 < b.0) {
-                    best = Some(hit);
-                }
+            if let Some(hit) = self.cast(u, v, dir)
+                && best.is_none_or(|b| hit.0 < b.0)
+            {
+                best = Some(hit);
             }
             // Prefer the v rays; only fall back on u rays when they found nothing.
             if dir == 1 && best.is_some() {
@@ -146,16 +160,28 @@ impl UvBoundary {
     /// dir: 0 +v, 1 -v, 2 +u, 3 -u.
     fn cast(&self, u: f64, v: f64, dir: usize) -> Option<(f64, bool)> {
         let along_v = dir < 2;
-        let sgn = if dir % 2 == 0 { 1.0 } else { -1.0 };
+        let sgn = if dir.is_multiple_of(2) { 1.0 } else { -1.0 };
         // Coordinates: a = across the ray, b = along the ray.
         let (qa, qb) = if along_v { (u, v) } else { (v, u) };
-        let (pa, pb) = if along_v { (self.u_period, self.v_period) } else { (self.v_period, self.u_period) };
+        let (pa, pb) = if along_v {
+            (self.u_period, self.v_period)
+        } else {
+            (self.v_period, self.u_period)
+        };
         let mut best: Option<(f64, bool)> = None;
         for poly in &self.loops {
             let n = poly.len();
             for i in 0..n {
-                let (a0, b0) = if along_v { poly[i] } else { (poly[i].1, poly[i].0) };
-                let (mut a1, mut b1) = if along_v { poly[(i + 1) % n] } else { (poly[(i + 1) % n].1, poly[(i + 1) % n].0) };
+                let (a0, b0) = if along_v {
+                    poly[i]
+                } else {
+                    (poly[i].1, poly[i].0)
+                };
+                let (mut a1, mut b1) = if along_v {
+                    poly[(i + 1) % n]
+                } else {
+                    (poly[(i + 1) % n].1, poly[(i + 1) % n].0)
+                };
                 if i + 1 == n {
                     // The closing step of a loop that wraps around a periodic direction (a circle
                     // bounding a cylinder or torus band) goes on across the period, not back.

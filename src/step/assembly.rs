@@ -382,15 +382,23 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
     // the same solid, not a second part.
     let mut prop_reps: HashSet<u64> = HashSet::new();
     for sdr in file.all_of("SHAPE_DEFINITION_REPRESENTATION") {
-        let Some(rec) = sdr.record("SHAPE_DEFINITION_REPRESENTATION") else { continue };
+        let Some(rec) = sdr.record("SHAPE_DEFINITION_REPRESENTATION") else {
+            continue;
+        };
         let e = Ent { inst: sdr, rec };
         if let (Some(def), Some(rep)) = (e.opt_ref(0), e.opt_ref(1))
-            && acc.inst(def, None).is_ok_and(|d| d.records[0].name == "PROPERTY_DEFINITION")
+            && acc
+                .inst(def, None)
+                .is_ok_and(|d| d.records[0].name == "PROPERTY_DEFINITION")
         {
             prop_reps.insert(rep);
         }
     }
-    let owned: HashSet<u64> = solid_items.iter().filter(|(k, _)| !prop_reps.contains(&reps[*k])).map(|(_, s)| s.id).collect();
+    let owned: HashSet<u64> = solid_items
+        .iter()
+        .filter(|(k, _)| !prop_reps.contains(&reps[*k]))
+        .map(|(_, s)| s.id)
+        .collect();
     let mut placed: HashSet<(usize, u64)> = HashSet::new();
     for (k, s) in solid_items {
         if prop_reps.contains(&reps[k]) && owned.contains(&s.id) {
@@ -423,7 +431,8 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
     // that a product's representation holds too, describes an aspect of that product (CATIA
     // writes "shape for solid data with which properties are associated" this way): the solids
     // are not a second part.
-    let linked: std::collections::HashSet<usize> = st.links.iter().flat_map(|l| [l.child, l.parent]).collect();
+    let linked: std::collections::HashSet<usize> =
+        st.links.iter().flat_map(|l| [l.child, l.parent]).collect();
     let named = |g: &Group| g.reps.iter().any(|r| names.contains_key(r));
     let mut holders: HashMap<u64, Vec<usize>> = HashMap::new();
     for (g, grp) in st.groups.iter().enumerate() {
@@ -436,7 +445,11 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
         if grp.solids.is_empty() || linked.contains(&g) || named(grp) {
             continue;
         }
-        let all_elsewhere = grp.solids.iter().all(|si| holders[&si.id].iter().any(|&o| o != g && (named(&st.groups[o]) || linked.contains(&o))));
+        let all_elsewhere = grp.solids.iter().all(|si| {
+            holders[&si.id]
+                .iter()
+                .any(|&o| o != g && (named(&st.groups[o]) || linked.contains(&o)))
+        });
         if all_elsewhere {
             st.groups[g].solids.clear();
         }

@@ -198,7 +198,7 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                     ("end", edge.end),
                 ] {
                     let d = off(p);
-                    if !(d <= MAX_VERTEX_GAP_MM) {
+                    if d.is_nan() || d > MAX_VERTEX_GAP_MM {
                         let eid = if edge.id == 0 {
                             format!("of loop #{}", l.id)
                         } else {
@@ -212,7 +212,7 @@ impl<'g, 'a> TopoReader<'g, 'a> {
             }
             if let Some(v) = l.vertex {
                 let d = off(v);
-                if !(d <= MAX_VERTEX_GAP_MM) {
+                if d.is_nan() || d > MAX_VERTEX_GAP_MM {
                     return Err(e.err(format!("the vertex of loop #{} lies {d:.3} mm off the face's surface (more than {MAX_VERTEX_GAP_MM} mm)", l.id)));
                 }
             }

@@ -278,7 +278,8 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
     let ran = seq.len();
     let file_lines_ran: Vec<usize> = seq
         .iter()
-        .filter_map(|&i| (fin[i].origin == Origin::File).then(|| fin[i].file_line.unwrap_or(0)))
+        .filter(|&&i| fin[i].origin == Origin::File)
+        .map(|&i| fin[i].file_line.unwrap_or(0))
         .collect();
     let first_not_run = fin[ran.min(fin.len())..]
         .iter()
