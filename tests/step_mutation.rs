@@ -13,8 +13,7 @@
 //! counted and printed); no mutation takes more than 10 s in release (a watchdog thread catches
 //! hangs; 100 s in unoptimised builds); every error and warning names an entity (`#n`) or a line.
 //! Printed: counts by outcome and error kind, the slowest mutations, and the mutations that loaded
-//! without error but gave no contour (where silent loss would hide; the sphere fixture always does,
-//! a known slicer gap).
+//! without error but gave no contour (where silent loss would hide).
 //!
 //! `STEP_MUTATIONS=n` overrides the count (default 3000 in release, 400 in debug builds);
 //! `STEP_MUTATION_SEED=s` the seed. A failing or slow mutation is written to the temp directory
@@ -63,9 +62,9 @@ const FIXTURES: [&str; 13] = [
     "assembly_nested.step",
 ];
 
-/// Fixtures the slicer currently sections to nothing (reported to the slicer's owner: a sphere
-/// bounded by one VERTEX_LOOP has no edge to sample, so its z range is empty).
-const KNOWN_EMPTY: [&str; 1] = ["sphere.step"];
+/// Fixtures the slicer sections to nothing (none since whole-surface faces such as the sphere
+/// bounded by one VERTEX_LOOP slice).
+const KNOWN_EMPTY: [&str; 0] = [];
 
 const NUMBERS: [&str; 24] = [
     "NaN",
@@ -1066,8 +1065,8 @@ fn step_mutations_fail_cleanly() {
     let mut slowest = String::new();
     let mut slow: Vec<(f64, usize, String)> = Vec::new();
     let mut kinds: BTreeMap<Outcome, usize> = BTreeMap::new();
-    // Loaded without error but no contour at any probed layer, per fixture (the sphere always is:
-    // a known slicer gap; elsewhere this is where silent loss would hide).
+    // Loaded without error but no contour at any probed layer, per fixture (where silent loss
+    // would hide).
     let mut empty_by_file: BTreeMap<String, usize> = BTreeMap::new();
     let mut empty_cases: Vec<String> = Vec::new();
     let mut problems: Vec<String> = Vec::new();
@@ -1096,7 +1095,7 @@ fn step_mutations_fail_cleanly() {
                 *kinds.entry(d.run.outcome.clone()).or_default() += 1;
                 if d.run.outcome == Outcome::Empty {
                     let f = d.desc.split(':').next().unwrap_or("").to_string();
-                    if f != "sphere.step" {
+                    if !KNOWN_EMPTY.contains(&f.as_str()) {
                         let p = save(d.index, &text);
                         empty_cases.push(format!(
                             "mutation {} ({}) [{}]",

@@ -489,6 +489,16 @@ impl<'a> Writer<'a> {
         if half < std::f64::consts::FRAC_PI_2 && a.radius * (1.0 - half.cos()) < 1e-5 {
             return self.line_to(a.to(), e_per_mm, speed);
         }
+        // Radii past what I J can hold (the parser's and Marlin's sane range): chords within
+        // the fitting tolerance.
+        if a.radius > 1e4 {
+            let mut pts = Vec::new();
+            Segment::Arc(*a).flatten(self.conv.fit_tol, &mut |x| pts.push(x));
+            for x in pts {
+                self.line_to(x, e_per_mm, speed)?;
+            }
+            return Ok(());
+        }
         let end = a.to();
         let (xt, xv) = self.num(end.x);
         let (yt, yv) = self.num(end.y);

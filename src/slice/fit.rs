@@ -31,7 +31,7 @@ pub fn fit_cubics(src: &dyn Source, tol: f64, out: &mut Vec<Segment>) -> f64 {
 /// Most spans fitted for one source. A source that no cubic fits (a trace that jumps because the
 /// file's geometry is inconsistent) would otherwise be halved to the full depth everywhere: 2^24
 /// spans, hours. Past the budget the remaining spans become chords and a miss is reported.
-const MAX_FITS: usize = 4096;
+const MAX_FITS: usize = 512;
 
 #[allow(clippy::too_many_arguments)]
 fn fit_span(
