@@ -27,3 +27,6 @@ if [ "$need_install" = 1 ]; then
     . "$HOME/.cargo/env"
   fi
 fi
+if ! cargo fmt --version >/dev/null 2>&1 && command -v rustup >/dev/null 2>&1; then
+  rustup component add rustfmt >/dev/null
+fi
