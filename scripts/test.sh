@@ -10,7 +10,10 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 echo "== cargo fmt --check"
 cargo fmt --check
 echo "== cargo test --release"
+rm -f target/tmp/known_failures_*.txt
 cargo test --release --no-fail-fast
+echo "== known failures (listed in kernel-tests/kernel.rs and tests/cli_e2e.rs with their causes; not passes)"
+cat target/tmp/known_failures_*.txt 2>/dev/null || true
 echo "== reference sanity (closed-form geometry)"
 if ! command -v python3 >/dev/null 2>&1 || ! python3 -m venv --help >/dev/null 2>&1; then
   if command -v apt-get >/dev/null 2>&1; then
