@@ -102,10 +102,7 @@ pub fn run(a: &BatchArgs) -> Result<bool> {
                         eprintln!("warning: {w}");
                     }
                 }
-                let stem = path
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_default();
+                let stem = pipeline::stem(path);
                 let parts: Vec<usize> = (0..m.parts.len())
                     .filter(|p| !m.parts[*p].solids.is_empty())
                     .collect();

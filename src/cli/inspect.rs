@@ -54,13 +54,7 @@ struct Info {
 }
 
 fn info(model: &Model) -> Info {
-    let placed = model.placed_solids();
-    let slicer = crate::slice::Slicer {
-        solids: placed
-            .iter()
-            .map(|(i, s)| crate::slice::PreparedSolid::new(*i, s.clone()))
-            .collect(),
-    };
+    let slicer = crate::slice::Slicer::new(model);
     let (zmin, zmax) = slicer.z_range();
     let (mut x0, mut y0, mut x1, mut y1) = (
         f64::INFINITY,
@@ -68,7 +62,7 @@ fn info(model: &Model) -> Info {
         f64::NEG_INFINITY,
         f64::NEG_INFINITY,
     );
-    for (_, s) in &placed {
+    for s in slicer.solids.iter().map(|p| &p.solid) {
         for e in &s.edges {
             for k in 0..=32 {
                 let p = e.at(k as f64 / 32.0);
@@ -125,7 +119,7 @@ fn info(model: &Model) -> Info {
                 }
             })
             .collect(),
-        placed_solids: placed.len(),
+        placed_solids: slicer.solids.len(),
         faces_in_file: model.file_faces,
         faces_loaded: model.loaded_faces,
         face_types: surface_kind_counts(all_faces)

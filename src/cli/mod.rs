@@ -131,11 +131,7 @@ pub fn main() -> i32 {
 
 fn run_verify(v: &VerifyCmd) -> anyhow::Result<i32> {
     let model = crate::step::load(&v.model)?;
-    let stem = v
-        .model
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let stem = pipeline::stem(&v.model);
     let sel = pipeline::select(&model, v.part.as_deref(), v.rotate_z, &stem)?;
     let tol = v.tolerance;
     let failure = std::sync::Mutex::new(None::<String>);

@@ -6,8 +6,8 @@ use crate::brep::frame::Transform;
 use crate::brep::model::Model;
 use crate::brep::topology::Solid;
 use crate::config::{Settings, bed_polygon};
-use crate::geom2d::{BBox, Region, nest_contours, union_regions};
-use crate::slice::{PreparedSolid, SliceOptions, Slicer};
+use crate::geom2d::{BBox, Region};
+use crate::slice::{SliceOptions, Slicer};
 use crate::toolpath::{LayerInput, LayerPaths, plan_layer};
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
@@ -32,18 +32,22 @@ pub fn rotation_z(deg: f64) -> Transform {
 
 fn prepare(solids: Vec<(usize, Solid)>, rotate_z: f64) -> Slicer {
     let rot = rotation_z(rotate_z);
-    let solids = solids
-        .into_par_iter()
-        .map(|(i, s)| {
-            let s = if rotate_z != 0.0 {
-                s.transformed(&rot)
-            } else {
-                s
-            };
-            PreparedSolid::new(i, s)
-        })
-        .collect();
-    Slicer { solids }
+    let solids = if rotate_z != 0.0 {
+        solids
+            .into_par_iter()
+            .map(|(i, s)| (i, s.transformed(&rot)))
+            .collect()
+    } else {
+        solids
+    };
+    Slicer::from_solids(solids)
+}
+
+/// The file name of `path` without its extension (names outputs and headers).
+pub fn stem(path: &std::path::Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 /// Names of the distinct parts that hold solids.
@@ -153,23 +157,14 @@ pub fn layer_planes(total_height: f64, s: &Settings) -> Vec<(f64, f64, f64)> {
     out
 }
 
-/// The material at model height `z`: each solid's contours nested into regions, and regions of
-/// different solids that overlap (interpenetrating or touching parts of an assembly) merged into
-/// their exact union, so every point is printed once.
+/// The material at model height `z` ([`crate::slice::material`]).
 pub fn regions_at(
     slicer: &Slicer,
     z: f64,
     tol: f64,
 ) -> Result<Vec<Region>, crate::slice::SliceError> {
     let sections = slicer.section(z, &SliceOptions { tolerance: tol })?;
-    let regions: Vec<Region> = sections
-        .iter()
-        .flat_map(|s| nest_contours(s.contours.clone(), tol.max(1e-4)))
-        .collect();
-    if sections.len() < 2 {
-        return Ok(regions);
-    }
-    Ok(union_regions(regions, tol))
+    Ok(crate::slice::material(&sections, tol))
 }
 
 /// Cut every layer of `sel` (layers in parallel).

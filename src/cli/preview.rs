@@ -30,11 +30,7 @@ pub fn run(a: &PreviewArgs) -> Result<()> {
     let profile = a.profile.load()?;
     let s = &profile.settings;
     let model = crate::step::load(&a.model)?;
-    let stem = a
-        .model
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let stem = pipeline::stem(&a.model);
     let sel = pipeline::select(&model, a.part.as_deref(), 0.0, &stem)?;
     let quiet = Progress { visible: false };
     let sliced = pipeline::slice_layers(&sel, s, quiet)?;

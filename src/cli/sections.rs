@@ -116,13 +116,7 @@ pub fn run(a: &SectionsArgs) -> Result<()> {
     let model = crate::step::load(&a.model)?;
     let load_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let placed = model.placed_solids();
-    let slicer = Slicer {
-        solids: placed
-            .into_par_iter()
-            .map(|(i, s)| crate::slice::PreparedSolid::new(i, s))
-            .collect(),
-    };
+    let slicer = Slicer::new(&model);
     let prepare_s = t1.elapsed().as_secs_f64();
     let zs: Vec<f64> = match a.layer_height {
         Some(h) => {

@@ -219,11 +219,7 @@ pub fn run(a: &SliceArgs) -> Result<()> {
     }
     let t0 = Instant::now();
     let pb = progress.bar("prepare", 0);
-    let stem = a
-        .model
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let stem = pipeline::stem(&a.model);
     let sel = pipeline::select(&model, a.part.as_deref(), a.rotate_z, &stem)?;
     pb.finish_and_clear();
     t.prepare = t0.elapsed().as_secs_f64();

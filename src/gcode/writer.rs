@@ -482,6 +482,16 @@ impl<'a> Writer<'a> {
         Ok(())
     }
 
+    /// `a` as G1 chords within the fitting tolerance.
+    fn arc_as_chords(&mut self, a: &Arc, e_per_mm: f64, speed: f64) -> Result<(), GcodeError> {
+        let mut pts = Vec::new();
+        Segment::Arc(*a).flatten(self.conv.fit_tol, &mut |x| pts.push(x));
+        for x in pts {
+            self.line_to(x, e_per_mm, speed)?;
+        }
+        Ok(())
+    }
+
     fn arc_to(&mut self, a: &Arc, e_per_mm: f64, speed: f64, depth: u32) -> Result<(), GcodeError> {
         let p = self.pos.expect("position known");
         // Flat enough to be a line (sagitta under 0.01 um).
@@ -492,12 +502,7 @@ impl<'a> Writer<'a> {
         // Radii past what I J can hold (the parser's and Marlin's sane range): chords within
         // the fitting tolerance.
         if a.radius > 1e4 {
-            let mut pts = Vec::new();
-            Segment::Arc(*a).flatten(self.conv.fit_tol, &mut |x| pts.push(x));
-            for x in pts {
-                self.line_to(x, e_per_mm, speed)?;
-            }
-            return Ok(());
+            return self.arc_as_chords(a, e_per_mm, speed);
         }
         let end = a.to();
         let (xt, xv) = self.num(end.x);
@@ -521,12 +526,7 @@ impl<'a> Writer<'a> {
                 self.arc_to(&h1, e_per_mm, speed, depth + 1)?;
                 return self.arc_to(&h2, e_per_mm, speed, depth + 1);
             }
-            let mut pts = Vec::new();
-            Segment::Arc(*a).flatten(self.conv.fit_tol, &mut |x| pts.push(x));
-            for x in pts {
-                self.line_to(x, e_per_mm, speed)?;
-            }
-            return Ok(());
+            return self.arc_as_chords(a, e_per_mm, speed);
         };
         let seg = Segment::Arc(m);
         let travel = e_per_mm == 0.0;

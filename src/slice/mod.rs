@@ -565,11 +565,16 @@ pub struct Slicer {
 }
 
 impl Slicer {
+    /// Every placed solid of `model`.
     pub fn new(model: &Model) -> Slicer {
+        Slicer::from_solids(model.placed_solids())
+    }
+    /// The given (instance, solid) pairs, prepared in parallel.
+    pub fn from_solids(solids: Vec<(usize, Solid)>) -> Slicer {
+        use rayon::prelude::*;
         Slicer {
-            solids: model
-                .placed_solids()
-                .into_iter()
+            solids: solids
+                .into_par_iter()
                 .map(|(i, s)| PreparedSolid::new(i, s))
                 .collect(),
         }
@@ -598,12 +603,16 @@ impl Slicer {
     }
 }
 
-/// Nest the contours of each instance into regions (outer CCW, holes CW).
-pub fn regions_of(sections: &[SolidSection], instance: Option<usize>, tol: f64) -> Vec<Region> {
-    let contours: Vec<Contour> = sections
+/// The material of one layer: each solid's contours nested into regions (outer CCW, holes CW),
+/// and regions of different solids that overlap (interpenetrating or touching parts of an
+/// assembly) merged into their exact union, so every point is printed once.
+pub fn material(sections: &[SolidSection], tol: f64) -> Vec<Region> {
+    let regions: Vec<Region> = sections
         .iter()
-        .filter(|s| instance.is_none_or(|i| i == s.instance))
-        .flat_map(|s| s.contours.iter().cloned())
+        .flat_map(|s| nest_contours(s.contours.clone(), tol.max(1e-4)))
         .collect();
-    nest_contours(contours, tol.max(1e-4))
+    if sections.len() < 2 {
+        return regions;
+    }
+    crate::geom2d::union_regions(regions, tol)
 }
