@@ -22,8 +22,34 @@ fn overlaps(a: &BBox, b: &BBox, pad: f64) -> bool {
         && b.min.y <= a.max.y + pad
 }
 
-/// Parameters (t on `a`, u on `b`) where two segments cross, by subdivision and Newton polish.
+/// Distance (mm) within which an end of one segment counts as lying on another (a T-junction or
+/// the end of a shared stretch): the boundaries of touching parts meet to within this.
+const ON_EPS: f64 = 1e-7;
+
+/// Parameters (t on `a`, u on `b`) where two segments cross, by subdivision and Newton polish,
+/// and where an end of one lies on the other (within [`ON_EPS`]): two parts touching along a
+/// face have boundaries that agree only to the kernel's precision, so an end that stops on the
+/// other boundary is a cut even when the crossing test misses it by a nanometre.
 fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
+    coincident(a, b, out);
+    if let (Segment::Line(p), Segment::Line(q)) = (a, b) {
+        // Collinear to within ON_EPS (a shared face): the crossing of two nearly parallel lines
+        // is ill-conditioned and means nothing; the ends on each other are the cuts.
+        let off = |l: &super::Line, x: Point| {
+            let d = l.to - l.from;
+            let len = d.hypot();
+            if len > 0.0 {
+                (cross(d, x - l.from) / len).abs()
+            } else {
+                (x - l.from).hypot()
+            }
+        };
+        let on_p = |x: Point| off(p, x) < ON_EPS;
+        let on_q = |x: Point| off(q, x) < ON_EPS;
+        if (on_p(q.from) && on_p(q.to)) || (on_q(p.from) && on_q(p.to)) {
+            return;
+        }
+    }
     if let Segment::Line(l) = a {
         let mut hits = Vec::new();
         line_hits(l.from, l.to, b, &mut hits);
@@ -148,17 +174,25 @@ fn hull_box(s: &Segment) -> BBox {
     }
 }
 
-/// Cuts where two segments run along each other: every end of one that lies on the other.
+/// Cuts where two segments run along each other or one ends on the other: every end of one
+/// that lies on the other (within [`ON_EPS`]).
 fn coincident(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
+    let (ba, bb) = (hull_box(a).inflate(ON_EPS), hull_box(b).inflate(ON_EPS));
     for (t, p) in [(0.0, a.start()), (1.0, a.end())] {
+        if !bb.contains(p) {
+            continue;
+        }
         let (u, d) = b.nearest(p);
-        if d < 1e-7 {
+        if d < ON_EPS {
             out.push((t, u));
         }
     }
     for (u, p) in [(0.0, b.start()), (1.0, b.end())] {
+        if !ba.contains(p) {
+            continue;
+        }
         let (t, d) = a.nearest(p);
-        if d < 1e-7 {
+        if d < ON_EPS {
             out.push((t, u));
         }
     }
@@ -199,11 +233,18 @@ fn inside(r: &Region, p: Point) -> bool {
 }
 
 /// Regions whose material overlaps are merged into their union; the rest are returned as they
-/// are. `tol` is only used to nest the resulting loops.
+/// are. `tol` is only used to nest the resulting loops. A group of overlapping regions whose
+/// boundaries cannot be cut consistently is returned as it was ([`union_regions_checked`]).
 pub fn union_regions(regions: Vec<Region>, tol: f64) -> Vec<Region> {
+    union_regions_checked(regions, tol).0
+}
+
+/// [`union_regions`], and whether every group of overlapping regions was united (false: at
+/// least one group came back as its separate input regions).
+pub fn union_regions_checked(regions: Vec<Region>, tol: f64) -> (Vec<Region>, bool) {
     let n = regions.len();
     if n < 2 {
-        return regions;
+        return (regions, true);
     }
     let boxes: Vec<BBox> = regions.iter().map(|r| r.outer.bbox()).collect();
     // Groups of regions with overlapping boxes.
@@ -229,7 +270,7 @@ pub fn union_regions(regions: Vec<Region>, tol: f64) -> Vec<Region> {
         }
     }
     if !any {
-        return regions;
+        return (regions, true);
     }
     let mut members: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
     for i in 0..n {
@@ -237,6 +278,7 @@ pub fn union_regions(regions: Vec<Region>, tol: f64) -> Vec<Region> {
         members.entry(g).or_default().push(i);
     }
     let mut out = Vec::new();
+    let mut ok = true;
     for (_, m) in members {
         if m.len() == 1 {
             out.push(regions[m[0]].clone());
@@ -245,10 +287,13 @@ pub fn union_regions(regions: Vec<Region>, tol: f64) -> Vec<Region> {
         let rs: Vec<&Region> = m.iter().map(|&i| &regions[i]).collect();
         match union_group(&rs, tol) {
             Some(u) => out.extend(u),
-            None => out.extend(rs.into_iter().cloned()),
+            None => {
+                ok = false;
+                out.extend(rs.into_iter().cloned())
+            }
         }
     }
-    out
+    (out, ok)
 }
 
 fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
@@ -487,5 +532,34 @@ mod tests {
             holes: vec![],
         };
         assert_eq!(union_regions(vec![l, r], 1e-3).len(), 2);
+    }
+
+    #[test]
+    fn touching_parts_whose_shared_edges_agree_to_a_nanometre() {
+        // B's left edge runs along A's right edge, 1e-9 mm off and tilted so that the two cross
+        // (as two solids' sections of one face do); B's corners stop 1e-9 off A's edge.
+        let a = Region {
+            outer: rect(0.0, 0.0, 1.0, 1.0),
+            holes: vec![],
+        };
+        let p = [
+            Point::new(1.0 + 1e-9, 0.2),
+            Point::new(2.0, 0.2),
+            Point::new(2.0, 0.8),
+            Point::new(1.0 - 1e-9, 0.8),
+        ];
+        let b = Region {
+            outer: Contour::new(
+                (0..4)
+                    .map(|i| Segment::line(p[i], p[(i + 1) % 4]))
+                    .collect(),
+            ),
+            holes: vec![],
+        };
+        let (u, ok) = union_regions_checked(vec![a, b], 1e-3);
+        assert!(ok);
+        assert_eq!(u.len(), 1);
+        assert!(u[0].holes.is_empty());
+        assert!((u[0].area() - 1.6).abs() < 1e-8, "{}", u[0].area());
     }
 }
