@@ -129,13 +129,63 @@ pub fn main() -> i32 {
     }
 }
 
+/// From a G-code file's settings dump: the merge gap (else the default), and the layer heights
+/// when both are there.
+fn dumped_settings(gcode: &std::path::Path) -> (f64, Option<(f64, f64)>) {
+    let text = std::fs::read(gcode)
+        .map(|d| String::from_utf8_lossy(&d).into_owned())
+        .unwrap_or_default();
+    let value = |key: &str| {
+        let prefix = format!("; {key} = ");
+        text.lines().rev().find_map(|l| {
+            l.strip_prefix(prefix.as_str())
+                .and_then(|v| v.trim().parse::<f64>().ok())
+                .filter(|g| g.is_finite() && *g >= 0.0)
+        })
+    };
+    let gap = value("merge_gap").unwrap_or(crate::config::DEFAULT_MERGE_GAP);
+    let heights = value("first_layer_height")
+        .zip(value("layer_height"))
+        .filter(|(f, l)| *f > 0.0 && *l > 0.0);
+    (gap, heights)
+}
+
 fn run_verify(v: &VerifyCmd) -> anyhow::Result<i32> {
     let model = crate::step::load(&v.model)?;
     let stem = pipeline::stem(&v.model);
     let sel = pipeline::select(&model, v.part.as_deref(), v.rotate_z, &stem)?;
     let tol = v.tolerance;
+    // The material is the sections merged by the rule the slicer used: its merge gap from the
+    // file's settings dump (the default when the file has none).
+    let (gap, heights) = dumped_settings(&v.args.gcode);
+    // Cut at the very plane the slicer cut: the plane from the G-code's ;Z: is the same height
+    // up to rounding (1e-13), and where two parts' boundaries coincide only to the fitting
+    // tolerance the union can come out differently for planes that close.
+    let planes: Vec<f64> = heights
+        .map(|(first, layer)| {
+            let s = crate::config::Settings {
+                first_layer_height: first,
+                layer_height: layer,
+                ..Default::default()
+            };
+            let (zmin, zmax) = sel.slicer.z_range();
+            pipeline::layer_planes(zmax - zmin, &s)
+                .into_iter()
+                .map(|(plane, _, _)| zmin + plane)
+                .collect()
+        })
+        .unwrap_or_default();
+    let snap = |z: f64| {
+        let i = planes.partition_point(|p| *p < z);
+        [i.wrapping_sub(1), i]
+            .into_iter()
+            .filter_map(|k| planes.get(k).copied())
+            .filter(|p| (p - z).abs() < 1e-6)
+            .min_by(|a, b| (a - z).abs().total_cmp(&(b - z).abs()))
+            .unwrap_or(z)
+    };
     let failure = std::sync::Mutex::new(None::<String>);
-    let reference = |z: f64| match pipeline::regions_at(&sel.slicer, z, tol) {
+    let reference = |z: f64| match pipeline::regions_at(&sel.slicer, snap(z), tol, gap) {
         Ok(r) => r,
         Err(e) => {
             if let Ok(mut f) = failure.lock() {

@@ -157,14 +157,16 @@ pub fn layer_planes(total_height: f64, s: &Settings) -> Vec<(f64, f64, f64)> {
     out
 }
 
-/// The material at model height `z` ([`crate::slice::material`]).
+/// The material at model height `z` ([`crate::slice::material`], parts closer than
+/// `merge_gap` merged).
 pub fn regions_at(
     slicer: &Slicer,
     z: f64,
     tol: f64,
+    merge_gap: f64,
 ) -> Result<Vec<Region>, crate::slice::SliceError> {
     let sections = slicer.section(z, &SliceOptions { tolerance: tol })?;
-    Ok(crate::slice::material(&sections, tol))
+    Ok(crate::slice::material(&sections, tol, merge_gap))
 }
 
 /// Cut every layer of `sel` (layers in parallel).
@@ -180,7 +182,7 @@ pub fn slice_layers(sel: &Selection, s: &Settings, progress: Progress) -> Result
         .par_iter()
         .enumerate()
         .map(|(index, &(plane, top, height))| {
-            let regions = regions_at(&sel.slicer, zmin + plane, s.tolerance)
+            let regions = regions_at(&sel.slicer, zmin + plane, s.tolerance, s.merge_gap)
                 .with_context(|| format!("layer {index}"))?;
             done.fetch_add(1, Ordering::Relaxed);
             pb.inc(1);

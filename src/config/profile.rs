@@ -262,6 +262,7 @@ fn check_ranges(s: &Settings) -> Result<(), (String, String)> {
             format!("{} is out of range [0.000001, 0.1] mm", s.tolerance),
         );
     }
+    nonneg("merge_gap", s.merge_gap, 0.5)?;
     if let Err(e) = bed_polygon(&s.bed_shape) {
         return bad("bed_shape", e);
     }

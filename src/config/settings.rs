@@ -106,8 +106,18 @@ pub struct Settings {
     pub dialect: Dialect,
     /// Geometric tolerance, mm (see the crate docs for its one meaning).
     pub tolerance: f64,
+    /// Merge gap, mm (0 = off): where two different solids' section boundaries face each other
+    /// across empty space narrower than this, that space is printed as material, so parts that
+    /// touch up to modelling slop print as one region with one set of walls
+    /// ([`crate::slice::material`]). Like PrusaSlicer's `slice_closing_radius` (0.049), far below
+    /// a line width and far above the tolerance, but only between parts and with the boundaries
+    /// kept exact. `nurbslice verify` reads it from the settings dump.
+    pub merge_gap: f64,
     pub g5_feed: G5Feed,
 }
+
+/// Default [`Settings::merge_gap`], mm.
+pub const DEFAULT_MERGE_GAP: f64 = 0.049;
 
 pub const DEFAULT_START_GCODE: &str = "M140 S{first_layer_bed_temperature} ; bed\n\
 M104 S{first_layer_temperature} ; nozzle\n\
@@ -168,6 +178,7 @@ impl Default for Settings {
             use_relative_e_distances: true,
             dialect: Dialect::Marlin,
             tolerance: crate::DEFAULT_TOLERANCE,
+            merge_gap: DEFAULT_MERGE_GAP,
             g5_feed: G5Feed::Compensate,
         }
     }

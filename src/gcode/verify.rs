@@ -1,5 +1,9 @@
 //! The G-code verifier: the program's outer walls against the exact sections of the model.
 //!
+//! The reference is a closure (the CLI's: the kernel sections at each plane, nested and united
+//! by [`crate::slice::material`] with the merge gap from the file's settings dump, the rule the
+//! slicer used; nothing of the G-code's own geometry goes into it).
+//!
 //! Per layer (from `;LAYER_CHANGE` / `;LAYER:` marks; the slicing plane is `;Z:` minus the
 //! placement's dz minus half of `;HEIGHT:`, i.e. mid-layer):
 //! - **outer wall deviation**: every `WALL-OUTER` extrusion move is sampled (at most

@@ -14,6 +14,8 @@ use super::{
 const SIDE_EPS: f64 = 1e-6;
 /// End points closer than this (mm) chain.
 const JOIN_EPS: f64 = 1e-6;
+/// Mean width (mm) below which a loop of the result is a sliver, not geometry.
+const SLIVER: f64 = 1e-4;
 
 fn overlaps(a: &BBox, b: &BBox, pad: f64) -> bool {
     a.min.x <= b.max.x + pad
@@ -31,7 +33,12 @@ const ON_EPS: f64 = 1e-7;
 /// face have boundaries that agree only to the kernel's precision, so an end that stops on the
 /// other boundary is a cut even when the crossing test misses it by a nanometre.
 fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
-    coincident(a, b, out);
+    // Lines and arcs are exact: where two solids share a face they agree to ~1e-9 and an end
+    // within ON_EPS of the other is on it. Fitted cubics agree only to the tolerance; their
+    // ends are cut where they cross or coincide (below).
+    if !matches!(a, Segment::Cubic(_)) && !matches!(b, Segment::Cubic(_)) {
+        coincident(a, b, out);
+    }
     if let (Segment::Line(p), Segment::Line(q)) = (a, b) {
         // Collinear to within ON_EPS (a shared face): the crossing of two nearly parallel lines
         // is ill-conditioned and means nothing; the ends on each other are the cuts.
@@ -430,7 +437,18 @@ fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
                 None => return None,
             }
         }
-        loops.push(Contour::new(c));
+        let c = Contour::new(c);
+        // A crumb (pieces between two cuts a nanometre apart that chained alone) is no loop.
+        if c.length() < 10.0 * JOIN_EPS {
+            continue;
+        }
+        // A loop thinner than SLIVER on average (twice its area over its length) is not
+        // material nor a hole: it is two nearly coincident boundaries (fitted within the
+        // tolerance, not exactly equal) cut inconsistently. The group falls back.
+        if 2.0 * c.area() < SLIVER * c.length() {
+            return None;
+        }
+        loops.push(c);
     }
     Some(nest_contours(loops, tol.max(1e-4)))
 }

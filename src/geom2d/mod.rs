@@ -17,17 +17,19 @@ mod contour;
 mod cubic;
 mod intersect;
 mod line;
+mod merge;
 mod region;
 mod segment;
 
 pub use arc::Arc;
 pub use biarc::{arc_from_tangent, biarc, cubic_to_arcs, to_arcs};
-pub use boolean::union_regions;
+pub use boolean::{union_regions, union_regions_checked};
 pub use contour::Contour;
 pub use cubic::Cubic;
 pub use intersect::{LineHit, line_hits, segment_meets};
 pub use kurbo::{Point, Vec2};
 pub use line::Line;
+pub use merge::{close_thin_holes, gap_fills};
 pub use region::{Region, nest_contours};
 pub use segment::Segment;
 

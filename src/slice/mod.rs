@@ -606,13 +606,34 @@ impl Slicer {
 /// The material of one layer: each solid's contours nested into regions (outer CCW, holes CW),
 /// and regions of different solids that overlap (interpenetrating or touching parts of an
 /// assembly) merged into their exact union, so every point is printed once.
-pub fn material(sections: &[SolidSection], tol: f64) -> Vec<Region> {
-    let regions: Vec<Region> = sections
-        .iter()
-        .flat_map(|s| nest_contours(s.contours.clone(), tol.max(1e-4)))
-        .collect();
+///
+/// `merge_gap` (mm, the profile's `merge_gap`; 0 = off): where the boundaries of two different
+/// solids face each other across empty space narrower than this, the space between them is
+/// material too ([`crate::geom2d::gap_fills`]), so parts that touch up to modelling slop print
+/// as one region with one set of walls. The fill is bounded by exact pieces of the two
+/// boundaries and straight connectors shorter than the gap; elsewhere nothing changes. If the
+/// union with the fills cannot be cut consistently, the plain union is returned.
+pub fn material(sections: &[SolidSection], tol: f64, merge_gap: f64) -> Vec<Region> {
+    let mut regions: Vec<Region> = Vec::new();
+    let mut solid_of: Vec<usize> = Vec::new();
+    for (i, s) in sections.iter().enumerate() {
+        for r in nest_contours(s.contours.clone(), tol.max(1e-4)) {
+            regions.push(r);
+            solid_of.push(i);
+        }
+    }
     if sections.len() < 2 {
         return regions;
     }
-    crate::geom2d::union_regions(regions, tol)
+    // Boundaries within 4 tol are two fits of one shared face: they touch, no gap between.
+    let fills = crate::geom2d::gap_fills(&regions, &solid_of, merge_gap, 4.0 * tol);
+    if fills.is_empty() {
+        return crate::geom2d::union_regions(regions, tol);
+    }
+    let mut all = regions.clone();
+    all.extend(fills);
+    match crate::geom2d::union_regions_checked(all, tol) {
+        (u, true) => crate::geom2d::close_thin_holes(u, &regions, merge_gap, tol),
+        (_, false) => crate::geom2d::union_regions(regions, tol),
+    }
 }
