@@ -377,6 +377,94 @@ def extruded_spline():
     return s.val(), p
 
 
+# ----------------------------------------------------------------------------------------------------------
+# harder shapes: what CAD systems write for threads, fillets on splines, tilted quadrics, closed surfaces of
+# revolution bounded by a pole only, swept pipes, lofts through ellipses, trimmed spheres, twisted extrusions
+
+
+def thread():
+    p = dict(pitch=2.0, height=8.0, helix_radius=4.0, profile="triangle 0.8 deep, 1.2 wide in plane XZ",
+             core=dict(r=4.05, z0=-0.5, height=9.0), note="helical sweep (Frenet) united with a core cylinder")
+    helix = cq.Wire.makeHelix(pitch=p["pitch"], height=p["height"], radius=p["helix_radius"])
+    prof = cq.Workplane("XZ").center(p["helix_radius"], 0).polyline([(0, -0.6), (0.8, 0), (0, 0.6)]).close()
+    th = prof.sweep(cq.Workplane("XY").add(helix), isFrenet=True)
+    c = p["core"]
+    core = cq.Workplane("XY").circle(c["r"]).extrude(c["height"]).translate((0, 0, c["z0"]))
+    return core.union(th).val(), p
+
+
+def spline_fillet():
+    pts = [(0.0, 0.0), (15.0, -5.0), (30.0, 5.0), (25.0, 20.0), (5.0, 18.0)]
+    p = dict(periodic_spline=[list(q) for q in pts], height=10.0, top_fillet=2.0,
+             note="periodic spline profile extruded, its top edge filleted: a closed B-spline fillet face with a seam")
+    s = (cq.Workplane("XY").spline(pts, periodic=True, includeCurrent=False).close().extrude(p["height"])
+         .edges(">Z").fillet(p["top_fillet"]))
+    return s.val(), p
+
+
+def tilted_torus_cone():
+    p = dict(plate=dict(dx=40.0, dy=40.0, dz=3.0), torus=dict(major=8.0, minor=2.5, centre=[0, 0, 8], axis=[1, 0.3, 2]),
+             cone=dict(r1=5.0, r2=1.5, height=10.0, base=[12, 12, 2], axis=[-0.4, 0.2, 1]),
+             note="tilted torus (its top is a closed section inside the face, off every edge) and tilted cone united with a plate")
+    plate = cq.Workplane("XY").box(40, 40, 3).translate((0, 0, 1.5))
+    t, c = p["torus"], p["cone"]
+    tor = cq.Solid.makeTorus(t["major"], t["minor"], pnt=cq.Vector(*t["centre"]), dir=cq.Vector(*t["axis"]))
+    cone = cq.Solid.makeCone(c["r1"], c["r2"], c["height"], pnt=cq.Vector(*c["base"]), dir=cq.Vector(*c["axis"]))
+    return plate.union(cq.Workplane().add(tor)).union(cq.Workplane().add(cone)).val(), p
+
+
+def tilted_holes():
+    p = dict(block=dict(dx=40.0, dy=30.0, dz=15.0),
+             hole1=dict(r=3.0, base=[-10, 0, -10], axis=[0.5, 0.2, 1]),
+             hole2=dict(r=2.0, base=[10, -20, 7], axis=[0, 1, 0.3]),
+             ellipse_pocket=dict(centre=[8, 8], a=5.0, b=3.0, depth=6.0),
+             countersink=dict(centre=[-16, -16], d=3.0, csk_d=6.0, angle=90.0))
+    blk = cq.Workplane("XY").box(40, 30, 15).translate((0, 0, 7.5))
+    for k in ("hole1", "hole2"):
+        h = p[k]
+        blk = blk.cut(cq.Workplane().add(cq.Solid.makeCylinder(h["r"], 60, pnt=cq.Vector(*h["base"]), dir=cq.Vector(*h["axis"]))))
+    blk = blk.faces(">Z").workplane().center(8, 8).ellipse(5, 3).cutBlind(-6)
+    blk = blk.faces(">Z").workplane().center(-16, -16).cskHole(3, 6, 90)
+    return blk.val(), p
+
+
+def closed_revolution():
+    prof = [(0.0, 0.0), (10.0, 0.01), (14.0, 10.0), (8.0, 20.0), (11.0, 30.0), (0.0, 30.0)]
+    p = dict(profile_spline_xz=[list(q) for q in prof], axis="z through the origin, then tilted 25 deg about x, raised 20",
+             note="a closed spline revolved: one face, a SURFACE_OF_REVOLUTION bounded only by a VERTEX_LOOP at a pole")
+    s = (cq.Workplane("XZ").spline(prof, includeCurrent=False).close().revolve(360, (0, 0, 0), (0, 1, 0)))
+    s = s.rotate((0, 0, 0), (1, 0, 0), 25).translate((0, 0, 20))
+    return s.val(), p
+
+
+def spline_pipe():
+    pts = [(0, 0, 0), (10, 5, 8), (0, 15, 16), (-8, 5, 24)]
+    p = dict(path_spline=[list(q) for q in pts], outer_r=2.0, inner_r=1.2, transition="round")
+    path = cq.Workplane("XY").spline(pts, includeCurrent=False)
+    s = cq.Workplane("XY").circle(2.0).circle(1.2).sweep(path, transition="round")
+    return s.val(), p
+
+
+def loft_ellipse():
+    p = dict(sections=["circle r=8 at z=0", "rect 14 x 8 at z=10", "ellipse 9 x 4 turned 30 deg at z=20"])
+    s = (cq.Workplane("XY").circle(8).workplane(offset=10).rect(14, 8)
+         .workplane(offset=10).transformed(rotate=(0, 0, 30)).ellipse(9, 4).loft(combine=True))
+    return s.val(), p
+
+
+def sphere_box():
+    p = dict(sphere_r=12.0, box=[20.0, 20.0, 30.0], cross_hole=dict(r=4.0, axis="x"), raised=12.0,
+             note="sphere trimmed by a box and a cross hole: spherical faces with poles cut off")
+    s = cq.Workplane("XY").sphere(12).intersect(cq.Workplane("XY").box(20, 20, 30)).cut(
+        cq.Workplane("YZ").circle(4).extrude(30, both=True))
+    return s.translate((0, 0, 12)).val(), p
+
+
+def twist():
+    p = dict(rect=[12.0, 6.0], height=15.0, twist_deg=90.0)
+    return cq.Workplane("XY").rect(12, 6).twistExtrude(15, 90).val(), p
+
+
 FIXTURES = {
     "box": (box, "part"),
     "box_holes": (box_holes, "part"),
@@ -393,6 +481,15 @@ FIXTURES = {
     "assembly_nested": (assembly_nested, "assembly"),
     "inch_part": (inch_part, "inch"),
     "extruded_spline": (extruded_spline, "part"),
+    "thread": (thread, "part"),
+    "spline_fillet": (spline_fillet, "part"),
+    "tilted_torus_cone": (tilted_torus_cone, "part"),
+    "tilted_holes": (tilted_holes, "part"),
+    "closed_revolution": (closed_revolution, "part"),
+    "spline_pipe": (spline_pipe, "part"),
+    "loft_ellipse": (loft_ellipse, "part"),
+    "sphere_box": (sphere_box, "part"),
+    "twist": (twist, "part"),
 }
 
 

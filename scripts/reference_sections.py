@@ -53,6 +53,9 @@ N_GRID_LAYERS = 8
 JOIN_TOL = 0.05  # mm: open chains whose ends are this close are joined (and a chain closed)
 POINT_DEFLECTION = 1e-5  # mm: max chord deviation of stored points on non-analytic edges
 ROUND = 9  # decimals (1e-9 mm)
+# Relative tolerance of curve lengths. GCPnts_AbscissaPoint.Length_s without one integrates with a fixed
+# Gauss rule: an ellipse of semi-axes 6.96 and 2 comes out 30.531 mm where it is 30.351 (0.6 % off).
+LENGTH_TOL = 1e-9
 NEIGHBOUR_DZ = 1e-6  # mm: degenerate layers also store the areas of the sections this far below / above
 
 
@@ -168,7 +171,7 @@ def edge_record(edge, z: float, rev: bool) -> tuple[dict, list[tuple[float, floa
     t = c.GetType()
     name = curve_type_name(t)
     rec: dict = {"type": None, "from": rp(ps), "to": rp(pe)}
-    length = GCPnts_AbscissaPoint.Length_s(c)
+    length = GCPnts_AbscissaPoint.Length_s(c, LENGTH_TOL)
     dz = max(abs(ps.Z() - z), abs(pe.Z() - z))
     poly: list[tuple[float, float]]
     if name == "Line":
@@ -407,7 +410,7 @@ def loop_record(chain: dict, z: float, solid_faces_dev) -> tuple[dict, list[tupl
     close_gap = math.dist(items[-1][5], items[0][4])
     single_line = len(recs) == 1 and recs[0]["type"] == "line"
     closed = (chain["closed_topo"] or close_gap <= JOIN_TOL) and not single_line
-    length = sum(GCPnts_AbscissaPoint.Length_s(BRepAdaptor_Curve(e)) for e in edges)
+    length = sum(GCPnts_AbscissaPoint.Length_s(BRepAdaptor_Curve(e), LENGTH_TOL) for e in edges)
     rec = {
         "closed": closed,
         "gap": r(close_gap),
@@ -563,7 +566,7 @@ def wire_length(w) -> float:
     total = 0.0
     exp = TopExp_Explorer(w, TopAbs_EDGE)
     while exp.More():
-        total += GCPnts_AbscissaPoint.Length_s(BRepAdaptor_Curve(TopoDS.Edge_s(exp.Current())))
+        total += GCPnts_AbscissaPoint.Length_s(BRepAdaptor_Curve(TopoDS.Edge_s(exp.Current())), LENGTH_TOL)
         exp.Next()
     return total
 

@@ -206,6 +206,40 @@ def main(argv: list[str]) -> int:
                 for lo in s.get("loops", []):
                     true(f"{m} z={lay['z']}: surface deviation {lo['max_surface_dev']} < 1e-6", lo["max_surface_dev"] < 1e-6)
 
+    # Full ellipses (the tilted holes and cylinders): OCCT's stored length against the perimeter integrated
+    # here (OCCT's length without a tolerance was 0.6 % off on a 6.96 x 2 ellipse).
+    def perimeter(a: float, b: float, n: int = 20000) -> float:
+        return sum(math.hypot(a * math.sin(2 * pi * (i + 0.5) / n), b * math.cos(2 * pi * (i + 0.5) / n)) for i in range(n)) * 2 * pi / n
+
+    n_ell = 0
+    for m, r in ref.items():
+        for lay in r["layers"]:
+            for s in lay["sections"]:
+                for lo in s.get("loops", []):
+                    es = lo["edges"]
+                    if len(es) == 1 and "ellipse" in es[0] and lo["closed"]:
+                        el = es[0]["ellipse"]
+                        near(f"{m} z={lay['z']}: ellipse perimeter", es[0]["length"], perimeter(el["major_radius"], el["minor_radius"]), rel=1e-8)
+                        n_ell += 1
+    true(f"full ellipses checked: {n_ell}", n_ell >= 8)
+
+    m = "tilted_holes"
+    p = man[m]["params"]
+    h2 = p["hole2"]
+    ax = h2["axis"]
+    cos_t = ax[2] / math.sqrt(sum(c * c for c in ax))
+    n_h2 = 0
+    for lay in grid(ref[m]):
+        for lo in loops(lay):
+            el = lo["edges"][0].get("ellipse") if len(lo["edges"]) == 1 else None
+            if el is None or abs(el["minor_radius"] - h2["r"]) > 1e-9:
+                continue
+            # the 2 mm hole wholly inside the block: an ellipse of semi-axes r / cos(tilt from z) and r
+            n_h2 += 1
+            near(f"{m} z={lay['z']}: hole ellipse major radius", el["major_radius"], h2["r"] / cos_t)
+            near(f"{m} z={lay['z']}: hole ellipse area", lo["area"], pi * el["major_radius"] * el["minor_radius"], rel=1e-7)
+    true(f"{m}: the tilted 2 mm hole is a whole ellipse on {n_h2} layer(s)", n_h2 >= 1)
+
     for f in failures:
         print(f"FAIL {f}")
     print(f"sanity_reference: {checked - len(failures)} passed, {len(failures)} failed")

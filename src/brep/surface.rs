@@ -369,13 +369,16 @@ impl Surface {
         best.0
     }
 
-    /// Newton on the two orthogonality conditions, with the Gauss-Newton (first-order) Hessian.
+    /// Newton on the two orthogonality conditions, with the Gauss-Newton (first-order) Hessian,
+    /// damped: a step that moves away from the point is halved until it does not (near a closed
+    /// B-spline's seam, or where a derivative nearly vanishes, a full step can jump far off).
     pub fn newton_inverse(&self, p: Point3, start: (f64, f64)) -> (f64, f64) {
         let d = self.domain();
         let (mut u, mut v) = start;
+        let (mut q, mut su, mut sv) = self.ders(u, v);
         for _ in 0..50 {
-            let (q, su, sv) = self.ders(u, v);
             let r = p - q;
+            let r2 = r.magnitude2();
             let a11 = su.dot(su);
             let a12 = su.dot(sv);
             let a22 = sv.dot(sv);
@@ -387,18 +390,26 @@ impl Surface {
             }
             let du = (b1 * a22 - b2 * a12) / det;
             let dv = (a11 * b2 - a12 * b1) / det;
-            let mut nu = u + du;
-            let mut nv = v + dv;
-            if d.u_period.is_none() {
-                nu = nu.clamp(d.u.0, d.u.1);
-            }
-            if d.v_period.is_none() {
-                nv = nv.clamp(d.v.0, d.v.1);
+            let mut t = 1.0;
+            let (mut nu, mut nv, mut nq, mut nsu, mut nsv);
+            loop {
+                nu = u + du * t;
+                nv = v + dv * t;
+                if d.u_period.is_none() {
+                    nu = nu.clamp(d.u.0, d.u.1);
+                }
+                if d.v_period.is_none() {
+                    nv = nv.clamp(d.v.0, d.v.1);
+                }
+                (nq, nsu, nsv) = self.ders(nu, nv);
+                if (p - nq).magnitude2() <= r2 * (1.0 + 1e-9) + 1e-30 || t < 1e-4 {
+                    break;
+                }
+                t *= 0.5;
             }
             let done = (nu - u).abs() < 1e-14 * (1.0 + u.abs())
                 && (nv - v).abs() < 1e-14 * (1.0 + v.abs());
-            u = nu;
-            v = nv;
+            (u, v, q, su, sv) = (nu, nv, nq, nsu, nsv);
             if done {
                 break;
             }

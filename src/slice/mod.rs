@@ -27,6 +27,9 @@ use truck_base::cgmath64::{InnerSpace, Point3};
 
 /// A layer closer than this to a degenerate height (mm) is moved to 2 Z_EPS from it.
 pub const Z_EPS: f64 = 1e-6;
+/// At a vertex height (sliced `2 Z_EPS` off it), contours whose extent is below this (mm) are
+/// specks made by the move (see [`PreparedSolid::section`]), not material.
+pub const SPECK_AT_VERTEX: f64 = 0.1;
 
 #[derive(Clone, Copy, Debug)]
 pub struct SliceOptions {
@@ -151,9 +154,21 @@ impl PreparedSolid {
                         }
                     }
                 }
+                // A dome's top (a sphere's pole, a cone's tip) at this vertex height is a point; moved
+                // off it by 2 Z_EPS the plane cuts a cap of radius sqrt(2 R 2 Z_EPS), 7 um for
+                // R = 12 mm, 63 um for R = 1 m. Such specks exist only because of the move: drop
+                // contours smaller than SPECK_AT_VERTEX there.
+                let keep = |c: Vec<Contour>| -> Vec<Contour> {
+                    c.into_iter()
+                        .filter(|c| {
+                            let b = c.bbox();
+                            b.width().max(b.height()) >= SPECK_AT_VERTEX
+                        })
+                        .collect()
+                };
                 match best {
-                    Some((_, c)) => Ok(c),
-                    None => run(zc + 2.0 * Z_EPS),
+                    Some((_, c)) => Ok(keep(c)),
+                    None => run(zc + 2.0 * Z_EPS).map(keep),
                 }
             }
         }
@@ -479,6 +494,7 @@ fn tight_z_range(solid: &Solid, faces: &[PreparedFace], profiles: &[ZProfile]) -
             continue;
         }
         let z = |u: f64, v: f64| f.surface.eval(u, v).z;
+        let dom = f.surface.domain();
         for (want, sign) in [(below, -1.0), (above, 1.0)] {
             if !want {
                 continue;
@@ -507,7 +523,13 @@ fn tight_z_range(solid: &Solid, faces: &[PreparedFace], profiles: &[ZProfile]) -
             for _ in 0..400 {
                 let mut moved = false;
                 for (a, b) in [(du, 0.0), (-du, 0.0), (0.0, dv), (0.0, -dv)] {
-                    let (uu, vv) = (u + a, v + b);
+                    // Periodic parameters go round (the top of a torus may sit on its seam).
+                    let wrap = |x: f64, lo: f64, hi: f64, p: Option<f64>| match p {
+                        Some(p) if x < lo || x > hi => lo + (x - lo).rem_euclid(p),
+                        _ => x,
+                    };
+                    let uu = wrap(u + a, u0, u1, dom.u_period);
+                    let vv = wrap(v + b, v0, v1, dom.v_period);
                     if uu < u0 || uu > u1 || vv < v0 || vv > v1 || !inside(uu, vv) {
                         continue;
                     }

@@ -268,9 +268,34 @@ fn walk(
                 hit = Some((lam, k));
             }
         }
-        if let Some((_, k)) = hit {
+        if let Some((lam, k)) = hit {
             let x = exits[k];
-            let (xu, xv) = s.inverse(x.p, Some((nu, nv)));
+            // (u, v) of the crossing, started from where it lies along the step (from the step's
+            // end, Newton may settle past a seam or on the extrapolated surface).
+            let guess = (u + (nu - u) * lam, v + (nv - v) * lam);
+            let (xu, xv) = {
+                let inv = s.inverse(x.p, Some(guess));
+                // Keep the guess when Newton went astray (a closed B-spline's seam).
+                if (s.eval(inv.0, inv.1) - x.p).magnitude()
+                    <= (s.eval(guess.0, guess.1) - x.p).magnitude()
+                {
+                    inv
+                } else {
+                    guess
+                }
+            };
+            if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+                let q = s.eval(xu, xv);
+                eprintln!(
+                    "face #{}: exit {} at lam {lam:.3}, uv ({xu:.6}, {xv:.6}) from ({:.6}, {:.6}), {:.2e} mm off, domain {:?}",
+                    cx.face.id,
+                    x.id,
+                    guess.0,
+                    guess.1,
+                    (q - x.p).magnitude(),
+                    s.domain()
+                );
+            }
             tr.pts.push(x.p);
             tr.uv.push((xu, xv));
             return Ok((tr, End::Crossing(k)));
@@ -324,10 +349,20 @@ fn walk(
             tr.uv.push(euv);
             return Ok((tr, End::DomainEdge));
         }
+        // Back at the start on this step? (As for an exit: the start's distance from the step's
+        // chord; a long step can straddle the start with both ends more than half a step away.)
+        let passes_start = closed_seed && travelled > 0.0 && {
+            let lam = if ab2 > 0.0 {
+                ((p_start - a).dot(ab) / ab2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            lam > 0.0 && (a + ab * lam - p_start).magnitude() <= 0.05 * ab2.sqrt() + 1e-7
+        };
         travelled += (np - p).magnitude();
         if closed_seed
             && travelled > 3.0 * l
-            && (np - p_start).magnitude() < 0.5 * l.max((np - p).magnitude())
+            && (passes_start || (np - p_start).magnitude() < 0.5 * l.max((np - p).magnitude()))
         {
             // The start again, its periodic parameters unwrapped next to the last point so the
             // closing step does not run back around the surface.
@@ -339,8 +374,10 @@ fn walk(
             if let Some(per) = d.v_period {
                 v0 += per * ((nv - v0) / per).round();
             }
-            tr.pts.push(np);
-            tr.uv.push((nu, nv));
+            if !passes_start {
+                tr.pts.push(np);
+                tr.uv.push((nu, nv));
+            }
             tr.pts.push(p_start);
             tr.uv.push((u0, v0));
             return Ok((tr, End::Closed));
@@ -495,6 +532,23 @@ pub fn traced_pieces(
                 b = (b.0.min(p.x), b.1.max(p.x), b.2.min(p.y), b.3.max(p.y));
             }
         }
+        if uvb.points.iter().all(|l| l.is_empty())
+            && bu0.is_finite()
+            && bu1.is_finite()
+            && bv0.is_finite()
+            && bv1.is_finite()
+        {
+            // No boundary samples (a face bounded by VERTEX_LOOPs only): the surface over its box.
+            for i in 0..=8 {
+                for j in 0..=8 {
+                    let p = cx.face.surface.eval(
+                        bu0 + (bu1 - bu0) * i as f64 / 8.0,
+                        bv0 + (bv1 - bv0) * j as f64 / 8.0,
+                    );
+                    b = (b.0.min(p.x), b.1.max(p.x), b.2.min(p.y), b.3.max(p.y));
+                }
+            }
+        }
         ((b.1 - b.0).powi(2) + (b.3 - b.2).powi(2)).sqrt().max(1e-3)
     };
     let exits: Vec<FaceCrossing> = crossings.iter().copied().filter(|c| !c.entering).collect();
@@ -647,14 +701,29 @@ pub fn traced_pieces(
                     bv0 + dv * (a1 as f64 + (b1 as f64 - a1 as f64) * f),
                 );
                 let Some((cu, cv, cp, _, _)) = correct(s, cx.h, su, sv) else {
+                    dbg_grid(cx, "correct failed", su, sv);
                     continue;
                 };
                 if uvb.contains(cu, cv) != Some(true) || on_trace(cp, &traces) {
+                    dbg_grid(
+                        cx,
+                        &format!(
+                            "outside {:?} or on trace ({cu:.4}, {cv:.4}) bbox {:?}",
+                            uvb.contains(cu, cv),
+                            uvb.bbox
+                        ),
+                        su,
+                        sv,
+                    );
                     marked[i * n + j] = true;
                     continue;
                 }
-                let Ok((tr, end)) = walk(cx, (cu, cv), &[], &[], true, size) else {
-                    continue;
+                let (tr, end) = match walk(cx, (cu, cv), &[], &[], true, size) {
+                    Ok(x) => x,
+                    Err(e) => {
+                        dbg_grid(cx, &format!("walk failed: {e}"), su, sv);
+                        continue;
+                    }
                 };
                 mark(&tr, &mut marked);
                 marked[i * n + j] = true;
@@ -666,6 +735,16 @@ pub fn traced_pieces(
                     .iter()
                     .step_by((tr.uv.len() / 24).max(1))
                     .all(|&(u, v)| uvb.contains(u, v) == Some(true));
+                dbg_grid(
+                    cx,
+                    &format!(
+                        "closed {} inside_all {inside_all}, {} points",
+                        matches!(end, End::Closed),
+                        tr.pts.len()
+                    ),
+                    su,
+                    sv,
+                );
                 if matches!(end, End::Closed) && inside_all {
                     let mut segs = Vec::new();
                     fit_trace(cx, &tr, &mut segs)?;
@@ -683,4 +762,10 @@ pub fn traced_pieces(
         }
     }
     Ok(())
+}
+
+fn dbg_grid(cx: &FaceCtx, what: &str, u: f64, v: f64) {
+    if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+        eprintln!("face #{} grid seed ({u:.5}, {v:.5}): {what}", cx.face.id);
+    }
 }

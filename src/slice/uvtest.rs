@@ -15,6 +15,16 @@ pub struct UvBoundary {
     pub loops: Vec<Vec<(f64, f64)>>,
     /// The same samples in model space.
     pub points: Vec<Vec<truck_base::cgmath64::Point3>>,
+    /// Per loop, per polyline segment (from sample i to i + 1, the last one closing the loop):
+    /// does it lie on a seam, an edge the face uses twice (once each way)? The surface goes on
+    /// across a seam, so a ray along the periodic direction meets its two copies at the same
+    /// distance from opposite sides: seams are no boundary for the inside test.
+    pub seam: Vec<Vec<bool>>,
+    /// The face has no boundary but seams and VERTEX_LOOPs (a whole torus, a closed surface of
+    /// revolution bounded by a pole): it is the surface's whole domain.
+    pub whole: bool,
+    /// The surface's parameter domain (the box of a face with no edge loop).
+    pub domain: ((f64, f64), (f64, f64)),
     pub u_period: Option<f64>,
     pub v_period: Option<f64>,
     /// +1 when the face normal is Su x Sv.
@@ -52,6 +62,13 @@ impl UvBoundary {
         let d = s.domain();
         let mut loops = Vec::new();
         let mut points = Vec::new();
+        let mut seam = Vec::new();
+        let mut uses: std::collections::HashMap<usize, usize> = Default::default();
+        for l in &face.loops {
+            for oe in &l.edges {
+                *uses.entry(oe.edge).or_default() += 1;
+            }
+        }
         let mut bbox = (
             f64::INFINITY,
             f64::INFINITY,
@@ -61,10 +78,12 @@ impl UvBoundary {
         for l in &face.loops {
             let mut poly: Vec<(f64, f64)> = Vec::new();
             let mut pts = Vec::new();
+            let mut on_seam = Vec::new();
             let mut prev: Option<(f64, f64)> = None;
             for oe in &l.edges {
                 let e = &solid.edges[oe.edge];
                 let n = edge_samples(e);
+                let is_seam = uses.get(&oe.edge).copied().unwrap_or(0) >= 2;
                 for i in 0..n {
                     let k = if oe.forward { i } else { n - i };
                     let p = e.at(k as f64 / n as f64);
@@ -80,18 +99,28 @@ impl UvBoundary {
                     prev = Some((u, v));
                     poly.push((u, v));
                     pts.push(p);
+                    on_seam.push(is_seam);
                     bbox = (bbox.0.min(u), bbox.1.min(v), bbox.2.max(u), bbox.3.max(v));
                 }
             }
             if poly.len() >= 2 {
                 loops.push(poly);
                 points.push(pts);
+                seam.push(on_seam);
             }
+        }
+        let whole = seam.iter().all(|l| l.iter().all(|&x| x));
+        if loops.is_empty() {
+            // Bounded by VERTEX_LOOPs at most: the face's box is the surface's domain.
+            bbox = (d.u.0, d.v.0, d.u.1, d.v.1);
         }
         // Singular points inside the face (a cone's apex, a sphere's poles) belong to its box.
         let mut uvb = UvBoundary {
             loops,
             points,
+            seam,
+            whole,
+            domain: (d.u, d.v),
             u_period: d.u_period,
             v_period: d.v_period,
             sign: if face.same_sense { 1.0 } else { -1.0 },
@@ -138,13 +167,42 @@ impl UvBoundary {
 
     /// Inside test for a point given in (u, v). None when no ray meets the boundary.
     pub fn contains(&self, u: f64, v: f64) -> Option<bool> {
-        if self.loops.is_empty() {
+        if self.whole {
+            // Inside the domain in the directions that do not wrap around.
+            let ((u0, u1), (v0, v1)) = self.domain;
+            let tol = 1e-9;
+            let ok_u = self.u_period.is_some()
+                || (u >= u0 - tol * (1.0 + u0.abs()) && u <= u1 + tol * (1.0 + u1.abs()));
+            let ok_v = self.v_period.is_some()
+                || (v >= v0 - tol * (1.0 + v0.abs()) && v <= v1 + tol * (1.0 + v1.abs()));
+            return Some(ok_u && ok_v);
+        }
+        if let Some(x) = self.cast_all(u, v, true) {
+            return Some(x);
+        }
+        // Only seams in every direction (a torus with a hole that no ray through the point
+        // meets): the seams bound the face's fundamental box, so cast within that box without
+        // going round the periods.
+        if !self.seam.iter().any(|l| l.iter().any(|&x| x)) {
             return None;
         }
+        let (b0, b1, b2, b3) = self.bbox;
+        let into = |x: f64, lo: f64, hi: f64, p: Option<f64>| match p {
+            Some(p) if x < lo || x > hi => lo + (x - lo).rem_euclid(p),
+            _ => x,
+        };
+        self.cast_all(
+            into(u, b0, b2, self.u_period),
+            into(v, b1, b3, self.v_period),
+            false,
+        )
+    }
+
+    fn cast_all(&self, u: f64, v: f64, wrap: bool) -> Option<bool> {
         // (distance along the ray, inside?) of the nearest crossing per direction.
         let mut best: Option<(f64, bool)> = None;
         for dir in 0..4 {
-            if let Some(hit) = self.cast(u, v, dir)
+            if let Some(hit) = self.cast(u, v, dir, wrap)
                 && best.is_none_or(|b| hit.0 < b.0)
             {
                 best = Some(hit);
@@ -157,8 +215,9 @@ impl UvBoundary {
         best.map(|b| b.1)
     }
 
-    /// dir: 0 +v, 1 -v, 2 +u, 3 -u.
-    fn cast(&self, u: f64, v: f64, dir: usize) -> Option<(f64, bool)> {
+    /// dir: 0 +v, 1 -v, 2 +u, 3 -u. `wrap`: rays go round the periods and pass seams; without
+    /// it they stay in the box and seams are boundary.
+    fn cast(&self, u: f64, v: f64, dir: usize, wrap: bool) -> Option<(f64, bool)> {
         let along_v = dir < 2;
         let sgn = if dir.is_multiple_of(2) { 1.0 } else { -1.0 };
         // Coordinates: a = across the ray, b = along the ray.
@@ -169,9 +228,12 @@ impl UvBoundary {
             (self.v_period, self.u_period)
         };
         let mut best: Option<(f64, bool)> = None;
-        for poly in &self.loops {
+        for (poly, seam) in self.loops.iter().zip(&self.seam) {
             let n = poly.len();
             for i in 0..n {
+                if wrap && seam[i] && pb.is_some() {
+                    continue;
+                }
                 let (a0, b0) = if along_v {
                     poly[i]
                 } else {
@@ -197,7 +259,7 @@ impl UvBoundary {
                 }
                 // Shift the query across by whole periods into the segment's span.
                 let (lo, hi) = (a0.min(a1), a0.max(a1));
-                let shifts: Vec<f64> = match pa {
+                let shifts: Vec<f64> = match pa.filter(|_| wrap) {
                     Some(p) => {
                         let k0 = ((lo - qa) / p).ceil() as i64;
                         let k1 = ((hi - qa) / p).floor() as i64;
@@ -216,7 +278,7 @@ impl UvBoundary {
                     let lam = (qa2 - a0) / (a1 - a0);
                     let bh = b0 + lam * (b1 - b0);
                     let mut dist = (bh - qb) * sgn;
-                    if let Some(p) = pb {
+                    if let Some(p) = pb.filter(|_| wrap) {
                         dist = dist.rem_euclid(p);
                     }
                     if dist <= 0.0 {
