@@ -31,14 +31,40 @@ fn num(v: f64) -> String {
     if s == "-0" { "0".into() } else { s.into() }
 }
 
+/// Joints between consecutive segments closer than this (mm) are drawn joined.
+const JOIN_GAP: f64 = 1e-3;
+
+/// ` Z` when `d` is one sub-path, else an explicit line back to the first point (a Z would close
+/// only the last sub-path, drawing a diagonal across the layer).
+fn close(d: &str, segs: &[Segment]) -> String {
+    if d.matches('M').count() <= 1 {
+        return " Z".into();
+    }
+    match segs.first() {
+        Some(s) => format!(" L{} {}", num(s.start().x), num(s.start().y)),
+        None => String::new(),
+    }
+}
+
 /// SVG path data for a chain of segments (starting with M at the first segment's start).
 pub fn path_data(segs: &[Segment]) -> String {
     let mut d = String::new();
-    let mut at = None;
+    let mut at: Option<crate::geom2d::Point> = None;
     for s in segs {
         let a = s.start();
-        if at.is_none_or(|p: crate::geom2d::Point| (p - a).hypot() > 1e-9) {
-            let _ = write!(d, "M{} {} ", num(a.x), num(a.y));
+        match at {
+            None => {
+                let _ = write!(d, "M{} {} ", num(a.x), num(a.y));
+            }
+            // A joint that misses by rounding (well under a pixel) stays in the same sub-path,
+            // so that a closing Z goes back to the path's start, not to a later M.
+            Some(p) if (p - a).hypot() > 1e-9 && (p - a).hypot() <= JOIN_GAP => {
+                let _ = write!(d, "L{} {} ", num(a.x), num(a.y));
+            }
+            Some(p) if (p - a).hypot() > JOIN_GAP => {
+                let _ = write!(d, "M{} {} ", num(a.x), num(a.y));
+            }
+            Some(_) => {}
         }
         match s {
             Segment::Line(l) => {
@@ -127,7 +153,11 @@ pub fn layer_svg(regions: &[Region], paths: Option<&LayerPaths>, title: &str) ->
     for r in regions {
         let d: Vec<String> = r
             .contours()
-            .map(|c| path_data(&c.segments) + " Z")
+            .map(|c| {
+                let d = path_data(&c.segments);
+                let z = close(&d, &c.segments);
+                d + &z
+            })
             .collect();
         let _ = writeln!(
             o,
@@ -144,7 +174,8 @@ pub fn layer_svg(regions: &[Region], paths: Option<&LayerPaths>, title: &str) ->
             }
             let mut d = path_data(&p.segments);
             if p.closed {
-                d.push_str(" Z");
+                let z = close(&d, &p.segments);
+                d.push_str(&z);
             }
             if p.role == Role::Travel {
                 let col = if p.retract {
@@ -241,4 +272,40 @@ fn escape(s: &str) -> String {
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom2d::{Line, Point};
+
+    fn line(a: (f64, f64), b: (f64, f64)) -> Segment {
+        Segment::Line(Line::new(Point::new(a.0, a.1), Point::new(b.0, b.1)))
+    }
+
+    #[test]
+    fn a_rounding_gap_stays_in_one_sub_path_and_z_closes_to_the_start() {
+        // A square whose third joint misses by 1e-7 mm.
+        let segs = [
+            line((0.0, 0.0), (1.0, 0.0)),
+            line((1.0, 0.0), (1.0, 1.0)),
+            line((1.0, 1.0 + 1e-7), (0.0, 1.0)),
+            line((0.0, 1.0), (0.0, 0.0)),
+        ];
+        let d = path_data(&segs);
+        assert_eq!(d.matches('M').count(), 1, "{d}");
+        assert_eq!(close(&d, &segs), " Z");
+    }
+
+    #[test]
+    fn a_real_gap_starts_a_sub_path_and_the_loop_is_closed_to_its_first_point() {
+        let segs = [
+            line((0.0, 0.0), (1.0, 0.0)),
+            line((1.0, 0.5), (1.0, 1.0)),
+            line((1.0, 1.0), (0.0, 1.0)),
+        ];
+        let d = path_data(&segs);
+        assert_eq!(d.matches('M').count(), 2, "{d}");
+        assert_eq!(close(&d, &segs), " L0 0");
+    }
 }
