@@ -40,8 +40,8 @@ struct Info {
     unit_in_file: String,
     mm_per_unit: f64,
     unit: &'static str,
-    /// [xmin, ymin, zmin, xmax, ymax, zmax] of the placed solids, mm: z exact (from the faces),
-    /// x and y from the edges' curves (a surface bulging past every edge is not counted).
+    /// [xmin, ymin, zmin, xmax, ymax, zmax] of the placed solids, mm, exact in all three
+    /// directions (edges, vertices and the faces' interior extremes; see slice::tight_z_range).
     bbox: [f64; 6],
     parts: Vec<PartInfo>,
     instances: Vec<InstanceInfo>,
@@ -56,24 +56,45 @@ struct Info {
 fn info(model: &Model) -> Info {
     let slicer = crate::slice::Slicer::new(model);
     let (zmin, zmax) = slicer.z_range();
+    // x and y extents exactly as z: each solid turned so that x (then y) points up, and its
+    // tight z range taken (edges, vertices and the faces' interior extremes).
+    use crate::brep::frame::Transform;
+    use truck_base::cgmath64::{Matrix3, Vector3};
+    let up = |c0: Vector3, c1: Vector3, c2: Vector3| Transform {
+        r: Matrix3::from_cols(c0, c1, c2),
+        t: Vector3::new(0.0, 0.0, 0.0),
+    };
+    let (ex, ey, ez) = (
+        Vector3::new(1.0, 0.0, 0.0),
+        Vector3::new(0.0, 1.0, 0.0),
+        Vector3::new(0.0, 0.0, 1.0),
+    );
+    // (x, y, z) -> (y, z, x) and (x, y, z) -> (z, x, y): rotations taking x, resp. y, to z.
+    let x_up = up(ez, ex, ey);
+    let y_up = up(ey, ez, ex);
+    let ranges: Vec<[f64; 4]> = {
+        use rayon::prelude::*;
+        slicer
+            .solids
+            .par_iter()
+            .map(|p| {
+                let ax = crate::slice::PreparedSolid::new(0, p.solid.transformed(&x_up));
+                let ay = crate::slice::PreparedSolid::new(0, p.solid.transformed(&y_up));
+                [ax.zmin, ay.zmin, ax.zmax, ay.zmax]
+            })
+            .collect()
+    };
     let (mut x0, mut y0, mut x1, mut y1) = (
         f64::INFINITY,
         f64::INFINITY,
         f64::NEG_INFINITY,
         f64::NEG_INFINITY,
     );
-    for s in slicer.solids.iter().map(|p| &p.solid) {
-        for e in &s.edges {
-            for k in 0..=32 {
-                let p = e.at(k as f64 / 32.0);
-                if p.x.is_finite() && p.y.is_finite() {
-                    x0 = x0.min(p.x);
-                    y0 = y0.min(p.y);
-                    x1 = x1.max(p.x);
-                    y1 = y1.max(p.y);
-                }
-            }
-        }
+    for r in ranges.iter().filter(|r| r.iter().all(|v| v.is_finite())) {
+        x0 = x0.min(r[0]);
+        y0 = y0.min(r[1]);
+        x1 = x1.max(r[2]);
+        y1 = y1.max(r[3]);
     }
     let all_faces = model
         .parts
