@@ -83,6 +83,16 @@ pub struct Faults {
     /// Deterministic spurious requests: once this many commands have run, the firmware asks
     /// `Resend:` for the line after the last one it accepted.
     pub spurious_resend_after: Vec<usize>,
+    /// Deterministic flips of a later transmission: (line number, transmission, byte index,
+    /// bit) flips that bit of the given transmission (0 = the first) of the host line
+    /// `N<line number> ...`.
+    pub flip_nth: Vec<(i64, usize, usize, u32)>,
+    /// Deterministic flips on the way to the host: (line, byte index, bit) flips that bit of
+    /// the first printer line equal to `line` (each entry once).
+    pub flip_reply_exact: Vec<(String, usize, u32)>,
+    /// Deterministic flips on the way to the printer: (line, byte index, bit) flips that bit of
+    /// the first host line equal to `line` (without its newline; each entry once), e.g. `M114`.
+    pub flip_host_line_exact: Vec<(String, usize, u32)>,
 }
 
 /// How many faults were actually injected.
@@ -149,6 +159,8 @@ pub struct FaultyLink {
     to_printer: Pipe,
     to_host: Pipe,
     hit_once: Vec<i64>,
+    /// Transmissions so far of each numbered host line (for `flip_nth`).
+    sent: std::collections::HashMap<i64, usize>,
     seen_executed: usize,
     reset_done: bool,
     slow_armed: bool,
@@ -167,6 +179,7 @@ impl FaultyLink {
             to_printer: Pipe::default(),
             to_host: Pipe::default(),
             hit_once: Vec::new(),
+            sent: std::collections::HashMap::new(),
             seen_executed: 0,
             reset_done: false,
             slow_armed: false,
@@ -210,6 +223,29 @@ impl FaultyLink {
                     }
                     _ => false,
                 };
+                if let Some(k) = self
+                    .faults
+                    .flip_host_line_exact
+                    .iter()
+                    .position(|f| line.strip_suffix(b"\n") == Some(f.0.as_bytes()))
+                {
+                    let (_, byte, bit) = self.faults.flip_host_line_exact.remove(k);
+                    if byte < line.len() {
+                        line[byte] ^= 1 << (bit % 8);
+                        self.counts.flips_to_printer += 1;
+                    }
+                }
+                if let Some(n) = number {
+                    let k = self.sent.entry(n).or_insert(0);
+                    let nth = *k;
+                    *k += 1;
+                    for &(m, t, byte, bit) in &self.faults.flip_nth {
+                        if m == n && t == nth && byte < line.len() {
+                            line[byte] ^= 1 << (bit % 8);
+                            self.counts.flips_to_printer += 1;
+                        }
+                    }
+                }
                 if first {
                     for &(k, byte, bit) in &self.faults.flip_exact {
                         if Some(k) == number && byte < line.len() {
@@ -263,7 +299,7 @@ impl FaultyLink {
                 continue;
             }
             let is_ok = line.starts_with(b"ok");
-            let text = &line[..line.len() - 1];
+            let text = line[..line.len() - 1].to_vec();
             let after_error =
                 std::mem::replace(&mut self.last_reply_error, text.starts_with(b"Error:"));
             if let Some(k) = self
@@ -275,6 +311,18 @@ impl FaultyLink {
                 self.faults.garble_reply_exact.remove(k);
                 self.counts.flips_to_host += 1;
                 line[0] ^= 1;
+            }
+            if let Some(k) = self
+                .faults
+                .flip_reply_exact
+                .iter()
+                .position(|f| f.0.as_bytes() == text)
+            {
+                let (_, byte, bit) = self.faults.flip_reply_exact.remove(k);
+                if byte < line.len() {
+                    self.counts.flips_to_host += 1;
+                    line[byte] ^= 1 << (bit % 8);
+                }
             }
             if self.rng.chance(self.faults.flip_to_host) {
                 self.counts.flips_to_host += 1;
