@@ -45,7 +45,9 @@ fn clean_run_plain_ok_executes_every_line_once() {
 
 #[test]
 fn clean_run_advanced_ok_uses_a_window() {
-    let j = job(&print_gcode(2, 5, 20, false), &JobOptions::default());
+    // long enough for the window, which opens after HostConfig::window_after clean lines, to
+    // show
+    let j = job(&print_gcode(2, 30, 40, false), &JobOptions::default());
     let plain = simulate(&j, &setup(false));
     let adv = simulate(&j, &setup(true));
     check(&plain, 0).unwrap();
@@ -614,11 +616,16 @@ fn one_line_in_flight_unless_the_firmware_reports_advanced_ok() {
         plain.link.printer.stats.max_held, 1,
         "without ADVANCED_OK the firmware never holds two of our lines"
     );
-    let adv = simulate(&j, &setup(true));
+    // The window opens once the link has shown itself clean (HostConfig::window_after lines
+    // confirmed in a row); from the first line when that is 0.
+    let mut at_once = setup(true);
+    at_once.host.window_after = 0;
+    let adv = simulate(&j, &at_once);
     completes(&adv, 0);
     let held = adv.link.printer.stats.max_held;
     assert!(held >= 3, "the window fills the firmware's buffer ({held})");
     assert!(held <= 4);
+
     // a window of 1 is honoured even with ADVANCED_OK
     let mut s = setup(true);
     s.host.window = 1;
@@ -901,4 +908,192 @@ fn garbled_arc_that_runs_unchecked_is_not_run_again() {
         let s = run.result.as_ref().unwrap();
         assert_eq!(s.stats.replaced, vec![(idx, j.lines[idx].text.clone())]);
     }
+}
+
+#[test]
+fn disagreeing_requests_below_the_numbering_are_not_a_reset() {
+    // Two independent faults each produce a request below the job's numbering: a stray
+    // `Resend:` and the answer to the probe that checks it, both with their first digit garbled
+    // (`Resend: 105` arrives as `Resend: 005`). A restarted firmware asks for the same line
+    // every time; two requests that disagree are noise, not a reset (found by the random test,
+    // seed 7 run 612, where the print stopped with a Reset error although none happened).
+    let j = std_job();
+    let mut seen = 0;
+    for at in 2..14 {
+        let f = Faults {
+            spurious_resend_after: vec![at],
+            // bit 0 of the first digit: `1` -> `0`; each number once (not the handshake's)
+            flip_reply_exact: (j.n_of(1)..j.n_of(40))
+                .map(|n| (format!("Resend: {n}"), 8, 0))
+                .collect(),
+            ..Faults::default()
+        };
+        let run = simulate(&j, &with_faults(false, f, 32));
+        let below = run.link.counts.flips_to_host;
+        seen += usize::from(below >= 2);
+        completes(&run, 0);
+        assert_eq!(run.link.counts.resets, 0);
+    }
+    assert!(seen > 5, "runs with two garbled requests: {seen}");
+}
+
+#[test]
+fn reset_seen_only_through_requests_with_ok_after_resend_names_the_first_line_not_run() {
+    // Firmware that follows every `Resend:` with `ok` (Marlin 1.1, Prusa), resetting without
+    // saying `start` (native USB): the host finds out from the requests below its numbering,
+    // each followed by a bare `ok`. That `ok` confirms nothing; counting it for the line that
+    // was in flight when the printer reset named a resume line one file line too far (found by
+    // the random test, seed 99 run 1654). The host learns at the handshake that the firmware
+    // adds this `ok` (its probe is refused with `Resend:` and `ok`).
+    let j = std_job();
+    for advanced in [false, true] {
+        for reset_after in 20..44 {
+            let f = Faults {
+                reset_after: Some(reset_after),
+                ..Faults::default()
+            };
+            let mut s = with_faults(advanced, f, 33);
+            s.marlin.ok_after_resend = true;
+            s.marlin.announce_start = false;
+            s.marlin.boot_time = Duration::from_millis(10);
+            let run = simulate(&j, &s);
+            check(&run, 0).unwrap_or_else(|e| panic!("reset after {reset_after}: {e}"));
+            let e = run.result.as_ref().unwrap_err();
+            assert_eq!(e.kind, ErrorKind::Reset, "{e}");
+            // exactly the first file line that did not run
+            let ran = run
+                .link
+                .printer
+                .executed()
+                .iter()
+                .filter(|x| x.n.is_some_and(|n| n > j.line_base))
+                .count();
+            let want = j.file_line_from(ran).unwrap();
+            let hint = e.resume.as_ref().expect("a resume line");
+            if advanced {
+                assert!(hint.line <= want, "reset after {reset_after}: {e}");
+            } else {
+                assert_eq!(hint.line, want, "reset after {reset_after}: {e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn refused_line_sent_again_does_not_let_a_later_garbled_copy_run_out_of_order() {
+    // With a window, a line the firmware refuses makes it refuse every later line in flight;
+    // a later line whose `N` a flipped bit turns into `n` runs unchecked meanwhile, ahead of the
+    // lines it lacks, and nothing can undo that. Sending the whole window again after each
+    // request repeats that exposure (found by the random test, seed 12345 run 654: `G1 Z0.3
+    // F600` ran before the heating and homing lines). Here the refused line is refused again
+    // when sent the second time, and the second copy of a line after it arrives garbled: the
+    // host must have gone back to one line in flight, so that copy comes when it is the next
+    // line and the usual check (position, or a harmless repeat) takes care of it.
+    let j = std_job();
+    let mut garbled_ran = 0;
+    for a in [80usize, 95, 110] {
+        for later in 1..5 {
+            let b = a + later;
+            let last_digit = j.wire(a).len() - 2;
+            let f = Faults {
+                flip_nth: vec![
+                    (j.n_of(a), 0, last_digit, 0),
+                    (j.n_of(a), 1, last_digit, 0),
+                    (j.n_of(b), 1, 0, 5),
+                ],
+                ..Faults::default()
+            };
+            let run = simulate(&j, &with_faults(true, f, 34));
+            let v = check(&run, 0).unwrap_or_else(|e| panic!("refused {a}, garbled {b}: {e}"));
+            match &run.result {
+                Ok(s) => assert_eq!(s.outcome, Outcome::Completed, "{v}"),
+                Err(e) => panic!("refused {a}, garbled {b}: {e}"),
+            }
+            garbled_ran += run
+                .link
+                .printer
+                .executed()
+                .iter()
+                .filter(|e| e.n.is_none() && e.text == j.lines[b].text)
+                .count();
+        }
+    }
+    assert!(
+        garbled_ran > 0,
+        "some garbled copies must have run unchecked"
+    );
+}
+
+#[test]
+fn line_garbled_into_an_unknown_command_is_not_confirmed_by_its_ok() {
+    // `N146 G2 ...` with its `N` flipped to `^` is an unnumbered command Marlin does not know:
+    // it answers `Unknown command` and `ok`, runs nothing and still expects line 146. Counting
+    // that `ok` for the line in flight put the host a line ahead, and a reset right after named
+    // a resume line past a line that never ran (found by the sweep, seeds 11 run 1107 and 19
+    // run 1292). The host sends the line again instead.
+    let j = std_job();
+    let moving = moving_lines(&j);
+    let mut unknown_seen = 0;
+    for &idx in &[moving[10], moving[30], moving[50]] {
+        let plain = |reset_after: Option<usize>| {
+            let f = Faults {
+                flip_exact: vec![(j.n_of(idx), 0, 4)], // `N` -> `^`
+                reset_after,
+                ..Faults::default()
+            };
+            simulate(&j, &with_faults(false, f, 35))
+        };
+        // alone: the line runs once, under its number, and the print completes
+        let run = plain(None);
+        completes(&run, 0);
+        let ran: Vec<_> = run
+            .link
+            .printer
+            .executed()
+            .iter()
+            .filter(|e| e.text == j.lines[idx].text)
+            .collect();
+        assert_eq!(ran.len(), 1);
+        assert_eq!(ran[0].n, Some(j.n_of(idx)));
+        let unknown = run.link.printer.executed().iter().position(|e| !e.known);
+        assert!(unknown.is_some(), "the garbled line must reach Marlin");
+        unknown_seen += 1;
+        // with a reset right after it, the resume line is the first file line that did not run
+        let at = unknown.unwrap() + 1;
+        for reset_after in at..at + 3 {
+            let run = plain(Some(reset_after));
+            check(&run, 0).unwrap_or_else(|e| panic!("line {idx} reset {reset_after}: {e}"));
+            assert_eq!(run.result.as_ref().unwrap_err().kind, ErrorKind::Reset);
+        }
+    }
+    assert_eq!(unknown_seen, 3);
+}
+
+#[test]
+fn garbled_position_query_does_not_confirm_the_refused_line() {
+    // While the host checks with M114 whether a refused line ran, M114 arrives as `M110` (one
+    // bit): Marlin runs that, answers a bare `ok` and no position. The refused line is owed no
+    // `ok`; counting this one put the host a line ahead, and the port vanishing right after
+    // named a resume line past a line that never ran (found by the sweep, seed 27 run 327).
+    let j = job(
+        &print_gcode_e(7, 6, 25, false, true),
+        &JobOptions::default(),
+    );
+    let idx = moving_lines(&j)[20];
+    assert!(!j.lines[idx].repeat_harmless);
+    let last_digit = j.wire(idx).len() - 2;
+    let mut garbled = 0;
+    for vanish_after in idx + 1..idx + 5 {
+        let f = Faults {
+            flip_exact: vec![(j.n_of(idx), last_digit, 0)], // refused: checksum
+            flip_host_line_exact: vec![("M114".into(), 3, 2)], // `M114` -> `M110`
+            vanish_after: Some(vanish_after),
+            ..Faults::default()
+        };
+        let run = simulate(&j, &with_faults(false, f, 36));
+        garbled += usize::from(run.link.printer.executed().iter().any(|e| e.text == "M110"));
+        check(&run, 0).unwrap_or_else(|e| panic!("vanish after {vanish_after}: {e}"));
+        assert_eq!(run.result.as_ref().unwrap_err().kind, ErrorKind::Link);
+    }
+    assert!(garbled > 0, "M114 must have arrived garbled");
 }

@@ -7,16 +7,27 @@
 //! `Resend: <base+1>`. Job line `i` is `N<base+1+i>`. Because the base is not 0, a printer that reset
 //! mid-print (it expects line 1) can accept none of the job's lines, so nothing is ever replayed.
 //!
-//! **Flow control.** One line in flight until the firmware shows ADVANCED_OK (`ok N.. P.. B..`);
-//! then up to [`HostConfig::window`] lines, as long as the unconfirmed lines fit the firmware's
-//! receive buffer ([`HostConfig::rx_budget`] bytes), which is what it can hold while its command
-//! buffer is full.
+//! **Flow control.** One line in flight until the firmware shows ADVANCED_OK (`ok N.. P.. B..`)
+//! and [`HostConfig::window_after`] lines in a row went through without a sign of a corrupted or
+//! lost line; then up to [`HostConfig::window`] lines, as long as the unconfirmed lines fit the
+//! firmware's receive buffer ([`HostConfig::rx_budget`] bytes), which is what it can hold while
+//! its command buffer is full. Any refused, requested, unchecked or lost line goes back to one
+//! line in flight: while the firmware lacks a line it refuses every later one, and a later line
+//! in flight garbled into `n...` (see below) would run unchecked ahead of the lines it lacks,
+//! which nothing can repair. That risk grows with the square of the error rate; with a window
+//! it cannot be zero, so the window is kept for links that show themselves clean.
 //!
 //! **Confirmation.** Plain `ok`s are counted in order; ADVANCED_OK gives the line number. A
 //! `Resend: n` (or `rs n`) says the firmware has every line before `n` and none after: the host
 //! goes back to `n` (a retransmitted line the firmware already has is refused by its line-number
 //! check, so retransmission never duplicates a command). Repeated requests for the same line from
-//! lines that were already in flight are ignored. `busy`, heater-wait temperature lines and other
+//! lines that were already in flight are ignored. A request with later lines in flight is first
+//! confirmed by a second one (a stale or garbled request would make the host send a line again
+//! after later lines ran). Some firmware (Marlin 1.1, Prusa) follow every `Resend:` with a bare
+//! `ok` that confirms no line: the handshake learns whether it does (its probe is refused with
+//! `Resend:` and, then, `ok`), and that `ok` is not counted. Neither is the `ok` after an
+//! `Unknown command` that is a job line (or the probe) whose `N` was garbled into another
+//! letter: nothing ran, the firmware's counter did not move, and the line is sent again. `busy`, heater-wait temperature lines and other
 //! answers keep the link alive; a silence longer than the timeout ([`HostConfig::timeout`],
 //! [`HostConfig::busy_timeout`] once the firmware has shown `busy`) sends an `M105` probe under
 //! the handshake's line number: Marlin refuses it with a `Resend:` that says exactly which line it
@@ -40,8 +51,9 @@
 //! **Endings.** The job's last line is an `M105` sentinel: its acceptance proves every line before
 //! it was taken. Ctrl-C (a stop request of level 1) stops feeding, waits for the firmware to confirm
 //! what it has, sends the stop sequence, and reports the file line to resume from; level 2 sends
-//! `M112`. A printer reset (`start` mid-print, or requests below the numbering base, checked
-//! twice), the port vanishing, a halted printer, or a line failing [`HostConfig::max_retries`]
+//! `M112`. A printer reset (`start` mid-print, or a request below the numbering base repeated
+//! with the same number in answer to a probe: a restarted firmware always asks for the same
+//! line, two garbled or stray requests do not agree), the port vanishing, a halted printer, or a line failing [`HostConfig::max_retries`]
 //! times stop the print with a [`SendError`] that names the file line to resume from.
 
 // SendError carries the message, the resume hint and the counters; it is built once, when a
@@ -61,6 +73,13 @@ use crate::serial::wire::numbered;
 pub struct HostConfig {
     /// Most lines in flight once ADVANCED_OK is seen (1 = one at a time, like printrun).
     pub window: usize,
+    /// Lines the firmware must confirm in a row, without any sign of a corrupted or lost line,
+    /// before more than one is in flight; any such sign goes back to one line at a time. While
+    /// the firmware lacks a line (it refuses every later one), a later line in flight whose `N`
+    /// a flipped bit turned into `n` runs unchecked, out of order: nothing the host can do
+    /// afterwards repairs that. The risk grows with the square of the link's error rate, so
+    /// the window is kept for links that show themselves clean.
+    pub window_after: usize,
     /// Bytes of unconfirmed lines allowed in flight (Marlin's RX buffer holds 127).
     pub rx_budget: usize,
     /// Silence before probing, when the firmware has not shown `busy`.
@@ -85,6 +104,7 @@ impl Default for HostConfig {
     fn default() -> Self {
         HostConfig {
             window: 8,
+            window_after: 64,
             rx_budget: 127,
             timeout: Duration::from_secs(30),
             busy_timeout: Duration::from_secs(6),
@@ -264,7 +284,8 @@ pub struct Host<'a, T: Transport> {
     suspect: bool,
     swallow_ok: usize,
     probes: usize,
-    reset_suspects: u32,
+    /// The number of a request below the numbering base not yet confirmed by a second one.
+    reset_suspect: Option<i64>,
     last_activity: Duration,
     timeouts_in_row: u32,
     limit: usize,
@@ -283,6 +304,27 @@ pub struct Host<'a, T: Transport> {
     inconclusive: u32,
     /// A protocol `Error:... Last Line: n` came and its `Resend:` has not (yet) been read.
     error_unanswered: bool,
+    /// The firmware follows every `Resend:` with a bare `ok` (Marlin 1.1, Prusa): learnt at the
+    /// handshake, where nothing else can explain an `ok` right after the probe's `Resend:`.
+    ok_after_resend: bool,
+    /// The last line read was one the firmware follows with an `ok` that confirms no job line:
+    /// a `Resend:` (when `ok_after_resend`), or the `Unknown command` a job line garbled in
+    /// its `N` turned into. A bare `ok` now is that tail.
+    tail_ok_due: bool,
+    /// Lines read during the handshake after it was done, handled first when streaming starts.
+    pending: Vec<String>,
+    /// Lines confirmed since the last sign of a corrupted or lost line (see
+    /// [`HostConfig::window_after`]).
+    clean: usize,
+}
+
+/// True when `cmd`, the command of an `Unknown command` answer, is the line `N<n> <text>` with
+/// its `N` garbled into another letter (Marlin echoes the whole line up to the `*`).
+fn garbled_numbered(cmd: &str, n: i64, text: &str) -> bool {
+    cmd.strip_suffix(text)
+        .map(|p| p.trim_end())
+        .and_then(|p| p.strip_prefix(|c: char| c != 'N' && c != 'n'))
+        .is_some_and(|digits| digits == n.to_string())
 }
 
 fn pos_close(a: f64, b: f64) -> bool {
@@ -310,7 +352,7 @@ impl<'a, T: Transport> Host<'a, T> {
             suspect: false,
             swallow_ok: 0,
             probes: 0,
-            reset_suspects: 0,
+            reset_suspect: None,
             last_activity: Duration::ZERO,
             timeouts_in_row: 0,
             limit: 0,
@@ -327,6 +369,10 @@ impl<'a, T: Transport> Host<'a, T> {
             pokes: 0,
             inconclusive: 0,
             error_unanswered: false,
+            ok_after_resend: false,
+            tail_ok_due: false,
+            pending: Vec::new(),
+            clean: 0,
         }
     }
 
@@ -454,11 +500,12 @@ impl<'a, T: Transport> Host<'a, T> {
                 .min(Duration::from_millis(100))
                 .max(Duration::from_millis(1));
             let mut again = false;
-            for l in self.read_lines(job, wait)? {
+            let lines = self.read_lines(job, wait)?;
+            for (k, l) in lines.iter().enumerate() {
                 if heard.len() < 5 {
                     heard.push(l.chars().take(40).collect());
                 }
-                match parse(&l) {
+                match parse(l) {
                     Reply::Ok { n, p, b, temps } => {
                         if n.is_some() || p.is_some() || b.is_some() {
                             self.advanced = true;
@@ -474,6 +521,7 @@ impl<'a, T: Transport> Host<'a, T> {
                     }
                     Reply::Resend(m) => {
                         if verifying && m == self.base + 1 {
+                            self.learn_ok_after_resend(job, &lines[k + 1..])?;
                             return Ok(());
                         }
                         again = true;
@@ -494,6 +542,36 @@ impl<'a, T: Transport> Host<'a, T> {
                 last_send = now;
             }
         }
+    }
+
+    /// The probe was refused with `Resend:` and nothing else is in flight: a bare `ok` right
+    /// after it is the one some firmware add to every `Resend:` (then every later `Resend:`
+    /// carries one that confirms no line). `rest` is what followed in the same read; without
+    /// it, wait briefly for the next line. Lines that are not that `ok` are kept for streaming.
+    fn learn_ok_after_resend(&mut self, job: &Job, rest: &[String]) -> Result<(), SendError> {
+        let mut rest = rest.to_vec();
+        let deadline = self.clock.now() + Duration::from_millis(150);
+        while rest.is_empty() {
+            let now = self.clock.now();
+            if now >= deadline {
+                break;
+            }
+            rest = self.read_lines(job, deadline.saturating_sub(now))?;
+        }
+        let bare_ok = |l: &String| {
+            matches!(
+                parse(l),
+                Reply::Ok {
+                    n: None,
+                    temps: None,
+                    ..
+                }
+            )
+        };
+        self.ok_after_resend = rest.first().is_some_and(bare_ok);
+        let skip = usize::from(self.ok_after_resend);
+        self.pending = rest.split_off(skip);
+        Ok(())
     }
 
     fn bytes_between(&self, from: usize, to_inclusive: usize) -> usize {
@@ -522,7 +600,10 @@ impl<'a, T: Transport> Host<'a, T> {
         }
         let c = self.confirmed();
         let in_flight = self.next.saturating_sub(c);
-        let window = if self.advanced {
+        // The window opens only on a link that has shown itself clean (see
+        // [`HostConfig::window_after`]).
+        let trusted = self.clean >= self.cfg.window_after;
+        let window = if self.advanced && trusted {
             self.cfg.window.max(1)
         } else {
             1
@@ -675,7 +756,8 @@ impl<'a, T: Transport> Host<'a, T> {
             }
             // Read.
             let wait = Duration::from_millis(100);
-            let lines = self.read_lines(job, wait)?;
+            let mut lines = std::mem::take(&mut self.pending);
+            lines.extend(self.read_lines(job, wait)?);
             for l in lines {
                 self.handle(job, &l, obs)?;
             }
@@ -711,6 +793,7 @@ impl<'a, T: Transport> Host<'a, T> {
 
     fn on_timeout(&mut self, job: &Job, obs: &mut dyn Observer) -> Result<(), SendError> {
         self.stats.timeouts += 1;
+        self.noisy();
         self.timeouts_in_row += 1;
         if self.timeouts_in_row > self.cfg.max_timeouts {
             let what = format!(
@@ -774,10 +857,17 @@ impl<'a, T: Transport> Host<'a, T> {
         self.last_activity = self.clock.now();
     }
 
+    /// A line was corrupted or lost on the way (the firmware refused one, asked for one, ran
+    /// one unchecked, or went silent): back to one line in flight.
+    fn noisy(&mut self) {
+        self.clean = 0;
+    }
+
     fn progress_made(&mut self, before: usize) {
         if self.confirmed() > before {
+            self.clean += self.confirmed() - before;
             self.timeouts_in_row = 0;
-            self.reset_suspects = 0;
+            self.reset_suspect = None;
             self.pokes = 0;
             self.inconclusive = 0;
         }
@@ -810,7 +900,18 @@ impl<'a, T: Transport> Host<'a, T> {
     ) -> Result<(), SendError> {
         let before = self.confirmed();
         let r = parse(line);
+        let tail_ok_due = std::mem::take(&mut self.tail_ok_due);
         match r {
+            Reply::Ok {
+                n: None,
+                temps: None,
+                ..
+            } if tail_ok_due => {
+                // the tail of the line before (a `Resend:` from firmware that add an `ok` to
+                // it, or an `Unknown command` that was a garbled line): it confirms no line
+                self.activity();
+                self.stats.stray_oks += 1;
+            }
             Reply::Ok { n, temps, .. } => {
                 self.activity();
                 if let Some(t) = temps {
@@ -843,6 +944,8 @@ impl<'a, T: Transport> Host<'a, T> {
             Reply::Resend(m) => {
                 self.activity();
                 self.error_unanswered = false;
+                self.tail_ok_due = self.ok_after_resend;
+                self.noisy();
                 self.stats.resend_requests += 1;
                 self.on_resend(job, m, obs)?;
             }
@@ -856,6 +959,7 @@ impl<'a, T: Transport> Host<'a, T> {
                     ));
                 }
                 if text.contains("Last Line") {
+                    self.noisy();
                     self.error_unanswered = true;
                 } else {
                     self.notice(obs, format!("printer: {text}"));
@@ -895,6 +999,26 @@ impl<'a, T: Transport> Host<'a, T> {
             }
             Reply::Unknown(cmd) => {
                 self.activity();
+                if let Some(i) = self.garbled_in_flight(job, &cmd) {
+                    // A job line whose `N` was garbled into another letter: the firmware took it
+                    // as an unnumbered command it does not know, so it ran nothing and its line
+                    // counter did not move. The `ok` after this confirms nothing; the line is
+                    // still wanted (one line in flight: send it again now; with a window the
+                    // firmware asks for it, refusing the lines after it).
+                    self.tail_ok_due = true;
+                    self.noisy();
+                    if !self.advanced && self.recovery == Recovery::Idle {
+                        self.next = i;
+                    }
+                    return Ok(());
+                }
+                if garbled_numbered(&cmd, self.base, "M105") {
+                    // our probe, its `N` garbled: nothing ran and nothing moved; the `ok` after
+                    // this confirms nothing (the next silence probes again)
+                    self.tail_ok_due = true;
+                    self.noisy();
+                    return Ok(());
+                }
                 self.stats.unknown_commands += 1;
                 let g5 = command_code(&cmd) == Some(('G', 5));
                 let c = self.confirmed();
@@ -960,6 +1084,15 @@ impl<'a, T: Transport> Host<'a, T> {
         Ok(())
     }
 
+    /// The in-flight job line that `cmd` (the text of an `Unknown command` answer) is, with its
+    /// leading `N` garbled into something else. Marlin echoes what follows the line number
+    /// skip, up to the `*`: for such a line that is the whole line with the broken letter.
+    fn garbled_in_flight(&self, job: &Job, cmd: &str) -> Option<usize> {
+        let c = self.confirmed();
+        (c..self.high.min(job.lines.len()))
+            .find(|&i| garbled_numbered(cmd, job.n_of(i), &job.lines[i].text))
+    }
+
     fn on_ok(&mut self, job: &Job, n: Option<i64>, temps: bool) -> Result<(), SendError> {
         let next_is_m105 = |okd: usize| {
             job.lines
@@ -1010,8 +1143,21 @@ impl<'a, T: Transport> Host<'a, T> {
                     // may have run a garbled line unchecked.
                     self.stats.stray_oks += 1;
                     self.suspect = true;
+                    self.noisy();
                 }
             }
+            return Ok(());
+        }
+        if let Recovery::Locate {
+            seen_position: false,
+            ..
+        } = self.recovery
+        {
+            // The line in flight was refused (that is why its position is being checked), so no
+            // job line is owed an `ok`: this is M114's, which arrived garbled (a one-bit neighbour
+            // such as M110 or M115 ran instead) or whose position line was lost. M114 is asked
+            // again on the next silence.
+            self.stats.stray_oks += 1;
             return Ok(());
         }
         // (During a poke a plain ok may be owed for an earlier line: only a Resend ends it.)
@@ -1029,10 +1175,13 @@ impl<'a, T: Transport> Host<'a, T> {
     fn on_resend(&mut self, job: &Job, m: i64, obs: &mut dyn Observer) -> Result<(), SendError> {
         let count = m - self.base - 1; // index of the requested line
         if count < 0 {
-            // Below the numbering: the firmware forgot our M110. Reset, or a garbled number.
-            self.reset_suspects += 1;
-            if self.reset_suspects >= 2
-                || matches!(self.recovery, Recovery::Poke { reset: true, .. })
+            // Below the numbering: the firmware forgot our M110. Reset, or a garbled number (or
+            // a stray request for a recent line, early in the job). A restarted firmware asks
+            // for the same line every time (the one after its last, 0 after booting), so the
+            // reset is declared only when the answer to a probe repeats the same number: two
+            // garbled or stray requests do not agree.
+            if self.reset_suspect == Some(m)
+                && matches!(self.recovery, Recovery::Poke { reset: true, .. })
             {
                 return Err(self.fail(
                     job,
@@ -1045,6 +1194,7 @@ impl<'a, T: Transport> Host<'a, T> {
                     ),
                 ));
             }
+            self.reset_suspect = Some(m);
             self.recovery = Recovery::Poke {
                 target: 0,
                 reset: true,
@@ -1074,7 +1224,7 @@ impl<'a, T: Transport> Host<'a, T> {
             matches!(self.recovery, Recovery::Poke { target, reset: false } if target == r);
         self.recovery = Recovery::Idle;
         if confirmed {
-            self.reset_suspects = 0;
+            self.reset_suspect = None;
             if r == self.high {
                 self.floor = self.high;
                 self.okd = self.okd.min(self.high);
@@ -1082,7 +1232,14 @@ impl<'a, T: Transport> Host<'a, T> {
             }
             return self.send_again_from(job, r, obs);
         }
-        let needs_confirmation = r == self.high || r < self.okd;
+        // Lines after `r` in flight (a window): if this request is stale (it answers a probe
+        // sent before them, or the firmware printed it unasked) or garbled, the firmware may
+        // have taken them already; going back would send `r` again after lines that followed
+        // it ran, where a copy garbled into `n` would run out of order, even a line harmless to
+        // repeat at once. A genuine refusal is soon confirmed: the firmware refuses every line
+        // after `r` in flight with the same request.
+        let later_in_flight = r + 1 < self.high;
+        let needs_confirmation = r == self.high || r < self.okd || later_in_flight;
         if needs_confirmation {
             self.recovery = Recovery::Poke {
                 target: r,
@@ -1090,7 +1247,7 @@ impl<'a, T: Transport> Host<'a, T> {
             };
             return self.poke(job);
         }
-        self.reset_suspects = 0;
+        self.reset_suspect = None;
         self.send_again_from(job, r, obs)
     }
 
@@ -1116,7 +1273,7 @@ impl<'a, T: Transport> Host<'a, T> {
         self.okd = self.okd.min(r);
         self.next = r;
         self.ignore = Some((r, self.high.saturating_sub(r + 1)));
-        self.reset_suspects = 0;
+        self.reset_suspect = None;
     }
 
     fn locate(&mut self, job: &Job, r: usize, obs: &mut dyn Observer) -> Result<(), SendError> {

@@ -176,6 +176,11 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
             }
             None => {
                 let code = nurbslice::serial::program::command_code(&e.text);
+                if seq.is_empty() && e.text == format!("M110 N{base}") {
+                    // the handshake, its `N` garbled into `n`: run unchecked, it sets the same
+                    // line number as the numbered one (the host sends M110 only before the job)
+                    continue;
+                }
                 if !e.known
                     || code == Some(('M', 105))
                     || code == Some(('M', 114))
@@ -188,8 +193,17 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
                 // ran unchecked: it must be a garbled job line the host then replaced, or the
                 // next line, when repeating it is harmless (the host sends it again)
                 let next = seq.last().map_or(0, |&l| l + 1);
-                let r = match replaced.iter().find(|&&r| original_texts[r] == e.text) {
-                    Some(&r) => r,
+                // (several job lines may have the same text: the next one in order first)
+                let replaced_as = |r: usize| replaced.contains(&r) && original_texts[r] == e.text;
+                let r = match (next < fin.len() && replaced_as(next))
+                    .then_some(next)
+                    .or_else(|| {
+                        replaced
+                            .iter()
+                            .copied()
+                            .find(|&r| replaced_as(r) && !seq.contains(&r))
+                    }) {
+                    Some(r) => r,
                     None if next < fin.len()
                         && original_texts[next] == e.text
                         && fin[next].repeat_harmless =>
