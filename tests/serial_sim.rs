@@ -1097,3 +1097,27 @@ fn garbled_position_query_does_not_confirm_the_refused_line() {
     }
     assert!(garbled > 0, "M114 must have arrived garbled");
 }
+
+#[test]
+fn request_below_the_numbering_that_its_error_line_contradicts_is_not_a_reset() {
+    // A refused line: `Error:checksum mismatch, Last Line: 104` and `Resend: 105`, the
+    // request arriving as `Resend: 005` (one bit) twice in a row, the same garble. Marlin
+    // asks for Last Line + 1: a request that disagrees with its `Error:` line is garbled, not a
+    // restarted firmware (found by the sweep, seed 91 run 1858).
+    let j = std_job();
+    for advanced in [false, true] {
+        for idx in [4usize, 20, 50] {
+            let n = j.n_of(idx);
+            let last_digit = j.wire(idx).len() - 2;
+            let resend = format!("Resend: {n}");
+            let f = Faults {
+                flip_exact: vec![(n, last_digit, 0)], // refused: checksum
+                flip_reply_exact: vec![(resend.clone(), 8, 0), (resend, 8, 0)], // `1` -> `0`
+                ..Faults::default()
+            };
+            let run = simulate(&j, &with_faults(advanced, f, 38));
+            assert_eq!(run.link.counts.flips_to_host, 2, "line {idx}");
+            completes(&run, 0);
+        }
+    }
+}

@@ -313,6 +313,8 @@ pub struct Host<'a, T: Transport> {
     tail_ok_due: bool,
     /// Lines read during the handshake after it was done, handled first when streaming starts.
     pending: Vec<String>,
+    /// The `Last Line: n` of the `Error:` just read: the `Resend:` that follows asks for n + 1.
+    error_last_line: Option<i64>,
     /// Lines confirmed since the last sign of a corrupted or lost line (see
     /// [`HostConfig::window_after`]).
     clean: usize,
@@ -372,6 +374,7 @@ impl<'a, T: Transport> Host<'a, T> {
             ok_after_resend: false,
             tail_ok_due: false,
             pending: Vec::new(),
+            error_last_line: None,
             clean: 0,
         }
     }
@@ -466,6 +469,9 @@ impl<'a, T: Transport> Host<'a, T> {
         let mut t0 = self.clock.now();
         let mut last_send = t0;
         let mut verifying = false;
+        // the probe is sent twice when the first refusal shows no `ok` after it: that `ok`
+        // may have been lost, and mistaking such firmware for one without it costs a line
+        let mut probes_refused = 0;
         let mut heard: Vec<String> = Vec::new();
         self.write(job, m110.as_bytes())?;
         loop {
@@ -521,8 +527,18 @@ impl<'a, T: Transport> Host<'a, T> {
                     }
                     Reply::Resend(m) => {
                         if verifying && m == self.base + 1 {
+                            if probes_refused == 0 {
+                                self.ok_after_resend = false;
+                                self.pending.clear();
+                            }
+                            probes_refused += 1;
                             self.learn_ok_after_resend(job, &lines[k + 1..])?;
-                            return Ok(());
+                            if self.ok_after_resend || probes_refused >= 2 {
+                                return Ok(());
+                            }
+                            self.write(job, probe.as_bytes())?;
+                            last_send = self.clock.now();
+                            break;
                         }
                         again = true;
                     }
@@ -547,10 +563,12 @@ impl<'a, T: Transport> Host<'a, T> {
     /// The probe was refused with `Resend:` and nothing else is in flight: a bare `ok` right
     /// after it is the one some firmware add to every `Resend:` (then every later `Resend:`
     /// carries one that confirms no line). `rest` is what followed in the same read; without
-    /// it, wait briefly for the next line. Lines that are not that `ok` are kept for streaming.
+    /// it, wait briefly for the next line (50 ms: both come in one write, and USB-serial
+    /// adapters deliver within their 16 ms latency timer). Lines that are not that `ok` are kept
+    /// for streaming.
     fn learn_ok_after_resend(&mut self, job: &Job, rest: &[String]) -> Result<(), SendError> {
         let mut rest = rest.to_vec();
-        let deadline = self.clock.now() + Duration::from_millis(150);
+        let deadline = self.clock.now() + Duration::from_millis(50);
         while rest.is_empty() {
             let now = self.clock.now();
             if now >= deadline {
@@ -568,9 +586,9 @@ impl<'a, T: Transport> Host<'a, T> {
                 }
             )
         };
-        self.ok_after_resend = rest.first().is_some_and(bare_ok);
-        let skip = usize::from(self.ok_after_resend);
-        self.pending = rest.split_off(skip);
+        let tail = rest.first().is_some_and(bare_ok);
+        self.ok_after_resend |= tail;
+        self.pending.extend(rest.split_off(usize::from(tail)));
         Ok(())
     }
 
@@ -901,6 +919,7 @@ impl<'a, T: Transport> Host<'a, T> {
         let before = self.confirmed();
         let r = parse(line);
         let tail_ok_due = std::mem::take(&mut self.tail_ok_due);
+        let error_last_line = std::mem::take(&mut self.error_last_line);
         match r {
             Reply::Ok {
                 n: None,
@@ -947,7 +966,10 @@ impl<'a, T: Transport> Host<'a, T> {
                 self.tail_ok_due = self.ok_after_resend;
                 self.noisy();
                 self.stats.resend_requests += 1;
-                self.on_resend(job, m, obs)?;
+                // Marlin prints `Error:... Last Line: n` and then `Resend: n+1`: when the two
+                // disagree one of them arrived garbled
+                let agrees = error_last_line.is_none_or(|l| l + 1 == m);
+                self.on_resend(job, m, agrees, obs)?;
             }
             Reply::Error { text, fatal } => {
                 self.activity();
@@ -958,7 +980,11 @@ impl<'a, T: Transport> Host<'a, T> {
                         format!("the printer reported `{text}` and has stopped"),
                     ));
                 }
-                if text.contains("Last Line") {
+                if let Some(i) = text.find("Last Line:") {
+                    self.noisy();
+                    self.error_unanswered = true;
+                    self.error_last_line = text[i + "Last Line:".len()..].trim().parse().ok();
+                } else if text.contains("Last Line") {
                     self.noisy();
                     self.error_unanswered = true;
                 } else {
@@ -1172,8 +1198,23 @@ impl<'a, T: Transport> Host<'a, T> {
         Ok(())
     }
 
-    fn on_resend(&mut self, job: &Job, m: i64, obs: &mut dyn Observer) -> Result<(), SendError> {
+    fn on_resend(
+        &mut self,
+        job: &Job,
+        m: i64,
+        agrees: bool,
+        obs: &mut dyn Observer,
+    ) -> Result<(), SendError> {
         let count = m - self.base - 1; // index of the requested line
+        if count < 0 && !agrees {
+            // below the numbering, and its `Error:` says otherwise: garbled, no sign of a reset;
+            // ask again
+            self.recovery = Recovery::Poke {
+                target: 0,
+                reset: true,
+            };
+            return self.poke(job);
+        }
         if count < 0 {
             // Below the numbering: the firmware forgot our M110. Reset, or a garbled number (or
             // a stray request for a recent line, early in the job). A restarted firmware asks
