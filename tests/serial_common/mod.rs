@@ -138,6 +138,14 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
     };
     // the text each job line had before any replacement
     let original_texts: Vec<String> = (0..fin.len()).map(|i| was(i).to_string()).collect();
+    let declared_unconfirmed = |i: usize| -> bool {
+        let (Err(e), Some(f)) = (&run.result, fin[i].file_line) else {
+            return false;
+        };
+        e.resume
+            .as_ref()
+            .is_some_and(|h| h.line <= f && h.sent_until.is_some_and(|u| u >= f))
+    };
     let mut effective: Vec<String> = Vec::new();
     let mut seq: Vec<usize> = Vec::new(); // job indices, in order of execution
     for e in run.link.printer.executed() {
@@ -207,6 +215,16 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
                     None if next < fin.len()
                         && original_texts[next] == e.text
                         && fin[next].repeat_harmless =>
+                    {
+                        next
+                    }
+                    // the next line, garbled, ran in order, and the run stopped (port gone, ...)
+                    // before the host could find out: fine if the host declared it sent but
+                    // unconfirmed (checked with the resume line below, like a numbered line
+                    // that ran without its `ok`)
+                    None if next < fin.len()
+                        && original_texts[next] == e.text
+                        && declared_unconfirmed(next) =>
                     {
                         next
                     }
