@@ -1033,7 +1033,7 @@ impl<'a, T: Transport> Host<'a, T> {
                     // firmware asks for it, refusing the lines after it).
                     self.tail_ok_due = true;
                     self.noisy();
-                    if !self.advanced && self.recovery == Recovery::Idle {
+                    if !self.advanced && self.recovery == Recovery::Idle && i >= self.confirmed() {
                         self.next = i;
                     }
                     return Ok(());
@@ -1113,10 +1113,16 @@ impl<'a, T: Transport> Host<'a, T> {
     /// The in-flight job line that `cmd` (the text of an `Unknown command` answer) is, with its
     /// leading `N` garbled into something else. Marlin echoes what follows the line number
     /// skip, up to the `*`: for such a line that is the whole line with the broken letter.
+    /// Any job line sent so far counts: a copy sent again of a line already confirmed (after a
+    /// stale request) can arrive garbled too, and its `ok` confirms nothing either.
     fn garbled_in_flight(&self, job: &Job, cmd: &str) -> Option<usize> {
-        let c = self.confirmed();
-        (c..self.high.min(job.lines.len()))
-            .find(|&i| garbled_numbered(cmd, job.n_of(i), &job.lines[i].text))
+        let mut chars = cmd.chars();
+        chars.next()?;
+        let digits: String = chars.take_while(|c| c.is_ascii_digit()).collect();
+        let i = usize::try_from(digits.parse::<i64>().ok()? - self.base - 1).ok()?;
+        (i < self.high.min(job.lines.len())
+            && garbled_numbered(cmd, job.n_of(i), &job.lines[i].text))
+        .then_some(i)
     }
 
     fn on_ok(&mut self, job: &Job, n: Option<i64>, temps: bool) -> Result<(), SendError> {
