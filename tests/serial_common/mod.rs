@@ -355,8 +355,17 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
             match &e.resume {
                 None => {
                     if !file_lines_ran.is_empty() && e.kind != ErrorKind::G5Unsupported {
-                        // no resume line is only right when the whole file ran
-                        if first_not_run.is_some() {
+                        // no resume line is only right when the whole file ran (or, with
+                        // duplicated plain oks, when at most `inflation` file lines did not)
+                        let not_run = first_not_run.map_or(0, |f| {
+                            original
+                                .iter()
+                                .filter(|l| {
+                                    l.origin == Origin::File && l.file_line.is_some_and(|x| x >= f)
+                                })
+                                .count()
+                        });
+                        if first_not_run.is_some() && not_run > inflation {
                             return Err(format!(
                                 "error without resume line but file line {first_not_run:?} did not run: {}",
                                 e.message
