@@ -138,6 +138,14 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
     };
     // the text each job line had before any replacement
     let original_texts: Vec<String> = (0..fin.len()).map(|i| was(i).to_string()).collect();
+    let declared_unconfirmed = |i: usize| -> bool {
+        let (Err(e), Some(f)) = (&run.result, fin[i].file_line) else {
+            return false;
+        };
+        e.resume
+            .as_ref()
+            .is_some_and(|h| h.line <= f && h.sent_until.is_some_and(|u| u >= f))
+    };
     let mut effective: Vec<String> = Vec::new();
     let mut seq: Vec<usize> = Vec::new(); // job indices, in order of execution
     for e in run.link.printer.executed() {
@@ -176,6 +184,11 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
             }
             None => {
                 let code = nurbslice::serial::program::command_code(&e.text);
+                if seq.is_empty() && e.text == format!("M110 N{base}") {
+                    // the handshake, its `N` garbled into `n`: run unchecked, it sets the same
+                    // line number as the numbered one (the host sends M110 only before the job)
+                    continue;
+                }
                 if !e.known
                     || code == Some(('M', 105))
                     || code == Some(('M', 114))
@@ -188,11 +201,30 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
                 // ran unchecked: it must be a garbled job line the host then replaced, or the
                 // next line, when repeating it is harmless (the host sends it again)
                 let next = seq.last().map_or(0, |&l| l + 1);
-                let r = match replaced.iter().find(|&&r| original_texts[r] == e.text) {
-                    Some(&r) => r,
+                // (several job lines may have the same text: the next one in order first)
+                let replaced_as = |r: usize| replaced.contains(&r) && original_texts[r] == e.text;
+                let r = match (next < fin.len() && replaced_as(next))
+                    .then_some(next)
+                    .or_else(|| {
+                        replaced
+                            .iter()
+                            .copied()
+                            .find(|&r| replaced_as(r) && !seq.contains(&r))
+                    }) {
+                    Some(r) => r,
                     None if next < fin.len()
                         && original_texts[next] == e.text
                         && fin[next].repeat_harmless =>
+                    {
+                        next
+                    }
+                    // the next line, garbled, ran in order, and the run stopped (port gone, ...)
+                    // before the host could find out: fine if the host declared it sent but
+                    // unconfirmed (checked with the resume line below, like a numbered line
+                    // that ran without its `ok`)
+                    None if next < fin.len()
+                        && original_texts[next] == e.text
+                        && declared_unconfirmed(next) =>
                     {
                         next
                     }
@@ -323,8 +355,17 @@ pub fn check(run: &SimRun, inflation: usize) -> Result<String, String> {
             match &e.resume {
                 None => {
                     if !file_lines_ran.is_empty() && e.kind != ErrorKind::G5Unsupported {
-                        // no resume line is only right when the whole file ran
-                        if first_not_run.is_some() {
+                        // no resume line is only right when the whole file ran (or, with
+                        // duplicated plain oks, when at most `inflation` file lines did not)
+                        let not_run = first_not_run.map_or(0, |f| {
+                            original
+                                .iter()
+                                .filter(|l| {
+                                    l.origin == Origin::File && l.file_line.is_some_and(|x| x >= f)
+                                })
+                                .count()
+                        });
+                        if first_not_run.is_some() && not_run > inflation {
                             return Err(format!(
                                 "error without resume line but file line {first_not_run:?} did not run: {}",
                                 e.message
