@@ -275,6 +275,7 @@ fn face_crossings(
                     id: a + k,
                     p: c.p,
                     entering: dz < 0.0,
+                    dir: c.dir,
                 });
             }
         }

@@ -25,6 +25,9 @@ pub struct FaceCrossing {
     pub id: usize,
     pub p: Point3,
     pub entering: bool,
+    /// Tangent of the crossing's edge there (not normalised; vertical for a crossing in the gap
+    /// between a curve's end and its vertex).
+    pub dir: Vector3,
 }
 
 /// A directed piece of section (material on its left).

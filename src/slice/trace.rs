@@ -461,17 +461,96 @@ fn start_uv(s: &Surface, p: Point3, hint: Option<(f64, f64)>, size: f64) -> (f64
     if db < da { b } else { a }
 }
 
-/// Where the level set z = h passes a boundary crossing `p`: `p` projected onto the surface and
-/// corrected onto the plane (the edge may lie off the surface by the writer's tolerance, so the
-/// traced curve passes beside `p`, not through it); `p` itself where that fails or lands further
-/// than [`EDGE_GAP`].
-fn level_foot(cx: &FaceCtx, p: Point3, hint: Option<(f64, f64)>, size: f64) -> Point3 {
+/// Where the face's boundary meets the level set z = h next to a boundary crossing `p` of an edge
+/// running along `dir`: the surface point on the plane that lies in the plane through `p`
+/// spanned by the edge direction and the surface normal, i.e. where the edge projected onto the
+/// surface crosses z = h. Newton from `(u, v)` (the projection of `p`) on those two conditions.
+///
+/// An edge lies off its face's surface by the writer's tolerance; on a nearly flat face a small
+/// normal offset moves the level set's meeting with the edge a long way horizontally, so the
+/// foot along the surface gradient can lie far from `p` while the foot along the boundary stays
+/// next to it. None where the conditions are singular (the level set runs along the boundary) or
+/// Newton does not converge.
+fn boundary_foot(
+    s: &Surface,
+    h: f64,
+    p: Point3,
+    dir: Vector3,
+    start: (f64, f64),
+) -> Option<(f64, f64, Point3)> {
+    let (bu, bv) = s.eval_box();
+    let (mut u, mut v) = (start.0.clamp(bu.0, bu.1), start.1.clamp(bv.0, bv.1));
+    let (_, su, sv) = s.ders(u, v);
+    let n = su.cross(sv);
+    let w = dir.cross(n);
+    let wm = w.magnitude();
+    if wm.is_nan() || wm <= 1e-300 {
+        return None;
+    }
+    let w = w / wm;
+    let scale = 1.0 + h.abs() + (p - Point3::new(0.0, 0.0, 0.0)).magnitude();
+    for _ in 0..40 {
+        let (q, su, sv) = s.ders(u, v);
+        let (f1, f2) = (q.z - h, (q - p).dot(w));
+        if f1.abs() < 1e-13 * (1.0 + h.abs()) && f2.abs() < 1e-12 * scale {
+            return Some((u, v, q));
+        }
+        // det = -w . (z x (Su x Sv)): zero where the level set runs along w's plane.
+        let (a, b, c, d) = (su.z, sv.z, su.dot(w), sv.dot(w));
+        let det = a * d - b * c;
+        let floor = 1e-12 * su.cross(sv).magnitude();
+        if det.is_nan() || det.abs() <= floor {
+            return None;
+        }
+        u = (u - (f1 * d - b * f2) / det).clamp(bu.0, bu.1);
+        v = (v - (a * f2 - c * f1) / det).clamp(bv.0, bv.1);
+        if !(u.is_finite() && v.is_finite()) {
+            return None;
+        }
+    }
+    None
+}
+
+/// The edge's tangent line stands for the edge this far from the crossing (mm).
+const FOOT_ALONG: f64 = 1.0;
+
+/// Where the face's boundary meets the level set at crossing `x` ([`boundary_foot`]), with its
+/// (u, v): accepted where the edge lies within [`EDGE_GAP`] of the surface there and the foot
+/// within [`EDGE_GAP`] of the edge's tangent line and [`FOOT_ALONG`] along it.
+fn boundary_level_foot(
+    cx: &FaceCtx,
+    x: &FaceCrossing,
+    hint: Option<(f64, f64)>,
+    size: f64,
+) -> Option<(Point3, (f64, f64))> {
     let s = &cx.face.surface;
+    let p = x.p;
     let (u, v) = start_uv(s, p, hint, size);
+    if (s.eval(u, v) - p).magnitude() > EDGE_GAP {
+        return None;
+    }
+    let (fu, fv, f) = boundary_foot(s, cx.h, p, x.dir, (u, v))?;
+    let d = x.dir / x.dir.magnitude().max(1e-300);
+    let off = f - p;
+    let along = off.dot(d);
+    ((off - d * along).magnitude() <= EDGE_GAP && along.abs() <= FOOT_ALONG)
+        .then_some((f, (fu, fv)))
+}
+
+/// Where the level set z = h passes a boundary crossing `x`: [`boundary_level_foot`]; else `x`
+/// projected onto the surface and corrected onto the plane along the gradient (the edge may lie
+/// off the surface by the writer's tolerance, so the traced curve passes beside `x`, not through
+/// it); `x` itself where both fail or land further than [`EDGE_GAP`].
+fn level_foot(cx: &FaceCtx, x: &FaceCrossing, hint: Option<(f64, f64)>, size: f64) -> Point3 {
+    if let Some((f, _)) = boundary_level_foot(cx, x, hint, size) {
+        return f;
+    }
+    let s = &cx.face.surface;
+    let (u, v) = start_uv(s, x.p, hint, size);
     correct(s, cx.h, u, v)
         .map(|r| r.2)
-        .filter(|q| (q - p).magnitude() <= EDGE_GAP)
-        .unwrap_or(p)
+        .filter(|q| (q - x.p).magnitude() <= EDGE_GAP)
+        .unwrap_or(x.p)
 }
 
 /// Pieces of a free-form face.
@@ -500,13 +579,17 @@ pub fn traced_pieces(
     let exits: Vec<FaceCrossing> = crossings.iter().copied().filter(|c| !c.entering).collect();
     let aims: Vec<Point3> = exits
         .iter()
-        .map(|x| level_foot(cx, x.p, uvb.hint(x.p), size))
+        .map(|x| level_foot(cx, x, uvb.hint(x.p), size))
         .collect();
     let mut used_exit = vec![false; exits.len()];
     let mut traces: Vec<Trace> = Vec::new();
     for c in crossings.iter().filter(|c| c.entering) {
         let hint = uvb.hint(c.p);
-        let (u, v) = start_uv(&cx.face.surface, c.p, hint, size);
+        // From where the boundary meets the level set (on a nearly flat face the gradient foot
+        // of the crossing can lie well outside the face).
+        let (u, v) = boundary_level_foot(cx, c, hint, size)
+            .map(|f| f.1)
+            .unwrap_or_else(|| start_uv(&cx.face.surface, c.p, hint, size));
         let avail: Vec<FaceCrossing> = exits
             .iter()
             .zip(&used_exit)
