@@ -66,6 +66,9 @@ pub struct PreparedSolid {
     pub solid: Solid,
     faces: Vec<PreparedFace>,
     profiles: Vec<ZProfile>,
+    /// The two faces (indices into `faces`) along each edge; None for a seam, a free edge or a
+    /// non-manifold one.
+    edge_faces: Vec<Option<[usize; 2]>>,
     critical: Vec<f64>,
     pub zmin: f64,
     pub zmax: f64,
@@ -87,6 +90,7 @@ impl PreparedSolid {
             .map(|f| f.zmax)
             .fold(f64::NEG_INFINITY, f64::max);
         let critical = critical_heights(&solid);
+        let edge_faces = edge_face_pairs(&solid);
         // Tight z range from the edges, vertices and the faces' interior extremes.
         let (zlo, zhi) = tight_z_range(&solid, &faces, &profiles);
         let (zlo, zhi) = if zlo <= zhi {
@@ -99,6 +103,7 @@ impl PreparedSolid {
             solid,
             faces,
             profiles,
+            edge_faces,
             critical,
             zmin: zlo,
             zmax: zhi,
@@ -167,6 +172,16 @@ impl PreparedSolid {
             let start = crossings.len();
             edge_crossings(i, e, &self.profiles[i], h, &mut crossings);
             first_of_edge[i] = (start, crossings.len());
+        }
+        let faces: Vec<&Face> = self.solid.faces().collect();
+        for c in crossings.iter_mut() {
+            if let Some([a, b]) = self.edge_faces[c.edge] {
+                let pa = (&self.faces[a], faces[a]);
+                let pb = (&self.faces[b], faces[b]);
+                if let Some(p) = corner(&self.solid, pa, pb, c.p) {
+                    c.p = p;
+                }
+            }
         }
         // 2. Pieces per face.
         let mut pieces: Vec<Piece> = Vec::new();
@@ -256,6 +271,143 @@ impl PreparedSolid {
             })
             .collect())
     }
+}
+
+/// Each edge's two faces (indices in `solid.faces()` order), where it has exactly two distinct ones.
+fn edge_face_pairs(solid: &Solid) -> Vec<Option<[usize; 2]>> {
+    let mut uses: Vec<Vec<usize>> = vec![Vec::new(); solid.edges.len()];
+    for (i, f) in solid.faces().enumerate() {
+        for l in &f.loops {
+            for oe in &l.edges {
+                if let Some(u) = uses.get_mut(oe.edge) {
+                    u.push(i);
+                }
+            }
+        }
+    }
+    uses.into_iter()
+        .map(|u| match u[..] {
+            [a, b] if a != b => Some([a, b]),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Largest move of an edge crossing onto the common point of its two faces (mm): what STEP
+/// writers leave between an edge and its faces' surfaces (real files: up to ~0.07 mm).
+const CORNER_GAP: f64 = 0.07;
+/// Smallest sine of the angle between the two faces' section curves at a crossing for the
+/// common point to be used: below it the faces meet nearly tangentially, their common point on
+/// the plane is ill-conditioned and the edge's own crossing is the better estimate.
+const CORNER_SIN: f64 = 0.02;
+/// An edge crossing this close to a surface (mm) lies on it.
+const CORNER_EXACT: f64 = 1e-9;
+/// A face the crossing lies this close to (mm) may stand in by its tangent plane there.
+const CORNER_ON: f64 = 1e-6;
+
+/// The section's vertex at an edge crossing `p`: the point of the plane z = p.z that lies on both
+/// faces' surfaces, near `p`.
+///
+/// A writer's edge curve lies off the surfaces it bounds by its modelling tolerance (a B-spline
+/// approximating a plane-cylinder intersection: 17 um off the cylinder on nist_ctc_02). The
+/// edge's own crossing is then off the faces' exact sections, and a section piece ended there
+/// (a cylinder's straight section line) is tilted off its surface. Newton in the plane on the two
+/// signed distances (their gradients are the surfaces' normals) finds the common point. Where
+/// that fails and `p` lies on one face already (within [`CORNER_ON`]: the common point is then
+/// typically just past that face's parameter domain, where its surface is not evaluated), that
+/// face is taken as its tangent plane at `p` (an error of the order of curvature x move^2).
+/// None where `p` is already on both, where the faces meet nearly tangentially
+/// ([`CORNER_SIN`]), where `p` or the point found lie further than [`CORNER_GAP`], or where
+/// Newton does not converge.
+fn corner(
+    solid: &Solid,
+    a: (&PreparedFace, &Face),
+    b: (&PreparedFace, &Face),
+    p: Point3,
+) -> Option<Point3> {
+    use crate::brep::surface::Surface;
+    let hint = |f: (&PreparedFace, &Face)| -> Option<(f64, f64)> {
+        match f.1.surface {
+            Surface::Plane(_)
+            | Surface::Cylinder { .. }
+            | Surface::Cone { .. }
+            | Surface::Sphere { .. }
+            | Surface::Torus { .. } => None,
+            _ => f.0.uv(solid, f.1).hint(p),
+        }
+    };
+    let surfaces = [&a.1.surface, &b.1.surface];
+    // Foot of x on surface k: (signed distance, unit normal, distance).
+    let foot = |k: usize, x: Point3, uv: &mut Option<(f64, f64)>| {
+        let s = surfaces[k];
+        let (u, v) = s.inverse(x, *uv);
+        *uv = Some((u, v));
+        let q = s.eval(u, v);
+        let n = s.unit_normal(u, v);
+        ((x - q).dot(n), n, (x - q).magnitude())
+    };
+    let mut uv0 = [hint(a), hint(b)];
+    let f0 = [foot(0, p, &mut uv0[0]), foot(1, p, &mut uv0[1])];
+    let e0 = [f0[0].2, f0[1].2];
+    if !(e0[0].is_finite() && e0[1].is_finite())
+        || (e0[0] <= CORNER_EXACT && e0[1] <= CORNER_EXACT)
+        || e0[0] > CORNER_GAP
+        || e0[1] > CORNER_GAP
+    {
+        return None;
+    }
+    // Newton; `planes[k]`: face k stands in by its tangent plane at p.
+    let solve = |planes: [bool; 2]| -> Option<Point3> {
+        let mut uv = uv0;
+        let mut x = p;
+        let eval = |k: usize, x: Point3, uv: &mut Option<(f64, f64)>| {
+            if planes[k] {
+                let n = f0[k].1;
+                (f0[k].0 + (x - p).dot(n), n)
+            } else {
+                let (d, n, _) = foot(k, x, uv);
+                (d, n)
+            }
+        };
+        let scale = 1.0 + (p.x.abs() + p.y.abs() + p.z.abs());
+        for _ in 0..12 {
+            let (da, na) = eval(0, x, &mut uv[0]);
+            let (db, nb) = eval(1, x, &mut uv[1]);
+            if !(da.is_finite() && db.is_finite() && na.x.is_finite() && nb.x.is_finite()) {
+                return None;
+            }
+            if da.abs() <= 1e-13 * scale && db.abs() <= 1e-13 * scale {
+                break;
+            }
+            let det = na.x * nb.y - na.y * nb.x;
+            let sin = det.abs() / (na.x.hypot(na.y) * nb.x.hypot(nb.y));
+            if sin.is_nan() || sin <= CORNER_SIN {
+                return None;
+            }
+            let dx = (-da * nb.y + na.y * db) / det;
+            let dy = (-na.x * db + nb.x * da) / det;
+            x = Point3::new(x.x + dx, x.y + dy, p.z);
+            if (x - p).magnitude() > CORNER_GAP {
+                return None;
+            }
+        }
+        // Converged onto both (a tangent plane: onto it, the surface itself is not checked).
+        let on = |k: usize, uv: &mut Option<(f64, f64)>| {
+            if planes[k] {
+                (f0[k].0 + (x - p).dot(f0[k].1)).abs() <= 1e-9
+            } else {
+                foot(k, x, uv).2 <= 1e-9
+            }
+        };
+        (on(0, &mut uv[0]) && on(1, &mut uv[1])).then_some(x)
+    };
+    solve([false, false]).or_else(|| {
+        let planes = [e0[0] <= CORNER_ON, e0[1] <= CORNER_ON];
+        if planes[0] == planes[1] {
+            return None;
+        }
+        solve(planes)
+    })
 }
 
 /// The crossings on a face's boundary with their entering flags: a crossing enters the face
