@@ -306,10 +306,14 @@ pub fn line_pieces(
     }
     let mid = |a: f64, b: f64| cx.inside(p0 + dir * (0.5 * (a + b)), None);
     for (i, j) in inside_pairs(&list, None, &mid) {
-        let (ca, cb) = (list[i].1, list[j].1);
-        if (xy(ca.p) - xy(cb.p)).hypot() > 0.0 {
+        let ((ta, ca), (tb, cb)) = (list[i], list[j]);
+        // The ends on the exact line, as arcs end on their exact circle: a crossing off the
+        // surface (an edge the writer left off it, where the neighbouring face meets this one
+        // tangentially) leaves a gap for the stitcher to close, not a tilted line.
+        let (pa, pb) = (xy(p0 + dir * ta), xy(p0 + dir * tb));
+        if (pa - pb).hypot() > 0.0 {
             out.push(Piece {
-                segs: vec![Segment::line(xy(ca.p), xy(cb.p))],
+                segs: vec![Segment::line(pa, pb)],
                 start: Some(ca.id),
                 end: Some(cb.id),
                 face: cx.face.id,

@@ -122,8 +122,9 @@ pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
     (contours, open)
 }
 
-/// Make consecutive segments meet exactly: lines and cubics move their end points, a gap
-/// between two arcs larger than JOIN_EPS gets a short line.
+/// Make consecutive segments meet exactly: a cubic (fitted within the tolerance) moves its end
+/// point first, then a line (exact, on its surface, but a gap is the file's own); arcs keep their
+/// exact circle, and a gap between two arcs larger than JOIN_EPS gets a short line.
 pub fn close_gaps(c: Contour) -> Contour {
     let segs: Vec<Segment> = c
         .segments
@@ -136,12 +137,19 @@ pub fn close_gaps(c: Contour) -> Contour {
     }
     let mut out: Vec<Segment> = Vec::with_capacity(n + 2);
     let mut segs = segs;
+    let cubic = |s: &Segment| matches!(s, Segment::Cubic(_));
     for i in 0..n {
         let j = (i + 1) % n;
         let (e, s) = (segs[i].end(), segs[j].start());
         let gap = (e - s).hypot();
         if gap > 0.0 {
-            if let Some(moved) = set_start(&segs[j], e) {
+            // Move the start of the next segment, unless only the previous one is a cubic.
+            let moved_next = if cubic(&segs[i]) && !cubic(&segs[j]) {
+                None
+            } else {
+                set_start(&segs[j], e)
+            };
+            if let Some(moved) = moved_next {
                 if j == 0 {
                     // fix the first segment now; it is already in `out`
                     if let Some(first) = out.first_mut() {
@@ -154,6 +162,17 @@ pub fn close_gaps(c: Contour) -> Contour {
                 }
             } else if let Some(moved) = set_end(&segs[i], s) {
                 segs[i] = moved;
+            } else if let Some(moved) = set_start(&segs[j], e) {
+                // (only reached when the previous segment cannot move: it is an arc)
+                if j == 0 {
+                    if let Some(first) = out.first_mut() {
+                        *first = moved;
+                    } else {
+                        segs[0] = moved;
+                    }
+                } else {
+                    segs[j] = moved;
+                }
             } else if gap > JOIN_EPS {
                 out.push(segs[i]);
                 out.push(Segment::line(e, s));
