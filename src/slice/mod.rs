@@ -7,6 +7,7 @@
 //! closed contours at the shared crossings ([`stitch`]). Heights that hit a vertex, a horizontal
 //! face or the top of a sphere are moved off it by [`Z_EPS`] to the side with more material.
 
+pub mod corner;
 pub mod crossing;
 pub mod face;
 pub mod fit;
@@ -19,6 +20,7 @@ pub mod uvtest;
 use crate::brep::model::Model;
 use crate::brep::topology::{Face, Solid};
 use crate::geom2d::{Contour, Region, nest_contours};
+use corner::{corner, edge_face_pairs};
 use crossing::{Crossing, ZProfile, edge_crossings};
 use face::{FaceKind, PreparedFace, critical_heights};
 use pieces::{FaceCrossing, FaceCtx, Piece};
@@ -271,143 +273,6 @@ impl PreparedSolid {
             })
             .collect())
     }
-}
-
-/// Each edge's two faces (indices in `solid.faces()` order), where it has exactly two distinct ones.
-fn edge_face_pairs(solid: &Solid) -> Vec<Option<[usize; 2]>> {
-    let mut uses: Vec<Vec<usize>> = vec![Vec::new(); solid.edges.len()];
-    for (i, f) in solid.faces().enumerate() {
-        for l in &f.loops {
-            for oe in &l.edges {
-                if let Some(u) = uses.get_mut(oe.edge) {
-                    u.push(i);
-                }
-            }
-        }
-    }
-    uses.into_iter()
-        .map(|u| match u[..] {
-            [a, b] if a != b => Some([a, b]),
-            _ => None,
-        })
-        .collect()
-}
-
-/// Largest move of an edge crossing onto the common point of its two faces (mm): what STEP
-/// writers leave between an edge and its faces' surfaces (real files: up to ~0.07 mm).
-const CORNER_GAP: f64 = 0.07;
-/// Smallest sine of the angle between the two faces' section curves at a crossing for the
-/// common point to be used: below it the faces meet nearly tangentially, their common point on
-/// the plane is ill-conditioned and the edge's own crossing is the better estimate.
-const CORNER_SIN: f64 = 0.02;
-/// An edge crossing this close to a surface (mm) lies on it.
-const CORNER_EXACT: f64 = 1e-9;
-/// A face the crossing lies this close to (mm) may stand in by its tangent plane there.
-const CORNER_ON: f64 = 1e-6;
-
-/// The section's vertex at an edge crossing `p`: the point of the plane z = p.z that lies on both
-/// faces' surfaces, near `p`.
-///
-/// A writer's edge curve lies off the surfaces it bounds by its modelling tolerance (a B-spline
-/// approximating a plane-cylinder intersection: 17 um off the cylinder on nist_ctc_02). The
-/// edge's own crossing is then off the faces' exact sections, and a section piece ended there
-/// (a cylinder's straight section line) is tilted off its surface. Newton in the plane on the two
-/// signed distances (their gradients are the surfaces' normals) finds the common point. Where
-/// that fails and `p` lies on one face already (within [`CORNER_ON`]: the common point is then
-/// typically just past that face's parameter domain, where its surface is not evaluated), that
-/// face is taken as its tangent plane at `p` (an error of the order of curvature x move^2).
-/// None where `p` is already on both, where the faces meet nearly tangentially
-/// ([`CORNER_SIN`]), where `p` or the point found lie further than [`CORNER_GAP`], or where
-/// Newton does not converge.
-fn corner(
-    solid: &Solid,
-    a: (&PreparedFace, &Face),
-    b: (&PreparedFace, &Face),
-    p: Point3,
-) -> Option<Point3> {
-    use crate::brep::surface::Surface;
-    let hint = |f: (&PreparedFace, &Face)| -> Option<(f64, f64)> {
-        match f.1.surface {
-            Surface::Plane(_)
-            | Surface::Cylinder { .. }
-            | Surface::Cone { .. }
-            | Surface::Sphere { .. }
-            | Surface::Torus { .. } => None,
-            _ => f.0.uv(solid, f.1).hint(p),
-        }
-    };
-    let surfaces = [&a.1.surface, &b.1.surface];
-    // Foot of x on surface k: (signed distance, unit normal, distance).
-    let foot = |k: usize, x: Point3, uv: &mut Option<(f64, f64)>| {
-        let s = surfaces[k];
-        let (u, v) = s.inverse(x, *uv);
-        *uv = Some((u, v));
-        let q = s.eval(u, v);
-        let n = s.unit_normal(u, v);
-        ((x - q).dot(n), n, (x - q).magnitude())
-    };
-    let mut uv0 = [hint(a), hint(b)];
-    let f0 = [foot(0, p, &mut uv0[0]), foot(1, p, &mut uv0[1])];
-    let e0 = [f0[0].2, f0[1].2];
-    if !(e0[0].is_finite() && e0[1].is_finite())
-        || (e0[0] <= CORNER_EXACT && e0[1] <= CORNER_EXACT)
-        || e0[0] > CORNER_GAP
-        || e0[1] > CORNER_GAP
-    {
-        return None;
-    }
-    // Newton; `planes[k]`: face k stands in by its tangent plane at p.
-    let solve = |planes: [bool; 2]| -> Option<Point3> {
-        let mut uv = uv0;
-        let mut x = p;
-        let eval = |k: usize, x: Point3, uv: &mut Option<(f64, f64)>| {
-            if planes[k] {
-                let n = f0[k].1;
-                (f0[k].0 + (x - p).dot(n), n)
-            } else {
-                let (d, n, _) = foot(k, x, uv);
-                (d, n)
-            }
-        };
-        let scale = 1.0 + (p.x.abs() + p.y.abs() + p.z.abs());
-        for _ in 0..12 {
-            let (da, na) = eval(0, x, &mut uv[0]);
-            let (db, nb) = eval(1, x, &mut uv[1]);
-            if !(da.is_finite() && db.is_finite() && na.x.is_finite() && nb.x.is_finite()) {
-                return None;
-            }
-            if da.abs() <= 1e-13 * scale && db.abs() <= 1e-13 * scale {
-                break;
-            }
-            let det = na.x * nb.y - na.y * nb.x;
-            let sin = det.abs() / (na.x.hypot(na.y) * nb.x.hypot(nb.y));
-            if sin.is_nan() || sin <= CORNER_SIN {
-                return None;
-            }
-            let dx = (-da * nb.y + na.y * db) / det;
-            let dy = (-na.x * db + nb.x * da) / det;
-            x = Point3::new(x.x + dx, x.y + dy, p.z);
-            if (x - p).magnitude() > CORNER_GAP {
-                return None;
-            }
-        }
-        // Converged onto both (a tangent plane: onto it, the surface itself is not checked).
-        let on = |k: usize, uv: &mut Option<(f64, f64)>| {
-            if planes[k] {
-                (f0[k].0 + (x - p).dot(f0[k].1)).abs() <= 1e-9
-            } else {
-                foot(k, x, uv).2 <= 1e-9
-            }
-        };
-        (on(0, &mut uv[0]) && on(1, &mut uv[1])).then_some(x)
-    };
-    solve([false, false]).or_else(|| {
-        let planes = [e0[0] <= CORNER_ON, e0[1] <= CORNER_ON];
-        if planes[0] == planes[1] {
-            return None;
-        }
-        solve(planes)
-    })
 }
 
 /// The crossings on a face's boundary with their entering flags: a crossing enters the face
