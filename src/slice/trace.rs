@@ -466,11 +466,11 @@ fn start_uv(s: &Surface, p: Point3, hint: Option<(f64, f64)>, size: f64) -> (f64
 /// spanned by the edge direction and the surface normal, i.e. where the edge projected onto the
 /// surface crosses z = h. Newton from `(u, v)` (the projection of `p`) on those two conditions.
 ///
-/// An edge lies off its face's surface by the writer's tolerance; on a nearly flat face a small
-/// normal offset moves the level set's meeting with the edge a long way horizontally, so the
-/// foot along the surface gradient can lie far from `p` while the foot along the boundary stays
-/// next to it. None where the conditions are singular (the level set runs along the boundary) or
-/// Newton does not converge.
+/// An edge lies off its face's surface by the writer's tolerance δ; on a nearly flat face every
+/// point of the level set is then far from `p` (the nearest, the gradient foot, by δ over the
+/// surface's slope; this one by δ over the edge's slope, along the edge). This one is where the
+/// trace leaves or enters the face. None where the conditions are singular (the level set runs
+/// along the boundary) or Newton does not converge.
 fn boundary_foot(
     s: &Surface,
     h: f64,
@@ -766,4 +766,74 @@ pub fn traced_pieces(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brep::frame::Frame;
+    use crate::brep::topology::{Face, Shell, Solid};
+    use crate::slice::face::PreparedFace;
+
+    /// A face on the plane z = 0.05 x (slope 0.05, as flat as nist_ctc_02's face #13788) and a
+    /// boundary crossing at z = 1 of an edge running along the surface 4 um above it. The
+    /// nearest point of the level line x = 20 is 0.08 mm away (over EDGE_GAP: the exit was the
+    /// crossing itself, which the trace passed 53 um off and missed); the boundary's foot is where
+    /// the edge, dropped onto the surface, meets the level line: on it, and taken.
+    #[test]
+    fn the_level_foot_of_an_edge_above_a_nearly_flat_face_is_on_its_boundary() {
+        let sl = 0.05;
+        let n = Vector3::new(-sl, 0.0, 1.0).normalize();
+        let xd = Vector3::new(1.0, 0.0, sl).normalize();
+        let f = Frame {
+            o: Point3::new(0.0, 0.0, 0.0),
+            x: xd,
+            y: n.cross(xd),
+            z: n,
+        };
+        let face = Face {
+            id: 1,
+            surface: Surface::Plane(f),
+            same_sense: true,
+            loops: Vec::new(),
+        };
+        let solid = Solid {
+            id: 0,
+            name: String::new(),
+            shells: vec![Shell {
+                id: 0,
+                faces: vec![face.clone()],
+                void: false,
+            }],
+            edges: Vec::new(),
+        };
+        let pf = PreparedFace::new(&solid, 0, &face, &[]);
+        let h = 1.0;
+        let cx = FaceCtx {
+            solid: &solid,
+            face: &face,
+            pf: &pf,
+            h,
+            tol: 1e-3,
+        };
+        let p = Point3::new(h / sl - 0.08, 3.0, h);
+        let dir = Vector3::new(1.0, -1.0, sl);
+        let x = FaceCrossing {
+            id: 0,
+            p,
+            entering: false,
+            dir,
+        };
+        // The gradient foot is too far for the old rule.
+        let (u, v) = face.surface.inverse(p, None);
+        let g = correct(&face.surface, h, u, v).unwrap().2;
+        assert!((g - p).magnitude() > EDGE_GAP, "{}", (g - p).magnitude());
+        // Along the edge by 0.08 / (1 + sl^2) in x: onto x = 20 at z = h, on the surface.
+        let a = 0.08 / (1.0 + sl * sl);
+        let want = Point3::new(h / sl, 3.0 - a, h);
+        let got = level_foot(&cx, &x, None, 100.0);
+        assert!((got - want).magnitude() < 1e-9, "{got:?} != {want:?}");
+        let (fu, fv) = face.surface.inverse(got, None);
+        assert!((face.surface.eval(fu, fv) - got).magnitude() < 1e-12);
+    }
 }
