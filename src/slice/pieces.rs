@@ -475,3 +475,76 @@ fn fit_check(cx: &FaceCtx, worst: f64) -> Result<(), String> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brep::frame::Frame;
+    use crate::brep::topology::Shell;
+
+    /// The plane x = 0 cut at z = 0, between a crossing 1.5 um off it and one on it: the section
+    /// line runs on the plane (x = 0) from end to end, not tilted to the stray crossing.
+    #[test]
+    fn a_plane_section_line_ends_on_the_plane() {
+        let f = Frame {
+            o: Point3::new(0.0, 0.0, 0.0),
+            x: Vector3::new(0.0, 1.0, 0.0),
+            y: Vector3::new(0.0, 0.0, 1.0),
+            z: Vector3::new(1.0, 0.0, 0.0),
+        };
+        let face = Face {
+            id: 1,
+            surface: Surface::Plane(f),
+            same_sense: true,
+            loops: Vec::new(),
+        };
+        let solid = Solid {
+            id: 0,
+            name: String::new(),
+            shells: vec![Shell {
+                id: 0,
+                faces: vec![face.clone()],
+                void: false,
+            }],
+            edges: Vec::new(),
+        };
+        let pf = PreparedFace::new(&solid, 0, &face, &[]);
+        let cx = FaceCtx {
+            solid: &solid,
+            face: &face,
+            pf: &pf,
+            h: 0.0,
+            tol: 1e-3,
+        };
+        let up = Vector3::new(0.0, 0.0, 1.0);
+        let xs = [
+            FaceCrossing {
+                id: 0,
+                p: Point3::new(1.5e-3, -1.0, 0.0),
+                entering: true,
+                dir: -up,
+            },
+            FaceCrossing {
+                id: 1,
+                p: Point3::new(0.0, 1.0, 0.0),
+                entering: false,
+                dir: up,
+            },
+        ];
+        let mut out = Vec::new();
+        plane_pieces(&cx, &xs, &mut out);
+        assert_eq!(out.len(), 1);
+        let s = &out[0].segs[0];
+        assert_eq!((out[0].start, out[0].end), (Some(0), Some(1)));
+        assert!(
+            (s.start() - Point::new(0.0, -1.0)).hypot() < 1e-15,
+            "{:?}",
+            s.start()
+        );
+        assert!(
+            (s.end() - Point::new(0.0, 1.0)).hypot() < 1e-15,
+            "{:?}",
+            s.end()
+        );
+    }
+}

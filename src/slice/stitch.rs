@@ -209,3 +209,31 @@ fn set_end(s: &Segment, p: Point) -> Option<Segment> {
         Segment::Arc(_) => None,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom2d::Cubic;
+
+    /// A fitted cubic ending 1.5 um beside the start of an exact line (faces meeting tangentially,
+    /// the edge off one of them): the cubic's end moves, the line stays on its surface.
+    #[test]
+    fn a_gap_between_a_cubic_and_a_line_moves_the_cubic() {
+        let p = |x: f64, y: f64| Point::new(x, y);
+        let line = Segment::line(p(0.0, 1.5e-3), p(10.0, 1.5e-3));
+        let cubic = Segment::Cubic(Cubic::new(
+            p(0.0, -5.0),
+            p(-3.0, -4.0),
+            p(-3.0, 0.0),
+            p(0.0, 0.0),
+        ));
+        let back = Segment::line(p(10.0, 1.5e-3), p(0.0, -5.0));
+        let c = close_gaps(Contour::new(vec![cubic, line, back]));
+        assert_eq!(c.segments.len(), 3);
+        assert_eq!(c.segments[1].start(), p(0.0, 1.5e-3));
+        assert_eq!(c.segments[1].end(), p(10.0, 1.5e-3));
+        assert_eq!(c.segments[0].end(), p(0.0, 1.5e-3));
+        assert_eq!(c.segments[0].start(), p(0.0, -5.0));
+        assert!(c.max_gap() == 0.0);
+    }
+}
