@@ -688,59 +688,13 @@ fn reference_sections() {
 /// Known failures, each with its cause: (model stem or file name, z as the failure prints it).
 /// They are not passes: every run prints them as KNOWN FAIL, and a listed layer that stops
 /// failing fails the test (so the list is kept exact); any other failure fails the test.
-const KNOWN_REFERENCE_FAILURES: &[(&str, &str, &str)] = &[
-    (
-        "nist_ctc_01_asme1_ap242-e1",
-        "-53.125",
-        "a vertical model edge lies 1.27 um off the planar faces it bounds (OCCT's own loop has a 1.79 um joint gap there)",
-    ),
-    (
-        "nist_ctc_01_asme1_ap242-e1",
-        "3.125",
-        "loop area 8.236e-2 mm2 off against an allowance of 8.236e-2",
-    ),
-    (
-        "nist_ctc_02_asme1_rc",
-        "-335.025",
-        "area 0.136 mm2 off (allowance 0.092); not investigated",
-    ),
-    (
-        "nist_ctc_02_asme1_rc",
-        "-234.975",
-        "Hausdorff 34 um on one loop; not investigated",
-    ),
-    (
-        "nist_ctc_02_asme1_rc",
-        "-185.025",
-        "Hausdorff 19 um on two loops; not investigated",
-    ),
-    (
-        "nist_ctc_02_asme1_rc",
-        "-134.925",
-        "Hausdorff 34 um on two loops; not investigated",
-    ),
-    (
-        "nist_ctc_02_asme1_rc",
-        "-84.97500000000002",
-        "Hausdorff 5 um on one loop; not investigated",
-    ),
-    (
-        "switchwire_pinion",
-        "8.775",
-        "area 2.3e-3 mm2 off (allowance 1.4e-3) with the Hausdorff distance within bound; unexplained",
-    ),
-    (
-        "voron0_fs_hotend_mount_revo_voron",
-        "22.725000001",
-        "Hausdorff 1.55 um and area 0.01 mm2 on two loops; not investigated",
-    ),
-];
-
-const KNOWN_LAYER_FAILURES: &[(&str, &str, &str)] = &[(
-    "nist_ctc_02_asme1_rc.stp",
-    "-275.62500000000233",
-    "face #13788: the exit crossing on edge #13720 lies 3.4 um above a nearly flat surface; the true section meets the domain edge 2 mm away",
+const KNOWN_REFERENCE_FAILURES: &[(&str, &str, &str)] = &[(
+    "nist_ctc_01_asme1_ap242-e1",
+    "-53.125",
+    "OCCT's BRepGProp area of these two loops (x < 0) is 0.1267 mm2 above OCCT's own Green area of them (14392.661060655/670) and above the congruent loop at x > 0 (BRepGProp 14392.661060035); ours are 14392.661060614/606, 4e-8 and 6e-8 off OCCT's Green areas, against an allowance |BRepGProp - Green| + 1e-9 that leaves nothing for the 1.79 um joint gaps of OCCT's loops",
 )];
+
+const KNOWN_LAYER_FAILURES: &[(&str, &str, &str)] = &[];
 
 /// Print the known failures and keep them in target/tmp/known_failures_<test>.txt, which
 /// scripts/test.sh shows at the end of every run (cargo hides a passing test's output).
