@@ -31,7 +31,7 @@ pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
         if p.start.is_none() && p.end.is_none() {
             let c = Contour::new(p.segs);
             if c.max_gap() <= MAX_GAP {
-                contours.push(close_gaps(c));
+                contours.push(remove_spurs(close_gaps(c)));
                 continue;
             }
             open_pieces.push(Piece {
@@ -110,7 +110,7 @@ pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
                 .iter()
                 .flat_map(|&k| open_pieces[k].segs.iter().copied())
                 .collect();
-            contours.push(close_gaps(Contour::new(segs)));
+            contours.push(remove_spurs(close_gaps(Contour::new(segs))));
         } else {
             open.push(OpenChain {
                 faces: chain.iter().map(|&k| open_pieces[k].face).collect(),
@@ -184,6 +184,50 @@ pub fn close_gaps(c: Contour) -> Contour {
     Contour::new(out)
 }
 
+/// Longest line of a spur (mm): the writers' gap between an edge and its faces.
+const SPUR_LEN: f64 = 0.07;
+
+/// Remove spurs: two consecutive short lines ([`SPUR_LEN`]) where the contour turns back on
+/// itself (by more than 170 degrees) become one line from the first's start to the second's end.
+/// They come from an edge crossing left off both of two faces that meet tangentially (the corner
+/// refinement leaves those alone): each face's piece runs out to the shared crossing and back.
+pub fn remove_spurs(c: Contour) -> Contour {
+    let mut segs = c.segments;
+    let mut i = 0;
+    while segs.len() > 3 && i < segs.len() {
+        let j = (i + 1) % segs.len();
+        if let (Segment::Line(a), Segment::Line(b)) = (segs[i], segs[j]) {
+            let (da, db) = (a.to - a.from, b.to - b.from);
+            let (la, lb) = (da.hypot(), db.hypot());
+            if la > 0.0
+                && lb > 0.0
+                && la <= SPUR_LEN
+                && lb <= SPUR_LEN
+                && da.dot(db) < -0.985 * la * lb
+            {
+                let joined = Segment::line(a.from, b.to);
+                if j == 0 {
+                    segs[0] = joined;
+                    segs.pop();
+                } else {
+                    segs[i] = joined;
+                    segs.remove(j);
+                }
+                if a.from == b.to {
+                    // Out and back to the same point: nothing is left.
+                    let k = if j == 0 { 0 } else { i };
+                    segs.remove(k);
+                }
+                // The line just made may form a spur with its predecessor.
+                i = i.saturating_sub(1);
+                continue;
+            }
+        }
+        i += 1;
+    }
+    Contour::new(segs)
+}
+
 fn set_start(s: &Segment, p: Point) -> Option<Segment> {
     match *s {
         Segment::Line(l) => Some(Segment::line(p, l.to)),
@@ -235,5 +279,33 @@ mod tests {
         assert_eq!(c.segments[0].end(), p(0.0, 1.5e-3));
         assert_eq!(c.segments[0].start(), p(0.0, -5.0));
         assert!(c.max_gap() == 0.0);
+    }
+
+    /// nist_ctc_02 z = -272.625: two B-spline faces meet tangentially at an edge crossing 13 um
+    /// off both; each piece ran out to it and back (13 um out, 4.6 um back). The spur becomes the
+    /// 8.7 um bridge between the two traces; ordinary corners stay.
+    #[test]
+    fn a_spur_out_to_a_stray_crossing_and_back_is_cut() {
+        let p = |x: f64, y: f64| Point::new(x, y);
+        let (a, tip, b) = (p(10.0, 0.0), p(9.9998, 0.013), p(9.99988, 0.0087));
+        let segs = vec![
+            Segment::line(p(0.0, 0.0), a),
+            Segment::line(a, tip),
+            Segment::line(tip, b),
+            Segment::line(b, p(20.0, 0.0087)),
+            Segment::line(p(20.0, 0.0087), p(20.0, 10.0)),
+            Segment::line(p(20.0, 10.0), p(0.0, 0.0)),
+        ];
+        let c = remove_spurs(Contour::new(segs.clone()));
+        assert_eq!(c.segments.len(), 5);
+        assert_eq!(c.segments[1].start(), a);
+        assert_eq!(c.segments[1].end(), b);
+        assert!(c.max_gap() == 0.0);
+        // Without the turn back, nothing changes.
+        let mut plain = segs;
+        plain.remove(2);
+        plain[1] = Segment::line(a, b);
+        let c = remove_spurs(Contour::new(plain.clone()));
+        assert_eq!(c.segments, plain);
     }
 }
