@@ -211,16 +211,10 @@ fn every_model_slices_and_verifies() {
     // Known failures, with their causes (kernel-tests and the issue notes have the details).
     // Not passes: printed as KNOWN FAIL every run, and a listed model that passes fails the test
     // so the list stays exact.
-    const KNOWN: &[(&str, &str)] = &[
-        (
-            "nist_ctc_02_asme1_rc",
-            "one layer (z = -275.625) does not slice: an exit crossing 3.4 um above a nearly flat face",
-        ),
-        (
-            "voron0_minisb_adxl_mount_ldo_asm",
-            "two parts touch with boundaries ~10 um apart (not crossing): the union keeps both regions and their walls come within w/2 of each other's contour (4.8-14 um on layers 229-238)",
-        ),
-    ];
+    const KNOWN: &[(&str, &str)] = &[(
+        "voron0_minisb_adxl_mount_ldo_asm",
+        "two parts touch with boundaries ~10 um apart (not crossing): the union keeps both regions and their walls come within w/2 of each other's contour (4.8-14 um on layers 229-238)",
+    )];
     let mut unexpected = Vec::new();
     let mut known = String::new();
     for f in &failures {
