@@ -211,10 +211,8 @@ fn every_model_slices_and_verifies() {
     // Known failures, with their causes (kernel-tests and the issue notes have the details).
     // Not passes: printed as KNOWN FAIL every run, and a listed model that passes fails the test
     // so the list stays exact.
-    const KNOWN: &[(&str, &str)] = &[(
-        "nist_ctc_02_asme1_rc",
-        "one layer (z = -275.625) does not slice: an exit crossing 3.4 um above a nearly flat face",
-    )];
+    // (None at present: every model slices and verifies.)
+    const KNOWN: &[(&str, &str)] = &[];
     let mut unexpected = Vec::new();
     let mut known = String::new();
     for f in &failures {

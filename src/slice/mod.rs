@@ -7,6 +7,7 @@
 //! closed contours at the shared crossings ([`stitch`]). Heights that hit a vertex, a horizontal
 //! face or the top of a sphere are moved off it by [`Z_EPS`] to the side with more material.
 
+pub mod corner;
 pub mod crossing;
 pub mod face;
 pub mod fit;
@@ -19,6 +20,7 @@ pub mod uvtest;
 use crate::brep::model::Model;
 use crate::brep::topology::{Face, Solid};
 use crate::geom2d::{Contour, Region, nest_contours};
+use corner::{corner, edge_face_pairs};
 use crossing::{Crossing, ZProfile, edge_crossings};
 use face::{FaceKind, PreparedFace, critical_heights};
 use pieces::{FaceCrossing, FaceCtx, Piece};
@@ -69,6 +71,9 @@ pub struct PreparedSolid {
     pub solid: Solid,
     faces: Vec<PreparedFace>,
     profiles: Vec<ZProfile>,
+    /// The two faces (indices into `faces`) along each edge; None for a seam, a free edge or a
+    /// non-manifold one.
+    edge_faces: Vec<Option<[usize; 2]>>,
     critical: Vec<f64>,
     pub zmin: f64,
     pub zmax: f64,
@@ -90,6 +95,7 @@ impl PreparedSolid {
             .map(|f| f.zmax)
             .fold(f64::NEG_INFINITY, f64::max);
         let critical = critical_heights(&solid);
+        let edge_faces = edge_face_pairs(&solid);
         // Tight z range from the edges, vertices and the faces' interior extremes.
         let (zlo, zhi) = tight_z_range(&solid, &faces, &profiles);
         let (zlo, zhi) = if zlo <= zhi {
@@ -102,6 +108,7 @@ impl PreparedSolid {
             solid,
             faces,
             profiles,
+            edge_faces,
             critical,
             zmin: zlo,
             zmax: zhi,
@@ -182,6 +189,16 @@ impl PreparedSolid {
             let start = crossings.len();
             edge_crossings(i, e, &self.profiles[i], h, &mut crossings);
             first_of_edge[i] = (start, crossings.len());
+        }
+        let faces: Vec<&Face> = self.solid.faces().collect();
+        for c in crossings.iter_mut() {
+            if let Some([a, b]) = self.edge_faces[c.edge] {
+                let pa = (&self.faces[a], faces[a]);
+                let pb = (&self.faces[b], faces[b]);
+                if let Some(p) = corner(&self.solid, pa, pb, c.p) {
+                    c.p = p;
+                }
+            }
         }
         // 2. Pieces per face.
         let mut pieces: Vec<Piece> = Vec::new();
@@ -290,6 +307,7 @@ fn face_crossings(
                     id: a + k,
                     p: c.p,
                     entering: dz < 0.0,
+                    dir: c.dir,
                 });
             }
         }

@@ -25,6 +25,9 @@ pub struct FaceCrossing {
     pub id: usize,
     pub p: Point3,
     pub entering: bool,
+    /// Tangent of the crossing's edge there (not normalised; vertical for a crossing in the gap
+    /// between a curve's end and its vertex).
+    pub dir: Vector3,
 }
 
 /// A directed piece of section (material on its left).
@@ -303,10 +306,14 @@ pub fn line_pieces(
     }
     let mid = |a: f64, b: f64| cx.inside(p0 + dir * (0.5 * (a + b)), None);
     for (i, j) in inside_pairs(&list, None, &mid) {
-        let (ca, cb) = (list[i].1, list[j].1);
-        if (xy(ca.p) - xy(cb.p)).hypot() > 0.0 {
+        let ((ta, ca), (tb, cb)) = (list[i], list[j]);
+        // The ends on the exact line, as arcs end on their exact circle: a crossing off the
+        // surface (an edge the writer left off it, where the neighbouring face meets this one
+        // tangentially) leaves a gap for the stitcher to close, not a tilted line.
+        let (pa, pb) = (xy(p0 + dir * ta), xy(p0 + dir * tb));
+        if (pa - pb).hypot() > 0.0 {
             out.push(Piece {
-                segs: vec![Segment::line(xy(ca.p), xy(cb.p))],
+                segs: vec![Segment::line(pa, pb)],
                 start: Some(ca.id),
                 end: Some(cb.id),
                 face: cx.face.id,
@@ -467,4 +474,77 @@ fn fit_check(cx: &FaceCtx, worst: f64) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brep::frame::Frame;
+    use crate::brep::topology::Shell;
+
+    /// The plane x = 0 cut at z = 0, between a crossing 1.5 um off it and one on it: the section
+    /// line runs on the plane (x = 0) from end to end, not tilted to the stray crossing.
+    #[test]
+    fn a_plane_section_line_ends_on_the_plane() {
+        let f = Frame {
+            o: Point3::new(0.0, 0.0, 0.0),
+            x: Vector3::new(0.0, 1.0, 0.0),
+            y: Vector3::new(0.0, 0.0, 1.0),
+            z: Vector3::new(1.0, 0.0, 0.0),
+        };
+        let face = Face {
+            id: 1,
+            surface: Surface::Plane(f),
+            same_sense: true,
+            loops: Vec::new(),
+        };
+        let solid = Solid {
+            id: 0,
+            name: String::new(),
+            shells: vec![Shell {
+                id: 0,
+                faces: vec![face.clone()],
+                void: false,
+            }],
+            edges: Vec::new(),
+        };
+        let pf = PreparedFace::new(&solid, 0, &face, &[]);
+        let cx = FaceCtx {
+            solid: &solid,
+            face: &face,
+            pf: &pf,
+            h: 0.0,
+            tol: 1e-3,
+        };
+        let up = Vector3::new(0.0, 0.0, 1.0);
+        let xs = [
+            FaceCrossing {
+                id: 0,
+                p: Point3::new(1.5e-3, -1.0, 0.0),
+                entering: true,
+                dir: -up,
+            },
+            FaceCrossing {
+                id: 1,
+                p: Point3::new(0.0, 1.0, 0.0),
+                entering: false,
+                dir: up,
+            },
+        ];
+        let mut out = Vec::new();
+        plane_pieces(&cx, &xs, &mut out);
+        assert_eq!(out.len(), 1);
+        let s = &out[0].segs[0];
+        assert_eq!((out[0].start, out[0].end), (Some(0), Some(1)));
+        assert!(
+            (s.start() - Point::new(0.0, -1.0)).hypot() < 1e-15,
+            "{:?}",
+            s.start()
+        );
+        assert!(
+            (s.end() - Point::new(0.0, 1.0)).hypot() < 1e-15,
+            "{:?}",
+            s.end()
+        );
+    }
 }

@@ -31,7 +31,7 @@ pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
         if p.start.is_none() && p.end.is_none() {
             let c = Contour::new(p.segs);
             if c.max_gap() <= MAX_GAP {
-                contours.push(close_gaps(c));
+                contours.push(remove_spurs(close_gaps(c)));
                 continue;
             }
             open_pieces.push(Piece {
@@ -110,7 +110,7 @@ pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
                 .iter()
                 .flat_map(|&k| open_pieces[k].segs.iter().copied())
                 .collect();
-            contours.push(close_gaps(Contour::new(segs)));
+            contours.push(remove_spurs(close_gaps(Contour::new(segs))));
         } else {
             open.push(OpenChain {
                 faces: chain.iter().map(|&k| open_pieces[k].face).collect(),
@@ -122,8 +122,9 @@ pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
     (contours, open)
 }
 
-/// Make consecutive segments meet exactly: lines and cubics move their end points, a gap
-/// between two arcs larger than JOIN_EPS gets a short line.
+/// Make consecutive segments meet exactly: a cubic (fitted within the tolerance) moves its end
+/// point first, then a line (exact, on its surface, but a gap is the file's own); arcs keep their
+/// exact circle, and a gap between two arcs larger than JOIN_EPS gets a short line.
 pub fn close_gaps(c: Contour) -> Contour {
     let segs: Vec<Segment> = c
         .segments
@@ -136,12 +137,19 @@ pub fn close_gaps(c: Contour) -> Contour {
     }
     let mut out: Vec<Segment> = Vec::with_capacity(n + 2);
     let mut segs = segs;
+    let cubic = |s: &Segment| matches!(s, Segment::Cubic(_));
     for i in 0..n {
         let j = (i + 1) % n;
         let (e, s) = (segs[i].end(), segs[j].start());
         let gap = (e - s).hypot();
         if gap > 0.0 {
-            if let Some(moved) = set_start(&segs[j], e) {
+            // Move the start of the next segment, unless only the previous one is a cubic.
+            let moved_next = if cubic(&segs[i]) && !cubic(&segs[j]) {
+                None
+            } else {
+                set_start(&segs[j], e)
+            };
+            if let Some(moved) = moved_next {
                 if j == 0 {
                     // fix the first segment now; it is already in `out`
                     if let Some(first) = out.first_mut() {
@@ -154,6 +162,17 @@ pub fn close_gaps(c: Contour) -> Contour {
                 }
             } else if let Some(moved) = set_end(&segs[i], s) {
                 segs[i] = moved;
+            } else if let Some(moved) = set_start(&segs[j], e) {
+                // (only reached when the previous segment cannot move: it is an arc)
+                if j == 0 {
+                    if let Some(first) = out.first_mut() {
+                        *first = moved;
+                    } else {
+                        segs[0] = moved;
+                    }
+                } else {
+                    segs[j] = moved;
+                }
             } else if gap > JOIN_EPS {
                 out.push(segs[i]);
                 out.push(Segment::line(e, s));
@@ -163,6 +182,50 @@ pub fn close_gaps(c: Contour) -> Contour {
         out.push(segs[i]);
     }
     Contour::new(out)
+}
+
+/// Longest line of a spur (mm): the writers' gap between an edge and its faces.
+const SPUR_LEN: f64 = 0.07;
+
+/// Remove spurs: two consecutive short lines ([`SPUR_LEN`]) where the contour turns back on
+/// itself (by more than 170 degrees) become one line from the first's start to the second's end.
+/// They come from an edge crossing left off both of two faces that meet tangentially (the corner
+/// refinement leaves those alone): each face's piece runs out to the shared crossing and back.
+pub fn remove_spurs(c: Contour) -> Contour {
+    let mut segs = c.segments;
+    let mut i = 0;
+    while segs.len() > 3 && i < segs.len() {
+        let j = (i + 1) % segs.len();
+        if let (Segment::Line(a), Segment::Line(b)) = (segs[i], segs[j]) {
+            let (da, db) = (a.to - a.from, b.to - b.from);
+            let (la, lb) = (da.hypot(), db.hypot());
+            if la > 0.0
+                && lb > 0.0
+                && la <= SPUR_LEN
+                && lb <= SPUR_LEN
+                && da.dot(db) < -0.985 * la * lb
+            {
+                let joined = Segment::line(a.from, b.to);
+                if j == 0 {
+                    segs[0] = joined;
+                    segs.pop();
+                } else {
+                    segs[i] = joined;
+                    segs.remove(j);
+                }
+                if a.from == b.to {
+                    // Out and back to the same point: nothing is left.
+                    let k = if j == 0 { 0 } else { i };
+                    segs.remove(k);
+                }
+                // The line just made may form a spur with its predecessor.
+                i = i.saturating_sub(1);
+                continue;
+            }
+        }
+        i += 1;
+    }
+    Contour::new(segs)
 }
 
 fn set_start(s: &Segment, p: Point) -> Option<Segment> {
@@ -188,5 +251,61 @@ fn set_end(s: &Segment, p: Point) -> Option<Segment> {
             Some(Segment::Cubic(c))
         }
         Segment::Arc(_) => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom2d::Cubic;
+
+    /// A fitted cubic ending 1.5 um beside the start of an exact line (faces meeting tangentially,
+    /// the edge off one of them): the cubic's end moves, the line stays on its surface.
+    #[test]
+    fn a_gap_between_a_cubic_and_a_line_moves_the_cubic() {
+        let p = |x: f64, y: f64| Point::new(x, y);
+        let line = Segment::line(p(0.0, 1.5e-3), p(10.0, 1.5e-3));
+        let cubic = Segment::Cubic(Cubic::new(
+            p(0.0, -5.0),
+            p(-3.0, -4.0),
+            p(-3.0, 0.0),
+            p(0.0, 0.0),
+        ));
+        let back = Segment::line(p(10.0, 1.5e-3), p(0.0, -5.0));
+        let c = close_gaps(Contour::new(vec![cubic, line, back]));
+        assert_eq!(c.segments.len(), 3);
+        assert_eq!(c.segments[1].start(), p(0.0, 1.5e-3));
+        assert_eq!(c.segments[1].end(), p(10.0, 1.5e-3));
+        assert_eq!(c.segments[0].end(), p(0.0, 1.5e-3));
+        assert_eq!(c.segments[0].start(), p(0.0, -5.0));
+        assert!(c.max_gap() == 0.0);
+    }
+
+    /// nist_ctc_02 z = -272.625: two B-spline faces meet tangentially at an edge crossing 13 um
+    /// off both; each piece ran out to it and back (13 um out, 4.6 um back). The spur becomes the
+    /// 8.7 um bridge between the two traces; ordinary corners stay.
+    #[test]
+    fn a_spur_out_to_a_stray_crossing_and_back_is_cut() {
+        let p = |x: f64, y: f64| Point::new(x, y);
+        let (a, tip, b) = (p(10.0, 0.0), p(9.9998, 0.013), p(9.99988, 0.0087));
+        let segs = vec![
+            Segment::line(p(0.0, 0.0), a),
+            Segment::line(a, tip),
+            Segment::line(tip, b),
+            Segment::line(b, p(20.0, 0.0087)),
+            Segment::line(p(20.0, 0.0087), p(20.0, 10.0)),
+            Segment::line(p(20.0, 10.0), p(0.0, 0.0)),
+        ];
+        let c = remove_spurs(Contour::new(segs.clone()));
+        assert_eq!(c.segments.len(), 5);
+        assert_eq!(c.segments[1].start(), a);
+        assert_eq!(c.segments[1].end(), b);
+        assert!(c.max_gap() == 0.0);
+        // Without the turn back, nothing changes.
+        let mut plain = segs;
+        plain.remove(2);
+        plain[1] = Segment::line(a, b);
+        let c = remove_spurs(Contour::new(plain.clone()));
+        assert_eq!(c.segments, plain);
     }
 }

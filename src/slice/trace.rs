@@ -498,17 +498,96 @@ fn start_uv(s: &Surface, p: Point3, hint: Option<(f64, f64)>, size: f64) -> (f64
     if db < da { b } else { a }
 }
 
-/// Where the level set z = h passes a boundary crossing `p`: `p` projected onto the surface and
-/// corrected onto the plane (the edge may lie off the surface by the writer's tolerance, so the
-/// traced curve passes beside `p`, not through it); `p` itself where that fails or lands further
-/// than [`EDGE_GAP`].
-fn level_foot(cx: &FaceCtx, p: Point3, hint: Option<(f64, f64)>, size: f64) -> Point3 {
+/// Where the face's boundary meets the level set z = h next to a boundary crossing `p` of an edge
+/// running along `dir`: the surface point on the plane that lies in the plane through `p`
+/// spanned by the edge direction and the surface normal, i.e. where the edge projected onto the
+/// surface crosses z = h. Newton from `(u, v)` (the projection of `p`) on those two conditions.
+///
+/// An edge lies off its face's surface by the writer's tolerance δ; on a nearly flat face every
+/// point of the level set is then far from `p` (the nearest, the gradient foot, by δ over the
+/// surface's slope; this one by δ over the edge's slope, along the edge). This one is where the
+/// trace leaves or enters the face. None where the conditions are singular (the level set runs
+/// along the boundary) or Newton does not converge.
+fn boundary_foot(
+    s: &Surface,
+    h: f64,
+    p: Point3,
+    dir: Vector3,
+    start: (f64, f64),
+) -> Option<(f64, f64, Point3)> {
+    let (bu, bv) = s.eval_box();
+    let (mut u, mut v) = (start.0.clamp(bu.0, bu.1), start.1.clamp(bv.0, bv.1));
+    let (_, su, sv) = s.ders(u, v);
+    let n = su.cross(sv);
+    let w = dir.cross(n);
+    let wm = w.magnitude();
+    if wm.is_nan() || wm <= 1e-300 {
+        return None;
+    }
+    let w = w / wm;
+    let scale = 1.0 + h.abs() + (p - Point3::new(0.0, 0.0, 0.0)).magnitude();
+    for _ in 0..40 {
+        let (q, su, sv) = s.ders(u, v);
+        let (f1, f2) = (q.z - h, (q - p).dot(w));
+        if f1.abs() < 1e-13 * (1.0 + h.abs()) && f2.abs() < 1e-12 * scale {
+            return Some((u, v, q));
+        }
+        // det = -w . (z x (Su x Sv)): zero where the level set runs along w's plane.
+        let (a, b, c, d) = (su.z, sv.z, su.dot(w), sv.dot(w));
+        let det = a * d - b * c;
+        let floor = 1e-12 * su.cross(sv).magnitude();
+        if det.is_nan() || det.abs() <= floor {
+            return None;
+        }
+        u = (u - (f1 * d - b * f2) / det).clamp(bu.0, bu.1);
+        v = (v - (a * f2 - c * f1) / det).clamp(bv.0, bv.1);
+        if !(u.is_finite() && v.is_finite()) {
+            return None;
+        }
+    }
+    None
+}
+
+/// The edge's tangent line stands for the edge this far from the crossing (mm).
+const FOOT_ALONG: f64 = 1.0;
+
+/// Where the face's boundary meets the level set at crossing `x` ([`boundary_foot`]), with its
+/// (u, v): accepted where the edge lies within [`EDGE_GAP`] of the surface there and the foot
+/// within [`EDGE_GAP`] of the edge's tangent line and [`FOOT_ALONG`] along it.
+fn boundary_level_foot(
+    cx: &FaceCtx,
+    x: &FaceCrossing,
+    hint: Option<(f64, f64)>,
+    size: f64,
+) -> Option<(Point3, (f64, f64))> {
     let s = &cx.face.surface;
+    let p = x.p;
     let (u, v) = start_uv(s, p, hint, size);
+    if (s.eval(u, v) - p).magnitude() > EDGE_GAP {
+        return None;
+    }
+    let (fu, fv, f) = boundary_foot(s, cx.h, p, x.dir, (u, v))?;
+    let d = x.dir / x.dir.magnitude().max(1e-300);
+    let off = f - p;
+    let along = off.dot(d);
+    ((off - d * along).magnitude() <= EDGE_GAP && along.abs() <= FOOT_ALONG)
+        .then_some((f, (fu, fv)))
+}
+
+/// Where the level set z = h passes a boundary crossing `x`: [`boundary_level_foot`]; else `x`
+/// projected onto the surface and corrected onto the plane along the gradient (the edge may lie
+/// off the surface by the writer's tolerance, so the traced curve passes beside `x`, not through
+/// it); `x` itself where both fail or land further than [`EDGE_GAP`].
+fn level_foot(cx: &FaceCtx, x: &FaceCrossing, hint: Option<(f64, f64)>, size: f64) -> Point3 {
+    if let Some((f, _)) = boundary_level_foot(cx, x, hint, size) {
+        return f;
+    }
+    let s = &cx.face.surface;
+    let (u, v) = start_uv(s, x.p, hint, size);
     correct(s, cx.h, u, v)
         .map(|r| r.2)
-        .filter(|q| (q - p).magnitude() <= EDGE_GAP)
-        .unwrap_or(p)
+        .filter(|q| (q - x.p).magnitude() <= EDGE_GAP)
+        .unwrap_or(x.p)
 }
 
 /// Pieces of a free-form face.
@@ -554,13 +633,17 @@ pub fn traced_pieces(
     let exits: Vec<FaceCrossing> = crossings.iter().copied().filter(|c| !c.entering).collect();
     let aims: Vec<Point3> = exits
         .iter()
-        .map(|x| level_foot(cx, x.p, uvb.hint(x.p), size))
+        .map(|x| level_foot(cx, x, uvb.hint(x.p), size))
         .collect();
     let mut used_exit = vec![false; exits.len()];
     let mut traces: Vec<Trace> = Vec::new();
     for c in crossings.iter().filter(|c| c.entering) {
         let hint = uvb.hint(c.p);
-        let (u, v) = start_uv(&cx.face.surface, c.p, hint, size);
+        // From where the boundary meets the level set (on a nearly flat face the gradient foot
+        // of the crossing can lie well outside the face).
+        let (u, v) = boundary_level_foot(cx, c, hint, size)
+            .map(|f| f.1)
+            .unwrap_or_else(|| start_uv(&cx.face.surface, c.p, hint, size));
         let avail: Vec<FaceCrossing> = exits
             .iter()
             .zip(&used_exit)
@@ -767,5 +850,75 @@ pub fn traced_pieces(
 fn dbg_grid(cx: &FaceCtx, what: &str, u: f64, v: f64) {
     if std::env::var_os("NURBSLICE_DEBUG").is_some() {
         eprintln!("face #{} grid seed ({u:.5}, {v:.5}): {what}", cx.face.id);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brep::frame::Frame;
+    use crate::brep::topology::{Face, Shell, Solid};
+    use crate::slice::face::PreparedFace;
+
+    /// A face on the plane z = 0.05 x (slope 0.05, as flat as nist_ctc_02's face #13788) and a
+    /// boundary crossing at z = 1 of an edge running along the surface 4 um above it. The
+    /// nearest point of the level line x = 20 is 0.08 mm away (over EDGE_GAP: the exit was the
+    /// crossing itself, which the trace passed 53 um off and missed); the boundary's foot is where
+    /// the edge, dropped onto the surface, meets the level line: on it, and taken.
+    #[test]
+    fn the_level_foot_of_an_edge_above_a_nearly_flat_face_is_on_its_boundary() {
+        let sl = 0.05;
+        let n = Vector3::new(-sl, 0.0, 1.0).normalize();
+        let xd = Vector3::new(1.0, 0.0, sl).normalize();
+        let f = Frame {
+            o: Point3::new(0.0, 0.0, 0.0),
+            x: xd,
+            y: n.cross(xd),
+            z: n,
+        };
+        let face = Face {
+            id: 1,
+            surface: Surface::Plane(f),
+            same_sense: true,
+            loops: Vec::new(),
+        };
+        let solid = Solid {
+            id: 0,
+            name: String::new(),
+            shells: vec![Shell {
+                id: 0,
+                faces: vec![face.clone()],
+                void: false,
+            }],
+            edges: Vec::new(),
+        };
+        let pf = PreparedFace::new(&solid, 0, &face, &[]);
+        let h = 1.0;
+        let cx = FaceCtx {
+            solid: &solid,
+            face: &face,
+            pf: &pf,
+            h,
+            tol: 1e-3,
+        };
+        let p = Point3::new(h / sl - 0.08, 3.0, h);
+        let dir = Vector3::new(1.0, -1.0, sl);
+        let x = FaceCrossing {
+            id: 0,
+            p,
+            entering: false,
+            dir,
+        };
+        // The gradient foot is too far for the old rule.
+        let (u, v) = face.surface.inverse(p, None);
+        let g = correct(&face.surface, h, u, v).unwrap().2;
+        assert!((g - p).magnitude() > EDGE_GAP, "{}", (g - p).magnitude());
+        // Along the edge by 0.08 / (1 + sl^2) in x: onto x = 20 at z = h, on the surface.
+        let a = 0.08 / (1.0 + sl * sl);
+        let want = Point3::new(h / sl, 3.0 - a, h);
+        let got = level_foot(&cx, &x, None, 100.0);
+        assert!((got - want).magnitude() < 1e-9, "{got:?} != {want:?}");
+        let (fu, fv) = face.surface.inverse(got, None);
+        assert!((face.surface.eval(fu, fv) - got).magnitude() < 1e-12);
     }
 }
