@@ -280,7 +280,10 @@ fn compare_loops(ctx: &str, sec: &RefSection, ours: &[Contour], st: &mut Stats) 
         // curves that stay within h of each other along a length L is at most h * L. The measured
         // two-sided distance h of this loop bounds it; loops of our lines and arcs get nothing.
         let cubic_len = cubic_length(c);
-        let allow = (1e-6 * ra).max(l.area_tolerance) + h * cubic_len;
+        // |ours - OCCT| <= |ours - true| + |true - OCCT|: our budget (1e-6 relative, plus the fit)
+        // plus the reference's own uncertainty (area_tolerance: OCCT's two area computations
+        // apart, and its loops' joint gaps), by the triangle inequality.
+        let allow = 1e-6 * ra + l.area_tolerance + h * cubic_len;
         fit_allow += h * cubic_len;
         if ra > 0.0 {
             st.worst_area_rel = st.worst_area_rel.max(da / ra);
@@ -376,7 +379,8 @@ fn compare_loops(ctx: &str, sec: &RefSection, ours: &[Contour], st: &mut Stats) 
         .filter(|(_, u)| !**u)
         .map(|(c, _)| cubic_length(c) * TOL)
         .sum();
-    let allow = (1e-6 * sec.area.abs()).max(refs.iter().map(|l| l.area_tolerance).sum())
+    let allow = 1e-6 * sec.area.abs()
+        + refs.iter().map(|l| l.area_tolerance).sum::<f64>()
         + fit_allow
         + unmatched_fit;
     if exceeds((net - sec.area).abs(), allow) {
@@ -688,11 +692,7 @@ fn reference_sections() {
 /// Known failures, each with its cause: (model stem or file name, z as the failure prints it).
 /// They are not passes: every run prints them as KNOWN FAIL, and a listed layer that stops
 /// failing fails the test (so the list is kept exact); any other failure fails the test.
-const KNOWN_REFERENCE_FAILURES: &[(&str, &str, &str)] = &[(
-    "nist_ctc_01_asme1_ap242-e1",
-    "-53.125",
-    "OCCT's BRepGProp area of these two loops (x < 0) is 0.1267 mm2 above OCCT's own Green area of them (14392.661060655/670) and above the congruent loop at x > 0 (BRepGProp 14392.661060035); ours are 14392.661060614/606, 4e-8 and 6e-8 off OCCT's Green areas, against an allowance |BRepGProp - Green| + 1e-9 that leaves nothing for the 1.79 um joint gaps of OCCT's loops",
-)];
+const KNOWN_REFERENCE_FAILURES: &[(&str, &str, &str)] = &[];
 
 const KNOWN_LAYER_FAILURES: &[(&str, &str, &str)] = &[];
 
