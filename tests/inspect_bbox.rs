@@ -64,7 +64,7 @@ fn inspect_bbox_matches_occt_in_x_y_and_z() {
             .collect();
         for (k, (x, y)) in b.iter().zip(&rb).enumerate() {
             let d = (x - y).abs();
-            if !(d <= BOUND) {
+            if d.is_nan() || d > BOUND {
                 fails.push(format!(
                     "{stem}: bbox[{k}] {x} against OCCT {y} (off {d:.3e} mm)"
                 ));
