@@ -203,11 +203,16 @@ fn every_model_slices_and_verifies() {
         if dev.is_nan() || dev > 1.0 {
             failures.push(format!("{name}: outer wall deviation {dev} um"));
         }
-        rows.push(format!("{name:<48} {layers:>5} layers  wall dev {dev:>7.3} um  flow {:.4}..{:.4}  {:>9} bytes  {:.2} s", rep["flow_min"].as_f64().unwrap_or(f64::NAN), rep["flow_max"].as_f64().unwrap_or(f64::NAN), summary["bytes"], t0.elapsed().as_secs_f64()));
+        let c = &summary["commands"];
+        rows.push(format!("{name:<48} {layers:>5} layers  wall dev {dev:>7.3} um  flow {:.4}..{:.4}  {:>9} bytes  G1/G2/G3/G5 {}/{}/{}/{}  {:.2} s", rep["flow_min"].as_f64().unwrap_or(f64::NAN), rep["flow_max"].as_f64().unwrap_or(f64::NAN), summary["bytes"], c["g1"], c["g2"], c["g3"], c["g5"], t0.elapsed().as_secs_f64()));
     }
     for r in &rows {
         eprintln!("{r}");
     }
+    let _ = std::fs::write(
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("models_marlin.txt"),
+        rows.join("\n") + "\n",
+    );
     // Known failures, with their causes (kernel-tests and the issue notes have the details).
     // Not passes: printed as KNOWN FAIL every run, and a listed model that passes fails the test
     // so the list stays exact.
@@ -457,4 +462,112 @@ fn shipped_profiles_load_and_pick_their_dialects() {
         g.lines()
             .any(|l| l.starts_with("G2 ") || l.starts_with("G3 "))
     );
+}
+
+/// The other two dialects on every model: `arcs` (G2/G3, no G5) and `lines` (G1 only) pass
+/// `nurbslice verify` with the outer wall within 1 um of the exact offset (the tolerance) in the
+/// G-code itself; bytes and command counts are kept in target/tmp/models_<dialect>.txt.
+#[test]
+fn every_model_verifies_in_the_arcs_and_lines_dialects() {
+    let mut failures = Vec::new();
+    for dialect in ["arcs", "lines"] {
+        let mut rows = Vec::new();
+        for m in models() {
+            let name = m.file_stem().unwrap().to_string_lossy().into_owned();
+            let out = tmp(&format!("{name}.{dialect}.gcode"));
+            let (zmin, zmax, bbox) = reference_extent(&m);
+            let side = 200f64.max((bbox[3] - bbox[0]).max(bbox[4] - bbox[1]).ceil() + 20.0);
+            let tall = 200f64.max((zmax - zmin).ceil() + 10.0);
+            let mut cmd = bin();
+            cmd.arg("slice")
+                .arg(&m)
+                .arg("-o")
+                .arg(&out)
+                .args(["--quiet", "--json", "--set"])
+                .arg(format!("dialect={dialect}"));
+            if side > 200.0 || tall > 200.0 {
+                cmd.arg("--set")
+                    .arg(format!("bed_shape=0x0,{side}x0,{side}x{side},0x{side}"))
+                    .arg("--set")
+                    .arg(format!("max_print_height={tall}"));
+            }
+            let r = cmd.output().unwrap();
+            if !r.status.success() {
+                failures.push(format!(
+                    "{name} ({dialect}): slice failed: {}",
+                    String::from_utf8_lossy(&r.stderr).trim()
+                ));
+                continue;
+            }
+            let summary: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+            let c = &summary["commands"];
+            if c["g5"].as_u64() != Some(0)
+                || (dialect == "lines"
+                    && (c["g2"].as_u64() != Some(0) || c["g3"].as_u64() != Some(0)))
+            {
+                failures.push(format!(
+                    "{name} ({dialect}): commands the dialect does not allow: {c}"
+                ));
+            }
+            let v = bin()
+                .arg("verify")
+                .arg(&out)
+                .arg("--model")
+                .arg(&m)
+                .arg("--json")
+                .output()
+                .unwrap();
+            let rep: serde_json::Value = serde_json::from_slice(&v.stdout).unwrap_or_default();
+            let dev = rep["wall_deviation_um"].as_f64().unwrap_or(f64::NAN);
+            if !v.status.success() || dev.is_nan() || dev > 1.0 {
+                failures.push(format!(
+                    "{name} ({dialect}): verify exit {:?}, outer wall {dev} um, {} violations",
+                    v.status.code(),
+                    rep["violation_count"]
+                ));
+            }
+            rows.push(format!(
+                "{name:<48} {dialect:<5} wall dev {dev:>7.3} um  flow {:.4}..{:.4}  {:>9} bytes  G1/G2/G3 {}/{}/{}",
+                rep["flow_min"].as_f64().unwrap_or(f64::NAN),
+                rep["flow_max"].as_f64().unwrap_or(f64::NAN),
+                summary["bytes"],
+                c["g1"],
+                c["g2"],
+                c["g3"]
+            ));
+            let _ = std::fs::remove_file(&out);
+        }
+        let _ = std::fs::write(
+            std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("models_{dialect}.txt")),
+            rows.join("\n") + "\n",
+        );
+    }
+    // Known failures (not passes: printed as KNOWN FAIL, and a listed one that passes fails).
+    const KNOWN: &[(&str, &str)] = &[(
+        "caxif_as1-oc-214_occ_asm (lines)",
+        "outer wall 1.102 um on layers 7-14 (28 loops each): the wall reaching the writer is ~0.75 um off, over the tol/2 budget of walls along free-form curves, and the chords add up to fit_tol (0.35 um); marlin 0.807 and arcs 0.760 pass",
+    )];
+    let mut unexpected = Vec::new();
+    let mut known = String::new();
+    for f in &failures {
+        match KNOWN.iter().find(|k| f.starts_with(&format!("{}:", k.0))) {
+            Some(k) => known.push_str(&format!("KNOWN FAIL {f}  [known: {}]\n", k.1)),
+            None => unexpected.push(f.clone()),
+        }
+    }
+    for k in KNOWN {
+        if !failures.iter().any(|f| f.starts_with(&format!("{}:", k.0))) {
+            unexpected.push(format!(
+                "{} no longer fails: remove it from the known failures",
+                k.0
+            ));
+        }
+    }
+    eprint!("{known}");
+    let _ = std::fs::write(
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+            .join("known_failures_cli_e2e_dialects.txt"),
+        &known,
+    );
+    assert!(unexpected.is_empty(), "{}", unexpected.join("\n"));
 }
