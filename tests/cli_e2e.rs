@@ -68,6 +68,32 @@ fn header(text: &str, key: &str) -> Option<String> {
     })
 }
 
+/// `nurbslice slice MODEL -o OUT --quiet --json` with the default profile; parts larger than its
+/// 200 mm bed get a bed that fits them. Returns the command and the bed's side.
+fn slice_on_a_fitting_bed(
+    m: &Path,
+    out: &Path,
+    zmin: f64,
+    zmax: f64,
+    bbox: &[f64],
+) -> (Command, f64) {
+    let side = 200f64.max((bbox[3] - bbox[0]).max(bbox[4] - bbox[1]).ceil() + 20.0);
+    let tall = 200f64.max((zmax - zmin).ceil() + 10.0);
+    let mut cmd = bin();
+    cmd.arg("slice")
+        .arg(m)
+        .arg("-o")
+        .arg(out)
+        .args(["--quiet", "--json"]);
+    if side > 200.0 || tall > 200.0 {
+        cmd.arg("--set")
+            .arg(format!("bed_shape=0x0,{side}x0,{side}x{side},0x{side}"))
+            .arg("--set")
+            .arg(format!("max_print_height={tall}"));
+    }
+    (cmd, side)
+}
+
 #[test]
 fn every_model_slices_and_verifies() {
     let mut failures = Vec::new();
@@ -77,22 +103,7 @@ fn every_model_slices_and_verifies() {
         let out = tmp(&format!("{name}.gcode"));
         let t0 = std::time::Instant::now();
         let (zmin, zmax, bbox) = reference_extent(&m);
-        // The default profile; parts larger than its 200 mm bed get a bed that fits them.
-        let side = 200f64.max((bbox[3] - bbox[0]).max(bbox[4] - bbox[1]).ceil() + 20.0);
-        let tall = 200f64.max((zmax - zmin).ceil() + 10.0);
-        let mut cmd = bin();
-        cmd.arg("slice")
-            .arg(&m)
-            .arg("-o")
-            .arg(&out)
-            .arg("--quiet")
-            .arg("--json");
-        if side > 200.0 || tall > 200.0 {
-            cmd.arg("--set")
-                .arg(format!("bed_shape=0x0,{side}x0,{side}x{side},0x{side}"))
-                .arg("--set")
-                .arg(format!("max_print_height={tall}"));
-        }
+        let (mut cmd, side) = slice_on_a_fitting_bed(&m, &out, zmin, zmax, &bbox);
         let r = cmd.output().unwrap();
         if !r.status.success() {
             failures.push(format!(
@@ -476,21 +487,8 @@ fn every_model_verifies_in_the_arcs_and_lines_dialects() {
             let name = m.file_stem().unwrap().to_string_lossy().into_owned();
             let out = tmp(&format!("{name}.{dialect}.gcode"));
             let (zmin, zmax, bbox) = reference_extent(&m);
-            let side = 200f64.max((bbox[3] - bbox[0]).max(bbox[4] - bbox[1]).ceil() + 20.0);
-            let tall = 200f64.max((zmax - zmin).ceil() + 10.0);
-            let mut cmd = bin();
-            cmd.arg("slice")
-                .arg(&m)
-                .arg("-o")
-                .arg(&out)
-                .args(["--quiet", "--json", "--set"])
-                .arg(format!("dialect={dialect}"));
-            if side > 200.0 || tall > 200.0 {
-                cmd.arg("--set")
-                    .arg(format!("bed_shape=0x0,{side}x0,{side}x{side},0x{side}"))
-                    .arg("--set")
-                    .arg(format!("max_print_height={tall}"));
-            }
+            let (mut cmd, _) = slice_on_a_fitting_bed(&m, &out, zmin, zmax, &bbox);
+            cmd.arg("--set").arg(format!("dialect={dialect}"));
             let r = cmd.output().unwrap();
             if !r.status.success() {
                 failures.push(format!(
