@@ -541,10 +541,7 @@ fn every_model_verifies_in_the_arcs_and_lines_dialects() {
         );
     }
     // Known failures (not passes: printed as KNOWN FAIL, and a listed one that passes fails).
-    const KNOWN: &[(&str, &str)] = &[(
-        "caxif_as1-oc-214_occ_asm (lines)",
-        "outer wall 1.102 um on layers 7-14 (28 loops each): the wall reaching the writer is ~0.75 um off, over the tol/2 budget of walls along free-form curves, and the chords add up to fit_tol (0.35 um); marlin 0.807 and arcs 0.760 pass",
-    )];
+    const KNOWN: &[(&str, &str)] = &[];
     let mut unexpected = Vec::new();
     let mut known = String::new();
     for f in &failures {

@@ -291,16 +291,75 @@ pub fn union_regions_checked(regions: Vec<Region>, tol: f64) -> (Vec<Region>, bo
             out.push(regions[m[0]].clone());
             continue;
         }
-        let rs: Vec<&Region> = m.iter().map(|&i| &regions[i]).collect();
+        let group = cancel_shared_loops(m.iter().map(|&i| regions[i].clone()).collect(), tol);
+        if group.len() == 1 {
+            out.extend(group);
+            continue;
+        }
+        let rs: Vec<&Region> = group.iter().collect();
         match union_group(&rs, tol) {
             Some(u) => out.extend(u),
             None => {
                 ok = false;
-                out.extend(rs.into_iter().cloned())
+                out.extend(group)
             }
         }
     }
     (out, ok)
+}
+
+/// Two contours of different regions within this many `tol` of each other all along (both
+/// ways) are one loop fitted twice: the sections of one face shared by two solids.
+const SHARED_LOOP_TOLS: f64 = 4.0;
+/// Samples per segment for the shared-loop test (each way, ends included).
+const SHARED_LOOP_SAMPLES: usize = 8;
+
+/// Is every sample of `a` within `eps` of `b`?
+fn within(a: &Contour, b: &Contour, eps: f64) -> bool {
+    let boxes: Vec<BBox> = b.segments.iter().map(|s| s.bbox()).collect();
+    a.segments.iter().all(|s| {
+        (0..=SHARED_LOOP_SAMPLES).all(|k| {
+            let p = s.eval(k as f64 / SHARED_LOOP_SAMPLES as f64);
+            b.segments
+                .iter()
+                .zip(&boxes)
+                .any(|(g, bx)| bx.inflate(eps).contains(p) && g.distance(p) <= eps)
+        })
+    })
+}
+
+/// Are `a` and `b` one closed loop, within `eps` (mm) both ways?
+fn same_loop(a: &Contour, b: &Contour, eps: f64) -> bool {
+    let (ba, bb) = (a.bbox(), b.bbox());
+    (ba.min - bb.min).hypot() <= eps * 2.0
+        && (ba.max - bb.max).hypot() <= eps * 2.0
+        && within(a, b, eps)
+        && within(b, a, eps)
+}
+
+/// Material on both sides of one loop: where a hole of one region and the outer boundary of
+/// another are the same loop (a shaft in its bore, a bolt in its nut; the two solids' sections
+/// of their shared face, fitted separately, agree only to the tolerance and cross each other
+/// along the whole loop, which no exact cut resolves), the loop is no boundary of the union:
+/// the hole is dropped and the inner region's holes become the outer region's.
+fn cancel_shared_loops(mut rs: Vec<Region>, tol: f64) -> Vec<Region> {
+    let eps = SHARED_LOOP_TOLS * tol;
+    'again: loop {
+        for i in 0..rs.len() {
+            for h in 0..rs[i].holes.len() {
+                for j in 0..rs.len() {
+                    if j != i && same_loop(&rs[i].holes[h], &rs[j].outer, eps) {
+                        let inner = rs.remove(j);
+                        let i = if j < i { i - 1 } else { i };
+                        rs[i].holes.remove(h);
+                        rs[i].holes.extend(inner.holes);
+                        continue 'again;
+                    }
+                }
+            }
+        }
+        return rs;
+    }
 }
 
 fn union_group(rs: &[&Region], tol: f64) -> Option<Vec<Region>> {
@@ -550,6 +609,258 @@ mod tests {
             holes: vec![],
         };
         assert_eq!(union_regions(vec![l, r], 1e-3).len(), 2);
+    }
+
+    /// A circle as `n` cubics (each within 0.03 um of it for n >= 8), starting at `phase`.
+    fn cubic_circle(c: Point, r: f64, n: usize, phase: f64) -> Contour {
+        let step = std::f64::consts::TAU / n as f64;
+        let k = 4.0 / 3.0 * (step / 4.0).tan() * r;
+        let at = |a: f64| c + Vec2::new(a.cos(), a.sin()) * r;
+        let tan = |a: f64| Vec2::new(-a.sin(), a.cos());
+        Contour::new(
+            (0..n)
+                .map(|i| {
+                    let (a0, a1) = (phase + step * i as f64, phase + step * (i + 1) as f64);
+                    Segment::Cubic(crate::geom2d::Cubic::new(
+                        at(a0),
+                        at(a0) + tan(a0) * k,
+                        at(a1) - tan(a1) * k,
+                        at(a1),
+                    ))
+                })
+                .collect(),
+        )
+    }
+
+    #[test]
+    fn a_bolt_in_its_nut_fills_it() {
+        // caxif_as1 (CAx-IF AS1, OCCT) at z = -2.875: a nut (a 20 x 15 block with a bore) and
+        // the bolt through it; their sections are two B-spline fits of one circle with their
+        // joints 90 degrees apart, up to 0.5 um from each other and crossing all along. The
+        // union is one block without the bore (it used to fall back to the two parts, which
+        // printed two walls on one circle).
+        const BOLT: [[f64; 8]; 8] = [
+            [
+                25.0,
+                70.0,
+                26.079785406069938,
+                70.0,
+                27.135734081034148,
+                70.35180056078563,
+                27.999999999978996,
+                70.99999999999548,
+            ],
+            [
+                27.999999999978996,
+                70.99999999999548,
+                29.257078562606612,
+                71.94280892196797,
+                29.999999999975,
+                73.42772050695567,
+                29.999999999975,
+                74.99999999999999,
+            ],
+            [
+                29.999999999975,
+                74.99999999999999,
+                29.999999999975,
+                76.57227949304438,
+                29.257078562606647,
+                78.05719107803198,
+                27.999999999978996,
+                79.00000000000448,
+            ],
+            [
+                27.999999999978996,
+                79.00000000000448,
+                27.13573408103406,
+                79.6481994392144,
+                26.079785406070034,
+                80.0,
+                25.0,
+                80.0,
+            ],
+            [
+                25.0,
+                80.0,
+                23.920214593929966,
+                80.0,
+                22.864265918965938,
+                79.6481994392144,
+                22.000000000020997,
+                79.00000000000448,
+            ],
+            [
+                22.000000000020997,
+                79.00000000000448,
+                20.742921437393345,
+                78.05719107803198,
+                20.000000000025,
+                76.57227949304435,
+                20.000000000025,
+                74.99999999999999,
+            ],
+            [
+                20.000000000025,
+                74.99999999999999,
+                20.000000000025,
+                73.42772050695567,
+                20.742921437393385,
+                71.94280892196795,
+                22.000000000020997,
+                70.99999999999548,
+            ],
+            [
+                22.000000000020997,
+                70.99999999999548,
+                22.864265918965874,
+                70.3518005607856,
+                23.920214593930055,
+                70.0,
+                25.0,
+                70.0,
+            ],
+        ];
+        const BORE: [[f64; 8]; 8] = [
+            [
+                20.0,
+                75.0,
+                20.0,
+                76.07978540606996,
+                20.351800560785605,
+                77.1357340810341,
+                20.99999999999549,
+                77.999999999979,
+            ],
+            [
+                20.99999999999549,
+                77.999999999979,
+                21.942808921967973,
+                79.25707856260661,
+                23.42772050695566,
+                79.999999999975,
+                25.0,
+                79.999999999975,
+            ],
+            [
+                25.0,
+                79.999999999975,
+                26.572279493044356,
+                79.999999999975,
+                28.057191078032,
+                79.25707856260662,
+                29.000000000004494,
+                77.999999999979,
+            ],
+            [
+                29.000000000004494,
+                77.999999999979,
+                29.648199439214395,
+                77.13573408103409,
+                30.0,
+                76.07978540606999,
+                30.0,
+                75.0,
+            ],
+            [
+                30.0,
+                75.0,
+                30.0,
+                73.92021459392997,
+                29.648199439214387,
+                72.8642659189659,
+                29.000000000004494,
+                72.00000000002099,
+            ],
+            [
+                29.000000000004494,
+                72.00000000002099,
+                28.057191078032012,
+                70.74292143739338,
+                26.57227949304434,
+                70.000000000025,
+                25.0,
+                70.000000000025,
+            ],
+            [
+                25.0,
+                70.000000000025,
+                23.42772050695567,
+                70.000000000025,
+                21.942808921967977,
+                70.74292143739336,
+                20.99999999999549,
+                72.00000000002099,
+            ],
+            [
+                20.99999999999549,
+                72.00000000002099,
+                20.351800560785602,
+                72.86426591896588,
+                20.0,
+                73.92021459393001,
+                20.0,
+                75.0,
+            ],
+        ];
+        let loop_of = |cs: &[[f64; 8]; 8]| {
+            Contour::new(
+                cs.iter()
+                    .map(|v| {
+                        Segment::Cubic(crate::geom2d::Cubic::new(
+                            Point::new(v[0], v[1]),
+                            Point::new(v[2], v[3]),
+                            Point::new(v[4], v[5]),
+                            Point::new(v[6], v[7]),
+                        ))
+                    })
+                    .collect(),
+            )
+        };
+        let nut = Region {
+            outer: rect(15.0, 67.5, 35.0, 82.5),
+            holes: vec![loop_of(&BORE)],
+        };
+        assert!(!nut.holes[0].is_ccw());
+        let bolt = Region {
+            outer: loop_of(&BOLT),
+            holes: vec![],
+        };
+        let (u, ok) = union_regions_checked(vec![nut, bolt], 1e-3);
+        assert!(ok);
+        assert_eq!(u.len(), 1);
+        assert!(u[0].holes.is_empty());
+        assert!((u[0].area() - 300.0).abs() < 1e-9, "{}", u[0].area());
+    }
+
+    #[test]
+    fn a_tube_in_a_bore_keeps_its_own_hole() {
+        let c = Point::new(10.0, 10.0);
+        let plate = || Region {
+            outer: rect(0.0, 0.0, 20.0, 20.0),
+            holes: vec![cubic_circle(c, 5.0, 8, 0.0).reversed()],
+        };
+        let bore_area = plate().holes[0].area();
+        // A tube in the bore: its own hole is the union's hole.
+        let tube = Region {
+            outer: cubic_circle(c, 5.0, 12, 0.1),
+            holes: vec![cubic_circle(c, 2.0, 8, 0.0).reversed()],
+        };
+        let hole_area = tube.holes[0].area();
+        let u = union_regions(vec![tube, plate()], 1e-3);
+        assert_eq!(u.len(), 1);
+        assert_eq!(u[0].holes.len(), 1);
+        assert!((u[0].area() - (400.0 - hole_area)).abs() < 1e-9);
+        // A shaft 20 um thinner than the bore (a real clearance, over 4 tol) stays apart.
+        let thin = Region {
+            outer: cubic_circle(c, 4.98, 12, 0.1),
+            holes: vec![],
+        };
+        let thin_area = thin.area();
+        let u = union_regions(vec![plate(), thin], 1e-3);
+        assert_eq!(u.len(), 2);
+        let area: f64 = u.iter().map(|r| r.area()).sum();
+        assert!((area - (400.0 - bore_area + thin_area)).abs() < 1e-9);
     }
 
     #[test]
