@@ -12,6 +12,9 @@ use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
 pub const VERTICAL: f64 = 1.0 - 1e-12;
 /// |axis . z| below this: the axis is horizontal.
 pub const HORIZONTAL: f64 = 1e-12;
+/// |axis . z| at least this (and not vertical): a cylinder's sections are ellipses written
+/// directly (below it, closer to horizontal, they are traced: the ellipse gets long and thin).
+pub const TILTED: f64 = 0.01;
 
 /// The exact shape of the face's sections.
 #[derive(Clone, Debug)]
@@ -26,6 +29,12 @@ pub enum FaceKind {
     Sphere { c: Point3, r: f64 },
     /// A cylinder with a horizontal axis: 0, 1 or 2 lines.
     HorizontalCylinder,
+    /// A cylinder whose axis is neither vertical nor within [`TILTED`] of horizontal: one
+    /// ellipse, as cubics within a bound of it.
+    TiltedCylinder,
+    /// A cone with a tilted axis that every horizontal plane cuts in an ellipse (its axis
+    /// steeper than its generators): the ellipse, fitted.
+    TiltedCone,
     /// A linear extrusion along z (or a B-spline surface that is one): the profile curve, run
     /// forwards (increasing parameter) by the section when `forward`.
     VerticalExtrusion { profile: Curve3, forward: bool },
@@ -121,9 +130,19 @@ pub fn classify(s: &Surface, sign: f64) -> FaceKind {
                 }
             } else if d < HORIZONTAL {
                 FaceKind::HorizontalCylinder
+            } else if d >= TILTED {
+                FaceKind::TiltedCylinder
             } else {
                 FaceKind::Generic
             }
+        }
+        Surface::Cone { f, tan, .. }
+            if axis_dot(f).abs() <= VERTICAL && {
+                let hz = (f.z.x * f.z.x + f.z.y * f.z.y).sqrt();
+                f.z.z.abs() - tan.abs() * hz >= TILTED
+            } =>
+        {
+            FaceKind::TiltedCone
         }
         Surface::Cone { f, .. } | Surface::Torus { f, .. } => {
             if axis_dot(f).abs() > VERTICAL {

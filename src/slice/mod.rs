@@ -229,6 +229,8 @@ impl PreparedSolid {
                 FaceKind::HorizontalCylinder => {
                     pieces::horizontal_cylinder_pieces(&cx, &fc, &mut pieces)
                 }
+                FaceKind::TiltedCylinder => pieces::tilted_cylinder_pieces(&cx, &fc, &mut pieces),
+                FaceKind::TiltedCone => pieces::tilted_cone_pieces(&cx, &fc, &mut pieces)?,
                 FaceKind::VerticalExtrusion { profile, forward } => {
                     pieces::extrusion_pieces(&cx, profile, *forward, &fc, &mut pieces)?
                 }

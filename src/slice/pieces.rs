@@ -1,6 +1,8 @@
 //! Section pieces of one face at one height, for the faces whose section has an exact form:
 //! lines (planes, horizontal cylinders), circles (surfaces of revolution about a vertical axis,
-//! spheres) and profile curves (vertical extrusions).
+//! spheres), profile curves (vertical extrusions) and ellipses (tilted cylinders, as cubics
+//! within a closed-form bound; tilted cones steeper than their generators, fitted to the exact
+//! conic).
 //!
 //! The untrimmed section (a whole circle, an infinite line, the whole profile) is split at the
 //! face's boundary crossings; a piece between two crossings lies in the face when the first one
@@ -368,6 +370,256 @@ pub fn horizontal_cylinder_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out:
     }
 }
 
+/// Share of the tolerance an ellipse's cubics may deviate from it.
+const ELLIPSE_SHARE: f64 = 0.25;
+
+/// The ellipse a horizontal plane cuts from a cylinder with a tilted axis, as
+/// `centre + e1 a cos(th) + e2 b sin(th)`: e1 along the axis' horizontal direction, a = r / |axis_z|,
+/// b = r. None when the axis is (nearly) horizontal or vertical.
+pub fn cylinder_ellipse(s: &Surface, h: f64) -> Option<(Point, crate::geom2d::Vec2, f64, f64)> {
+    let Surface::Cylinder { f, r } = s else {
+        return None;
+    };
+    let az = f.z.z;
+    let hz = (f.z.x * f.z.x + f.z.y * f.z.y).sqrt();
+    if az.abs() < 1e-9 || hz < 1e-12 {
+        return None;
+    }
+    let c = f.o + f.z * ((h - f.o.z) / az);
+    let e1 = crate::geom2d::Vec2::new(f.z.x / hz, f.z.y / hz);
+    Some((xy(c), e1, r / az.abs(), *r))
+}
+
+/// Cubics within `tol` of the ellipse arc `centre + e1 a cos + e2 b sin` over angles
+/// th0 .. th0 + sweep: each the image of the standard cubic of a circular arc (whose largest
+/// radial error on the unit circle is 2/27 sin^6(phi/4) / cos^2(phi/4) for a piece of angle phi)
+/// under the ellipse's affine map, which stretches that error by at most a.
+pub fn ellipse_cubics(
+    centre: Point,
+    e1: crate::geom2d::Vec2,
+    a: f64,
+    b: f64,
+    th0: f64,
+    sweep: f64,
+    tol: f64,
+) -> Vec<Segment> {
+    let e2 = crate::geom2d::Vec2::new(-e1.y, e1.x);
+    let err = |phi: f64| {
+        let q = phi / 4.0;
+        2.0 / 27.0 * q.sin().powi(6) / (q.cos() * q.cos()) * a.max(b)
+    };
+    let mut n = (sweep.abs() / std::f64::consts::FRAC_PI_2).ceil().max(1.0) as usize;
+    while err(sweep.abs() / n as f64) > tol && n < 4096 {
+        n += 1;
+    }
+    let map = |x: f64, y: f64| centre + e1 * (a * x) + e2 * (b * y);
+    let phi = sweep / n as f64;
+    let k = 4.0 / 3.0 * (phi / 4.0).tan();
+    (0..n)
+        .map(|i| {
+            let t0 = th0 + phi * i as f64;
+            let t1 = if i + 1 == n { th0 + sweep } else { t0 + phi };
+            let (s0, c0) = t0.sin_cos();
+            let (s1, c1) = t1.sin_cos();
+            Segment::Cubic(crate::geom2d::Cubic::new(
+                map(c0, s0),
+                map(c0 - k * s0, s0 + k * c0),
+                map(c1 + k * s1, s1 - k * c1),
+                map(c1, s1),
+            ))
+        })
+        .collect()
+}
+
+/// A tilted cylinder: its ellipse, split at the crossings, as cubics within a quarter of the
+/// tolerance.
+pub fn tilted_cylinder_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mut Vec<Piece>) {
+    let Some((centre, e1, a, b)) = cylinder_ellipse(&cx.face.surface, cx.h) else {
+        return;
+    };
+    let e2 = crate::geom2d::Vec2::new(-e1.y, e1.x);
+    let at = |th: f64| {
+        let p = centre + e1 * (a * th.cos()) + e2 * (b * th.sin());
+        Point3::new(p.x, p.y, cx.h)
+    };
+    // Direction of travel (material on the left): z x n at th = 0 against the tangent e2.
+    let n = cx.normal_at(at(0.0));
+    let t = Vector3::new(0.0, 0.0, 1.0).cross(n);
+    let ccw = t.x * e2.x + t.y * e2.y > 0.0;
+    let sgn = if ccw { 1.0 } else { -1.0 };
+    let angle = |p: Point3| {
+        let d = xy(p) - centre;
+        (d.dot(e2) / b).atan2(d.dot(e1) / a)
+    };
+    let tol = cx.tol * ELLIPSE_SHARE;
+    let list: Vec<(f64, FaceCrossing)> = crossings
+        .iter()
+        .map(|c| ((sgn * angle(c.p)).rem_euclid(TAU), *c))
+        .collect();
+    let list = sort_crossings(list, TAU);
+    if list.is_empty() {
+        if cx.inside(at(0.3), None).unwrap_or(false) {
+            out.push(Piece {
+                segs: ellipse_cubics(centre, e1, a, b, 0.3, sgn * TAU, tol),
+                start: None,
+                end: None,
+                face: cx.face.id,
+            });
+        }
+        return;
+    }
+    let mid = |p: f64, q: f64| cx.inside(at(sgn * 0.5 * (p + q)), None);
+    for (i, j) in inside_pairs(&list, Some(TAU), &mid) {
+        let (ta, ca) = list[i];
+        let (tb, cb) = list[j];
+        let mut sweep = tb - ta;
+        if sweep <= 1e-12 {
+            sweep += TAU;
+        }
+        out.push(Piece {
+            segs: ellipse_cubics(centre, e1, a, b, sgn * ta, sgn * sweep, tol),
+            start: Some(ca.id),
+            end: Some(cb.id),
+            face: cx.face.id,
+        });
+    }
+}
+
+/// The ellipse a horizontal plane cuts from a cone (o, frame, radius r at v = 0, tan of the
+/// semi-angle) whose axis is steeper than its generators, parametrised by the cone's u: the
+/// generator at u meets the plane at v(u) = (h - o_z - r rz(u)) / (tan rz(u) + z_z), with
+/// rz(u) = x_z cos u + y_z sin u.
+struct ConeEllipse {
+    f: crate::brep::frame::Frame,
+    r: f64,
+    tan: f64,
+    h: f64,
+}
+
+impl ConeEllipse {
+    /// Section point and d/du, both in the plane.
+    fn at(&self, u: f64) -> (Point, crate::geom2d::Vec2) {
+        let f = &self.f;
+        let (s, c) = u.sin_cos();
+        let rz = f.x.z * c + f.y.z * s;
+        let drz = f.y.z * c - f.x.z * s;
+        let num = self.h - f.o.z - self.r * rz;
+        let den = self.tan * rz + f.z.z;
+        let v = num / den;
+        let dv = (-self.r * drz * den - num * self.tan * drz) / (den * den);
+        let radial = f.x * c + f.y * s;
+        let dradial = f.y * c - f.x * s;
+        let rho = self.r + v * self.tan;
+        let p = f.o + radial * rho + f.z * v;
+        let d = dradial * rho + (radial * self.tan + f.z) * dv;
+        (xy(p), crate::geom2d::Vec2::new(d.x, d.y))
+    }
+    /// The cone's u of a point of the section (on the nappe the section lies on).
+    fn u_of(&self, p: Point3, nappe: f64) -> f64 {
+        let l = self.f.local(p);
+        (nappe * l.y).atan2(nappe * l.x)
+    }
+}
+
+/// u over [u0, u0 + sweep] as t over [0, 1], for the fitter.
+struct ConeArc<'a> {
+    e: &'a ConeEllipse,
+    u0: f64,
+    sweep: f64,
+}
+
+impl super::fit::Source for ConeArc<'_> {
+    fn eval(&self, t: f64) -> (Point, crate::geom2d::Vec2) {
+        let (p, d) = self.e.at(self.u0 + self.sweep * t);
+        (p, d * self.sweep)
+    }
+}
+
+/// A tilted cone cut in an ellipse: split at the crossings by the cone's u and fitted with
+/// cubics within half the tolerance.
+pub fn tilted_cone_pieces(
+    cx: &FaceCtx,
+    crossings: &[FaceCrossing],
+    out: &mut Vec<Piece>,
+) -> Result<(), String> {
+    let Surface::Cone { f, r, tan } = &cx.face.surface else {
+        return Ok(());
+    };
+    let e = ConeEllipse {
+        f: *f,
+        r: *r,
+        tan: *tan,
+        h: cx.h,
+    };
+    // rho = r + v tan = (r z_z + tan (h - o_z)) / den: one sign all round (den keeps its sign).
+    let k = r * f.z.z + tan * (cx.h - f.o.z);
+    if k.abs() < 1e-9 {
+        return Ok(()); // through the apex: a point
+    }
+    let den0 = tan * f.x.z + f.z.z;
+    let nappe = (k * den0).signum();
+    let at3 = |u: f64| {
+        let (p, _) = e.at(u);
+        Point3::new(p.x, p.y, cx.h)
+    };
+    let (_, d0) = e.at(0.0);
+    let n = cx.normal_at(at3(0.0));
+    let t = Vector3::new(0.0, 0.0, 1.0).cross(n);
+    let sgn = if t.x * d0.x + t.y * d0.y > 0.0 {
+        1.0
+    } else {
+        -1.0
+    };
+    let tol = 0.5 * cx.tol;
+    let mut worst: f64 = 0.0;
+    let mut fit = |u0: f64, sweep: f64, segs: &mut Vec<Segment>| {
+        let w = super::fit::fit_cubics(&ConeArc { e: &e, u0, sweep }, tol, segs);
+        worst = worst.max(w);
+    };
+    let list: Vec<(f64, FaceCrossing)> = crossings
+        .iter()
+        .map(|c| ((sgn * e.u_of(c.p, nappe)).rem_euclid(TAU), *c))
+        .collect();
+    let list = sort_crossings(list, TAU);
+    if list.is_empty() {
+        if cx.inside(at3(0.3), None).unwrap_or(false) {
+            let mut segs = Vec::new();
+            fit(0.3, sgn * TAU, &mut segs);
+            out.push(Piece {
+                segs,
+                start: None,
+                end: None,
+                face: cx.face.id,
+            });
+        }
+    } else {
+        let mid = |p: f64, q: f64| cx.inside(at3(sgn * 0.5 * (p + q)), None);
+        for (i, j) in inside_pairs(&list, Some(TAU), &mid) {
+            let (ta, ca) = list[i];
+            let (tb, cb) = list[j];
+            let mut sweep = tb - ta;
+            if sweep <= 1e-12 {
+                sweep += TAU;
+            }
+            let mut segs = Vec::new();
+            fit(sgn * ta, sgn * sweep, &mut segs);
+            out.push(Piece {
+                segs,
+                start: Some(ca.id),
+                end: Some(cb.id),
+                face: cx.face.id,
+            });
+        }
+    }
+    if worst > tol {
+        return Err(format!(
+            "face #{}: its elliptic section cannot be fitted within the tolerance {} mm (a span stays {:.6} mm off)",
+            cx.face.id, tol, worst
+        ));
+    }
+    Ok(())
+}
+
 /// Vertical extrusion: the profile curve's xy projection, split at the crossings.
 pub fn extrusion_pieces(
     cx: &FaceCtx,
@@ -481,6 +733,50 @@ mod tests {
     use super::*;
     use crate::brep::frame::Frame;
     use crate::brep::topology::Shell;
+
+    /// A cylinder of radius 5 tilted 60 degrees from vertical: its sections are ellipses with
+    /// semi-axes 10 and 5 about the axis point at that height; the cubics stay within the bound
+    /// (measured on the implicit form: (x/a)^2 + (y/b)^2 = 1 scaled by a), meet end to end,
+    /// and are no more than the bound asks.
+    #[test]
+    fn tilted_cylinder_sections_are_ellipses_within_the_bound() {
+        let ax = Vector3::new(60f64.to_radians().sin(), 0.0, 60f64.to_radians().cos());
+        let f = Frame {
+            o: Point3::new(1.0, 2.0, 3.0),
+            x: Vector3::new(0.0, 1.0, 0.0),
+            y: ax.cross(Vector3::new(0.0, 1.0, 0.0)),
+            z: ax,
+        };
+        let s = Surface::Cylinder { f, r: 5.0 };
+        let (c, e1, a, b) = cylinder_ellipse(&s, 13.0).unwrap();
+        assert!((a - 10.0).abs() < 1e-12 && (b - 5.0).abs() < 1e-12);
+        let want = f.o + ax * (10.0 / ax.z);
+        assert!((c - Point::new(want.x, want.y)).hypot() < 1e-12);
+        assert!((e1.x - 1.0).abs() < 1e-12);
+        for tol in [1e-3, 1e-6] {
+            let segs = ellipse_cubics(c, e1, a, b, 0.3, -1.7, tol);
+            let mut worst: f64 = 0.0;
+            for w in segs.windows(2) {
+                assert!((w[0].end() - w[1].start()).hypot() < 1e-12);
+            }
+            for g in &segs {
+                for k in 0..=200 {
+                    let p = g.eval(k as f64 / 200.0) - c;
+                    let (x, y) = (p.dot(e1) / a, (p.x * -e1.y + p.y * e1.x) / b);
+                    worst = worst.max(((x * x + y * y).sqrt() - 1.0).abs() * a);
+                }
+            }
+            assert!(worst <= tol, "{worst} > {tol}");
+            // At most a quarter turn per piece, and past that one piece fewer would break the
+            // bound: the pieces are as few as it allows.
+            let quarter = (1.7 / std::f64::consts::FRAC_PI_2).ceil() as usize;
+            assert!(segs.len() >= quarter);
+            if segs.len() > quarter {
+                let q = 1.7 / (segs.len() - 1) as f64 / 4.0;
+                assert!(2.0 / 27.0 * q.sin().powi(6) / (q.cos() * q.cos()) * a > tol);
+            }
+        }
+    }
 
     /// The plane x = 0 cut at z = 0, between a crossing 1.5 um off it and one on it: the section
     /// line runs on the plane (x = 0) from end to end, not tilted to the stray crossing.
