@@ -53,9 +53,29 @@ fn ders_basis(
     nd: usize,
     out: &mut [[f64; MAX_DEGREE + 1]; 3],
 ) {
-    let mut ndu = [[0.0f64; MAX_DEGREE + 1]; MAX_DEGREE + 1];
-    let mut left = [0.0f64; MAX_DEGREE + 1];
-    let mut right = [0.0f64; MAX_DEGREE + 1];
+    // Scratch sized for the degree: the full MAX_DEGREE tables cost a 5 KB memset per call,
+    // which was most of the time of evaluating a bicubic surface.
+    if p < SMALL_DEGREE {
+        ders_basis_n::<SMALL_DEGREE>(knots, p, span, t, nd, out)
+    } else {
+        ders_basis_n::<{ MAX_DEGREE + 1 }>(knots, p, span, t, nd, out)
+    }
+}
+
+/// Degrees below this use the small scratch tables of [`ders_basis`].
+const SMALL_DEGREE: usize = 8;
+
+fn ders_basis_n<const N: usize>(
+    knots: &[f64],
+    p: usize,
+    span: usize,
+    t: f64,
+    nd: usize,
+    out: &mut [[f64; MAX_DEGREE + 1]; 3],
+) {
+    let mut ndu = [[0.0f64; N]; N];
+    let mut left = [0.0f64; N];
+    let mut right = [0.0f64; N];
     ndu[0][0] = 1.0;
     for j in 1..=p {
         left[j] = t - knots[span + 1 - j];
@@ -77,7 +97,7 @@ fn ders_basis(
         out[0][j] = ndu[j][p];
     }
     let nd = nd.min(p).min(2);
-    let mut a = [[0.0f64; MAX_DEGREE + 1]; 2];
+    let mut a = [[0.0f64; N]; 2];
     for r in 0..=p {
         let (mut s1, mut s2) = (0usize, 1usize);
         a[0][0] = 1.0;

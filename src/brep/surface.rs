@@ -402,18 +402,33 @@ impl Surface {
                     nv = nv.clamp(d.v.0, d.v.1);
                 }
                 (nq, nsu, nsv) = self.ders(nu, nv);
-                if (p - nq).magnitude2() <= r2 * (1.0 + 1e-9) + 1e-30 || t < 1e-4 {
+                if (p - nq).magnitude2() <= r2 * (1.0 + 1e-9) + 1e-30 {
                     break;
                 }
                 t *= 0.5;
+                if t < 1e-4 {
+                    // No step along the Newton direction gets closer: (u, v) is the nearest
+                    // point to rounding (an off-surface point, whose steps stop shrinking).
+                    return self.wrap_uv(u, v);
+                }
             }
-            let done = (nu - u).abs() < 1e-14 * (1.0 + u.abs())
-                && (nv - v).abs() < 1e-14 * (1.0 + v.abs());
+            // Converged when the parameters stop moving, or when the surface point does (by
+            // under 1e-13 mm: off-surface points converge only linearly, and the last
+            // parameter digits then take dozens of steps that move nothing).
+            let done = ((nu - u).abs() < 1e-14 * (1.0 + u.abs())
+                && (nv - v).abs() < 1e-14 * (1.0 + v.abs()))
+                || (nq - q).magnitude2() < 1e-26;
             (u, v, q, su, sv) = (nu, nv, nq, nsu, nsv);
             if done {
                 break;
             }
         }
+        self.wrap_uv(u, v)
+    }
+
+    /// (u, v) with periodic parameters brought into the domain's first period.
+    fn wrap_uv(&self, mut u: f64, mut v: f64) -> (f64, f64) {
+        let d = self.domain();
         if let Some(pu) = d.u_period {
             u = wrap_from(u, d.u.0).min(d.u.0 + pu);
         }

@@ -40,7 +40,9 @@ fn prepare(solids: Vec<(usize, Solid)>, rotate_z: f64) -> Slicer {
     } else {
         solids
     };
-    Slicer::from_solids(solids)
+    let slicer = Slicer::from_solids(solids);
+    slicer.prepare_faces();
+    slicer
 }
 
 /// The file name of `path` without its extension (names outputs and headers).

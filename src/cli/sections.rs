@@ -117,6 +117,9 @@ pub fn run(a: &SectionsArgs) -> Result<()> {
     let load_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let slicer = Slicer::new(&model);
+    if a.layer_height.is_some() || a.z.len() >= 8 {
+        slicer.prepare_faces();
+    }
     let prepare_s = t1.elapsed().as_secs_f64();
     let zs: Vec<f64> = match a.layer_height {
         Some(h) => {

@@ -50,6 +50,8 @@ pub struct PreparedFace {
     /// +1 when the outward normal is Su x Sv.
     pub sign: f64,
     uv: OnceLock<UvBoundary>,
+    /// Heights of the surface on the seed grid over the uv box (the same at every layer).
+    grid: OnceLock<Vec<f64>>,
 }
 
 fn axis_dot(f: &crate::brep::frame::Frame) -> f64 {
@@ -286,11 +288,26 @@ impl PreparedFace {
             zmax,
             sign,
             uv,
+            grid: OnceLock::new(),
         }
     }
 
     pub fn uv<'a>(&'a self, solid: &Solid, face: &Face) -> &'a UvBoundary {
         self.uv.get_or_init(|| UvBoundary::new(solid, face))
+    }
+
+    /// z of the surface at the (n + 1) x (n + 1) grid points (u0 + i du, v0 + j dv) of the box
+    /// (u0, v0, u1, v1), index i (n + 1) + j; computed once per face (the box and n must be the
+    /// same at every call: the uv box of the face and the tracer's grid size).
+    pub fn grid_z(&self, face: &Face, bbox: (f64, f64, f64, f64), n: usize) -> &[f64] {
+        self.grid.get_or_init(|| {
+            let (u0, v0, u1, v1) = bbox;
+            let (du, dv) = ((u1 - u0) / n as f64, (v1 - v0) / n as f64);
+            (0..=n)
+                .flat_map(|i| (0..=n).map(move |j| (i, j)))
+                .map(|(i, j)| face.surface.eval(u0 + du * i as f64, v0 + dv * j as f64).z)
+                .collect()
+        })
     }
 
     /// Outward unit normal of the face at (u, v).

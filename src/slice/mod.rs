@@ -621,6 +621,20 @@ impl Slicer {
                 .collect(),
         }
     }
+    /// Build every face's parameter-space boundary now, all faces in parallel (a one-off per
+    /// face that slicing otherwise does lazily, inside the layer loop, where a face's first
+    /// layers wait on it). For callers that cut many layers.
+    pub fn prepare_faces(&self) {
+        use rayon::prelude::*;
+        let jobs: Vec<(&PreparedSolid, usize, &Face)> = self
+            .solids
+            .iter()
+            .flat_map(|s| s.solid.faces().enumerate().map(move |(i, f)| (s, i, f)))
+            .collect();
+        jobs.par_iter().for_each(|(s, i, f)| {
+            s.faces[*i].uv(&s.solid, f);
+        });
+    }
     pub fn z_range(&self) -> (f64, f64) {
         self.solids
             .iter()
