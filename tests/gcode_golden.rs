@@ -360,3 +360,34 @@ fn bad_templates_and_settings_are_errors_and_write_nothing() {
     assert!(e.to_string().contains("not a finite"), "{e}");
     assert!(out.is_empty());
 }
+
+/// The dialect conversion runs for several layers at a time in parallel ahead of the writer:
+/// the text must not depend on the number of threads (nor on where the layer groups end: the
+/// 40-layer fixtures span several groups of 4 x threads layers).
+#[test]
+fn output_is_the_same_on_one_and_on_two_threads() {
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    for base in [
+        fixtures::spline(40),
+        fixtures::ellipse_spline(40),
+        fixtures::plate_with_hole(40),
+    ] {
+        for d in [Dialect::Marlin, Dialect::Arcs, Dialect::Lines] {
+            let a = one.install(|| write(&base, d).0);
+            let b = two.install(|| write(&base, d).0);
+            assert!(
+                a.lines().count() > 400,
+                "{} {d:?}: too small a job",
+                base.name
+            );
+            assert_eq!(a, b, "{} {d:?}", base.name);
+        }
+    }
+}

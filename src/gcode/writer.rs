@@ -52,8 +52,19 @@ fn write<W: Write>(
         w.trace = Some(Vec::new());
     }
     w.start()?;
-    for l in layers {
-        w.layer(l)?;
+    // The dialect conversion (G5 splitting and refits, tangent arcs, chords) depends only on
+    // the segment, not on the writer's state: it runs for a few layers at a time in parallel,
+    // ahead of the sequential writer that numbers, rounds and accounts for every move.
+    let chunk = 4 * rayon::current_num_threads().max(1);
+    for group in layers.chunks(chunk) {
+        use rayon::prelude::*;
+        let pre: Vec<LayerPrims> = group
+            .par_iter()
+            .map(|l| convert_layer(&w.conv, w.d, l))
+            .collect();
+        for (l, pre) in group.iter().zip(&pre) {
+            w.layer(l, pre)?;
+        }
     }
     w.end()?;
     let header = w.header(layers);
@@ -69,6 +80,41 @@ fn write<W: Write>(
         m.line += header_lines;
     }
     Ok((stats, trace))
+}
+
+/// The converted primitives of every segment of every path of a layer, with what the
+/// conversion did ([`Convert::segment`]); empty for a path with a non-finite coordinate (the
+/// writer reports it).
+type LayerPrims = Vec<Vec<(Vec<Segment>, super::dialect::ConvertNotes)>>;
+
+fn convert_layer(conv: &Convert, d: Vec2, l: &LayerPaths) -> LayerPrims {
+    l.paths
+        .iter()
+        .map(|p| {
+            let finite = p.segments.iter().all(|s| match s {
+                Segment::Line(g) => g.from.is_finite() && g.to.is_finite(),
+                Segment::Arc(a) => {
+                    a.center.is_finite()
+                        && a.radius.is_finite()
+                        && a.sweep.is_finite()
+                        && a.start_angle.is_finite()
+                }
+                Segment::Cubic(c) => c.p.iter().all(|q| q.is_finite()),
+            });
+            if !finite {
+                return Vec::new();
+            }
+            let travel = p.role == Role::Travel;
+            p.segments
+                .iter()
+                .map(|seg| {
+                    let mut prims = Vec::new();
+                    let notes = conv.segment(&seg.translated(d), travel, &mut prims);
+                    (prims, notes)
+                })
+                .collect()
+        })
+        .collect()
 }
 
 fn validate(s: &Settings, job: &Job) -> Result<(), GcodeError> {
@@ -190,7 +236,6 @@ struct Writer<'a> {
     est: Estimator,
     bbox: BBox,
     z_max: f64,
-    prims: Vec<Segment>,
     /// Where the start template leaves the nozzle, as the reader sees it (for the estimate only:
     /// the writer never relies on it).
     template_end: Option<[f64; 3]>,
@@ -236,7 +281,6 @@ impl<'a> Writer<'a> {
             est: Estimator::new(m),
             bbox: BBox::EMPTY,
             z_max: f64::NEG_INFINITY,
-            prims: Vec::new(),
             template_end: None,
             trace: None,
         }
@@ -678,7 +722,13 @@ impl<'a> Writer<'a> {
         Ok(())
     }
 
-    fn path(&mut self, l: &LayerPaths, p: &Path) -> Result<(), GcodeError> {
+    /// Path `p` of layer `l`; `pre` holds its segments converted for the dialect.
+    fn path(
+        &mut self,
+        l: &LayerPaths,
+        p: &Path,
+        pre: &[(Vec<Segment>, super::dialect::ConvertNotes)],
+    ) -> Result<(), GcodeError> {
         if p.segments.is_empty() {
             return Ok(());
         }
@@ -695,14 +745,10 @@ impl<'a> Writer<'a> {
             if lift {
                 self.z_move(self.layer_z + s.retract_lift)?;
             }
-            for seg in &p.segments {
-                self.prims.clear();
-                let mut prims = std::mem::take(&mut self.prims);
-                self.conv.segment(&seg.translated(self.d), true, &mut prims);
-                for prim in &prims {
+            for (prims, _) in pre {
+                for prim in prims {
                     self.prim(prim, 0.0, speed)?;
                 }
-                self.prims = prims;
             }
             if lift {
                 self.z_move(self.layer_z)?;
@@ -733,23 +779,17 @@ impl<'a> Writer<'a> {
             self.width = Some(wv);
         }
         let e_per_mm = flow::e_per_mm(width, l.height, s.filament_diameter);
-        for seg in &p.segments {
-            let mut prims = std::mem::take(&mut self.prims);
-            prims.clear();
-            let notes = self
-                .conv
-                .segment(&seg.translated(self.d), false, &mut prims);
+        for (prims, notes) in pre {
             self.refitted += notes.refitted;
             self.refitted_g5 += notes.refitted_g5;
-            for prim in &prims {
+            for prim in prims {
                 self.prim(prim, e_per_mm, speed)?;
             }
-            self.prims = prims;
         }
         Ok(())
     }
 
-    fn layer(&mut self, l: &LayerPaths) -> Result<(), GcodeError> {
+    fn layer(&mut self, l: &LayerPaths, pre: &LayerPrims) -> Result<(), GcodeError> {
         let s = self.s;
         if !l.z.is_finite() || !l.height.is_finite() || l.height <= 0.0 {
             return Err(GcodeError::NonFinite {
@@ -786,8 +826,8 @@ impl<'a> Writer<'a> {
             self.e.abs_written = 0.0;
         }
         self.feature = None;
-        for p in &l.paths {
-            self.path(l, p)?;
+        for (p, pre) in l.paths.iter().zip(pre) {
+            self.path(l, p, pre)?;
         }
         Ok(())
     }
