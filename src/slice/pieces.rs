@@ -196,6 +196,52 @@ fn revolution_radii(s: &Surface, h: f64) -> Vec<f64> {
     }
 }
 
+/// Pieces of a closed carrier parametrised by an angle (a circle, an ellipse), material on the
+/// left when travelled in the direction `sgn` (+1: increasing angle): the crossings sorted by
+/// `sgn * angle`, the whole loop when there is none and the carrier lies in the face, else the
+/// stretches between consecutive crossings that lie in it. `at(th)` is the carrier's point at
+/// angle th and `segs(th0, sweep)` its segments over th0 .. th0 + sweep.
+fn angle_pieces(
+    cx: &FaceCtx,
+    sgn: f64,
+    list: Vec<(f64, FaceCrossing)>,
+    at: &dyn Fn(f64) -> Point3,
+    segs: &mut dyn FnMut(f64, f64) -> Vec<Segment>,
+    out: &mut Vec<Piece>,
+) {
+    let list: Vec<(f64, FaceCrossing)> = list
+        .into_iter()
+        .map(|(a, c)| ((sgn * a).rem_euclid(TAU), c))
+        .collect();
+    let list = sort_crossings(list, TAU);
+    if list.is_empty() {
+        if cx.inside(at(0.3), None).unwrap_or(false) {
+            out.push(Piece {
+                segs: segs(0.3, sgn * TAU),
+                start: None,
+                end: None,
+                face: cx.face.id,
+            });
+        }
+        return;
+    }
+    let mid = |a: f64, b: f64| cx.inside(at(sgn * 0.5 * (a + b)), None);
+    for (i, j) in inside_pairs(&list, Some(TAU), &mid) {
+        let (ta, ca) = list[i];
+        let (tb, cb) = list[j];
+        let mut sweep = tb - ta;
+        if sweep <= 1e-12 {
+            sweep += TAU;
+        }
+        out.push(Piece {
+            segs: segs(sgn * ta, sgn * sweep),
+            start: Some(ca.id),
+            end: Some(cb.id),
+            face: cx.face.id,
+        });
+    }
+}
+
 /// Circles: vertical-axis revolutions and spheres.
 pub fn circle_pieces(
     cx: &FaceCtx,
@@ -226,39 +272,10 @@ pub fn circle_pieces(
         let at = |a: f64| Point3::new(center.x + r * a.cos(), center.y + r * a.sin(), cx.h);
         let list: Vec<(f64, FaceCrossing)> = per[k]
             .iter()
-            .map(|(_, c)| {
-                let a = (xy(c.p) - center).atan2();
-                ((sgn * a).rem_euclid(TAU), *c)
-            })
+            .map(|(_, c)| ((xy(c.p) - center).atan2(), *c))
             .collect();
-        let list = sort_crossings(list, TAU);
-        if list.is_empty() {
-            if cx.inside(at(0.3), None).unwrap_or(false) {
-                out.push(Piece {
-                    segs: vec![Segment::Arc(Arc::circle(center, r, 0.3, ccw))],
-                    start: None,
-                    end: None,
-                    face: cx.face.id,
-                });
-            }
-            continue;
-        }
-        let mid = |a: f64, b: f64| cx.inside(at(sgn * 0.5 * (a + b)), None);
-        for (i, j) in inside_pairs(&list, Some(TAU), &mid) {
-            let (ta, ca) = list[i];
-            let (tb, cb) = list[j];
-            let mut sweep = tb - ta;
-            if sweep <= 1e-12 {
-                sweep += TAU;
-            }
-            let a0 = sgn * ta;
-            out.push(Piece {
-                segs: vec![Segment::Arc(Arc::new(center, r, a0, sgn * sweep))],
-                start: Some(ca.id),
-                end: Some(cb.id),
-                face: cx.face.id,
-            });
-        }
+        let mut arc = |a0: f64, sweep: f64| vec![Segment::Arc(Arc::new(center, r, a0, sweep))];
+        angle_pieces(cx, sgn, list, &at, &mut arc, out);
     }
 }
 
@@ -452,37 +469,9 @@ pub fn tilted_cylinder_pieces(cx: &FaceCtx, crossings: &[FaceCrossing], out: &mu
         (d.dot(e2) / b).atan2(d.dot(e1) / a)
     };
     let tol = cx.tol * ELLIPSE_SHARE;
-    let list: Vec<(f64, FaceCrossing)> = crossings
-        .iter()
-        .map(|c| ((sgn * angle(c.p)).rem_euclid(TAU), *c))
-        .collect();
-    let list = sort_crossings(list, TAU);
-    if list.is_empty() {
-        if cx.inside(at(0.3), None).unwrap_or(false) {
-            out.push(Piece {
-                segs: ellipse_cubics(centre, e1, a, b, 0.3, sgn * TAU, tol),
-                start: None,
-                end: None,
-                face: cx.face.id,
-            });
-        }
-        return;
-    }
-    let mid = |p: f64, q: f64| cx.inside(at(sgn * 0.5 * (p + q)), None);
-    for (i, j) in inside_pairs(&list, Some(TAU), &mid) {
-        let (ta, ca) = list[i];
-        let (tb, cb) = list[j];
-        let mut sweep = tb - ta;
-        if sweep <= 1e-12 {
-            sweep += TAU;
-        }
-        out.push(Piece {
-            segs: ellipse_cubics(centre, e1, a, b, sgn * ta, sgn * sweep, tol),
-            start: Some(ca.id),
-            end: Some(cb.id),
-            face: cx.face.id,
-        });
-    }
+    let list: Vec<(f64, FaceCrossing)> = crossings.iter().map(|c| (angle(c.p), *c)).collect();
+    let mut cubics = |th0: f64, sweep: f64| ellipse_cubics(centre, e1, a, b, th0, sweep, tol);
+    angle_pieces(cx, sgn, list, &at, &mut cubics, out);
 }
 
 /// The ellipse a horizontal plane cuts from a cone (o, frame, radius r at v = 0, tan of the
@@ -572,45 +561,15 @@ pub fn tilted_cone_pieces(
     };
     let tol = 0.5 * cx.tol;
     let mut worst: f64 = 0.0;
-    let mut fit = |u0: f64, sweep: f64, segs: &mut Vec<Segment>| {
-        let w = super::fit::fit_cubics(&ConeArc { e: &e, u0, sweep }, tol, segs);
+    let mut fit = |u0: f64, sweep: f64| {
+        let mut segs = Vec::new();
+        let w = super::fit::fit_cubics(&ConeArc { e: &e, u0, sweep }, tol, &mut segs);
         worst = worst.max(w);
+        segs
     };
-    let list: Vec<(f64, FaceCrossing)> = crossings
-        .iter()
-        .map(|c| ((sgn * e.u_of(c.p, nappe)).rem_euclid(TAU), *c))
-        .collect();
-    let list = sort_crossings(list, TAU);
-    if list.is_empty() {
-        if cx.inside(at3(0.3), None).unwrap_or(false) {
-            let mut segs = Vec::new();
-            fit(0.3, sgn * TAU, &mut segs);
-            out.push(Piece {
-                segs,
-                start: None,
-                end: None,
-                face: cx.face.id,
-            });
-        }
-    } else {
-        let mid = |p: f64, q: f64| cx.inside(at3(sgn * 0.5 * (p + q)), None);
-        for (i, j) in inside_pairs(&list, Some(TAU), &mid) {
-            let (ta, ca) = list[i];
-            let (tb, cb) = list[j];
-            let mut sweep = tb - ta;
-            if sweep <= 1e-12 {
-                sweep += TAU;
-            }
-            let mut segs = Vec::new();
-            fit(sgn * ta, sgn * sweep, &mut segs);
-            out.push(Piece {
-                segs,
-                start: Some(ca.id),
-                end: Some(cb.id),
-                face: cx.face.id,
-            });
-        }
-    }
+    let list: Vec<(f64, FaceCrossing)> =
+        crossings.iter().map(|c| (e.u_of(c.p, nappe), *c)).collect();
+    angle_pieces(cx, sgn, list, &at3, &mut fit, out);
     if worst > tol {
         return Err(format!(
             "face #{}: its elliptic section cannot be fitted within the tolerance {} mm (a span stays {:.6} mm off)",
