@@ -91,16 +91,7 @@ fn convert_layer(conv: &Convert, d: Vec2, l: &LayerPaths) -> LayerPrims {
     l.paths
         .iter()
         .map(|p| {
-            let finite = p.segments.iter().all(|s| match s {
-                Segment::Line(g) => g.from.is_finite() && g.to.is_finite(),
-                Segment::Arc(a) => {
-                    a.center.is_finite()
-                        && a.radius.is_finite()
-                        && a.sweep.is_finite()
-                        && a.start_angle.is_finite()
-                }
-                Segment::Cubic(c) => c.p.iter().all(|q| q.is_finite()),
-            });
+            let finite = p.segments.iter().all(Segment::is_finite);
             if !finite {
                 return Vec::new();
             }

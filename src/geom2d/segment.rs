@@ -117,6 +117,19 @@ impl Segment {
     pub fn sample(&self, n: usize) -> Vec<Point> {
         (0..=n).map(|i| self.eval(i as f64 / n as f64)).collect()
     }
+    /// Are all its defining numbers finite (points, centre, radius, angles)?
+    pub fn is_finite(&self) -> bool {
+        match self {
+            Segment::Line(l) => l.from.is_finite() && l.to.is_finite(),
+            Segment::Arc(a) => {
+                a.center.is_finite()
+                    && a.radius.is_finite()
+                    && a.start_angle.is_finite()
+                    && a.sweep.is_finite()
+            }
+            Segment::Cubic(c) => c.p.iter().all(|p| p.is_finite()),
+        }
+    }
     /// Translate by `d`.
     pub fn translated(&self, d: Vec2) -> Segment {
         match *self {

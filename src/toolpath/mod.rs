@@ -189,17 +189,7 @@ fn check_region(l: &LayerInput, ri: usize, r: &Region) -> Result<(), PlanError> 
             return Err(err("empty contour".into()));
         }
         for (si, s) in c.segments.iter().enumerate() {
-            let finite = match s {
-                Segment::Line(g) => g.from.is_finite() && g.to.is_finite(),
-                Segment::Arc(a) => {
-                    a.center.is_finite()
-                        && a.radius.is_finite()
-                        && a.radius >= 0.0
-                        && a.start_angle.is_finite()
-                        && a.sweep.is_finite()
-                }
-                Segment::Cubic(q) => q.p.iter().all(|p| p.is_finite()),
-            };
+            let finite = s.is_finite() && !matches!(s, Segment::Arc(a) if a.radius < 0.0);
             if !finite {
                 return Err(err(format!(
                     "segment {si} ({}) has a non-finite coordinate",
