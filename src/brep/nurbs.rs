@@ -55,15 +55,17 @@ fn ders_basis(
 ) {
     // Scratch sized for the degree: the full MAX_DEGREE tables cost a 5 KB memset per call,
     // which was most of the time of evaluating a bicubic surface.
-    if p < SMALL_DEGREE {
-        ders_basis_n::<SMALL_DEGREE>(knots, p, span, t, nd, out)
+    // Tiers: bicubic (the common case), up to degree 7, up to 11 (sweeps and lofts reach 9-10).
+    if p < 4 {
+        ders_basis_n::<4>(knots, p, span, t, nd, out)
+    } else if p < 8 {
+        ders_basis_n::<8>(knots, p, span, t, nd, out)
+    } else if p < 12 {
+        ders_basis_n::<12>(knots, p, span, t, nd, out)
     } else {
         ders_basis_n::<{ MAX_DEGREE + 1 }>(knots, p, span, t, nd, out)
     }
 }
-
-/// Degrees below this use the small scratch tables of [`ders_basis`].
-const SMALL_DEGREE: usize = 8;
 
 fn ders_basis_n<const N: usize>(
     knots: &[f64],
@@ -349,15 +351,64 @@ impl NurbsSurf {
     pub fn vdomain(&self) -> (f64, f64) {
         (self.vknots[self.vdeg], self.vknots[self.nv])
     }
+    /// Knot spans of (u, v) and the basis functions there with derivatives up to order `nd`.
+    #[allow(clippy::type_complexity)]
+    fn basis_at(
+        &self,
+        u: f64,
+        v: f64,
+        nd: usize,
+    ) -> (
+        usize,
+        usize,
+        [[f64; MAX_DEGREE + 1]; 3],
+        [[f64; MAX_DEGREE + 1]; 3],
+    ) {
+        let su = find_span(&self.uknots, self.udeg, self.nu - 1, u);
+        let sv = find_span(&self.vknots, self.vdeg, self.nv - 1, v);
+        let mut bu = [[0.0; MAX_DEGREE + 1]; 3];
+        let mut bv = [[0.0; MAX_DEGREE + 1]; 3];
+        ders_basis(&self.uknots, self.udeg, su, u, nd, &mut bu);
+        ders_basis(&self.vknots, self.vdeg, sv, v, nd, &mut bv);
+        (su, sv, bu, bv)
+    }
+
+    /// Point and first partial derivatives (what Newton and tracing need: about half the work
+    /// of [`NurbsSurf::ders`]).
+    pub fn ders1(&self, u: f64, v: f64) -> (Point3, Vector3, Vector3) {
+        let (p, q) = (self.udeg, self.vdeg);
+        let (su, sv, bu, bv) = self.basis_at(u, v, 1);
+        // a = S, a_u = dS/du, a_v = dS/dv of the homogeneous surface
+        let (mut a, mut a_u, mut a_v) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
+        for i in 0..=p {
+            let (mut t0, mut t1) = ([0.0f64; 4], [0.0f64; 4]);
+            for j in 0..=q {
+                let c = self.cp(su - p + i, sv - q + j);
+                let (b0, b1) = (bv[0][j], bv[1][j]);
+                for d in 0..4 {
+                    t0[d] += b0 * c[d];
+                    t1[d] += b1 * c[d];
+                }
+            }
+            let (n0, n1) = (bu[0][i], bu[1][i]);
+            for d in 0..4 {
+                a[d] += n0 * t0[d];
+                a_v[d] += n0 * t1[d];
+                a_u[d] += n1 * t0[d];
+            }
+        }
+        let v3 = |x: &[f64; 4]| Vector3::new(x[0], x[1], x[2]);
+        let w = a[3];
+        let s = v3(&a) / w;
+        let s_u = (v3(&a_u) - s * a_u[3]) / w;
+        let s_v = (v3(&a_v) - s * a_v[3]) / w;
+        (Point3::new(s.x, s.y, s.z), s_u, s_v)
+    }
+
     /// Point and derivatives up to second order.
     pub fn ders(&self, u: f64, v: f64) -> SurfDers {
         let (p, q) = (self.udeg, self.vdeg);
-        let su = find_span(&self.uknots, p, self.nu - 1, u);
-        let sv = find_span(&self.vknots, q, self.nv - 1, v);
-        let mut bu = [[0.0; MAX_DEGREE + 1]; 3];
-        let mut bv = [[0.0; MAX_DEGREE + 1]; 3];
-        ders_basis(&self.uknots, p, su, u, 2, &mut bu);
-        ders_basis(&self.vknots, q, sv, v, 2, &mut bv);
+        let (su, sv, bu, bv) = self.basis_at(u, v, 2);
         // a[k][l] = d^k/du^k d^l/dv^l of the homogeneous surface, k + l <= 2
         let mut a = [[[0.0f64; 4]; 3]; 3];
         for i in 0..=p {
@@ -443,6 +494,26 @@ mod tests {
         }
     }
 
+    fn rational_surf(
+        deg: [usize; 2],
+        uknots: Vec<f64>,
+        vknots: Vec<f64>,
+        n: [usize; 2],
+        ctrl: Vec<[f64; 4]>,
+    ) -> NurbsSurf {
+        NurbsSurf {
+            udeg: deg[0],
+            vdeg: deg[1],
+            uknots,
+            vknots,
+            nu: n[0],
+            nv: n[1],
+            ctrl,
+            rational: true,
+            closed: [false; 2],
+        }
+    }
+
     #[test]
     fn surface_derivatives_match_differences() {
         // Bicubic with a non-uniform knot vector and weights.
@@ -457,17 +528,7 @@ mod tests {
                 ctrl.push([x * w, y * w, z * w, w]);
             }
         }
-        let s = NurbsSurf {
-            udeg: 3,
-            vdeg: 2,
-            uknots: uk,
-            vknots: vk,
-            nu,
-            nv,
-            ctrl,
-            rational: true,
-            closed: [false; 2],
-        };
+        let s = rational_surf([3, 2], uk, vk, [nu, nv], ctrl);
         let h = 1e-5;
         for &(u, v) in &[(0.1, 0.2), (0.45, 0.55), (0.9, 0.77)] {
             let d = s.ders(u, v);
@@ -486,6 +547,60 @@ mod tests {
         let t = s.to_truck();
         let p = t.subs(0.3, 0.6);
         assert!((p - s.ders(0.3, 0.6).p).magnitude() < 1e-12);
+    }
+
+    #[test]
+    fn first_order_evaluation_matches_truck_and_differences_in_every_degree_tier() {
+        // Degrees on both sides of each scratch-table tier (4, 8, 12).
+        for &(udeg, vdeg) in &[(1, 2), (3, 3), (4, 7), (6, 9), (11, 12), (13, 2)] {
+            let (nu, nv) = (udeg + 3, vdeg + 2);
+            let knots = |deg: usize, n: usize| {
+                let mut k = vec![0.0; deg + 1];
+                for i in 1..(n - deg) {
+                    k.push(i as f64 / (n - deg) as f64 + 0.01 * i as f64);
+                }
+                let end = k.last().copied().unwrap().max(0.0) + 1.0;
+                k.extend(std::iter::repeat_n(end, deg + 1));
+                k
+            };
+            let (uk, vk) = (knots(udeg, nu), knots(vdeg, nv));
+            let mut ctrl = Vec::new();
+            for i in 0..nu {
+                for j in 0..nv {
+                    let w = 1.0 + 0.2 * ((3 * i + j) % 4) as f64;
+                    let (x, y) = (i as f64 + 0.3 * (j as f64).cos(), j as f64);
+                    let z = ((i * j) as f64 * 0.7).sin();
+                    ctrl.push([x * w, y * w, z * w, w]);
+                }
+            }
+            let s = rational_surf([udeg, vdeg], uk, vk, [nu, nv], ctrl);
+            let t = s.to_truck();
+            let ((u0, u1), (v0, v1)) = (s.udomain(), s.vdomain());
+            let h = 1e-6;
+            for k in 0..7 {
+                let u = u0 + (u1 - u0) * (0.05 + 0.13 * k as f64);
+                let v = v0 + (v1 - v0) * (0.93 - 0.12 * k as f64);
+                let (p, su, sv) = s.ders1(u, v);
+                assert!(
+                    (p - t.subs(u, v)).magnitude() < 1e-10,
+                    "{udeg}x{vdeg} at {u},{v}"
+                );
+                let du = (s.ders1(u + h, v).0 - s.ders1(u - h, v).0) / (2.0 * h);
+                let dv = (s.ders1(u, v + h).0 - s.ders1(u, v - h).0) / (2.0 * h);
+                let scale = 1.0 + su.magnitude() + sv.magnitude();
+                assert!(
+                    (du - su).magnitude() < 1e-5 * scale,
+                    "{udeg}x{vdeg}: {du:?} {su:?}"
+                );
+                assert!(
+                    (dv - sv).magnitude() < 1e-5 * scale,
+                    "{udeg}x{vdeg}: {dv:?} {sv:?}"
+                );
+                // The second-order path agrees on what both compute.
+                let d = s.ders(u, v);
+                assert!((d.p - p).magnitude() < 1e-12 && (d.su - su).magnitude() < 1e-9);
+            }
+        }
     }
 }
 

@@ -145,8 +145,7 @@ impl Surface {
                 } else {
                     v.clamp(v0 - mv, v1 + mv)
                 };
-                let d = n.ders(u, v);
-                (d.p, d.su, d.sv)
+                n.ders1(u, v)
             }
             Surface::Extrusion { curve, d } => {
                 let (p, c1, _) = curve.eval2(u);

@@ -44,7 +44,7 @@ fn fit_span(
     worst: &mut f64,
     out: &mut Vec<Segment>,
 ) {
-    let (c, err) = fit_one(src, t0, t1);
+    let (c, err) = fit_one(src, t0, t1, tol);
     *budget = budget.saturating_sub(1);
     let last = depth == 0 || *budget == 0;
     if last && err > tol {
@@ -81,14 +81,17 @@ fn unit(v: Vec2) -> Vec2 {
     if l > 0.0 { v / l } else { v }
 }
 
-/// One cubic for [t0, t1] and its measured deviation.
-fn fit_one(src: &dyn Source, t0: f64, t1: f64) -> (Cubic, f64) {
+/// One cubic for [t0, t1] and its measured deviation. The measurement stops at the first
+/// sample over `stop` (the span is split anyway): the deviation returned is then some value
+/// over `stop`, not the largest.
+fn fit_one(src: &dyn Source, t0: f64, t1: f64, stop: f64) -> (Cubic, f64) {
     let (p0, d0) = src.eval(t0);
     let (p3, d3) = src.eval(t1);
     let (tan0, tan1) = (unit(d0), unit(d3));
-    let q: Vec<Point> = (0..=SAMPLES)
-        .map(|i| src.eval(t0 + (t1 - t0) * i as f64 / SAMPLES as f64).0)
+    let qd: Vec<(Point, Vec2)> = (0..=SAMPLES)
+        .map(|i| src.eval(t0 + (t1 - t0) * i as f64 / SAMPLES as f64))
         .collect();
+    let q: Vec<Point> = qd.iter().map(|x| x.0).collect();
     // Chord-length parameters of the samples.
     let mut s: Vec<f64> = vec![0.0];
     for i in 1..q.len() {
@@ -160,34 +163,72 @@ fn fit_one(src: &dyn Source, t0: f64, t1: f64) -> (Cubic, f64) {
     }
     // Deviation: source samples (and midpoints) to the cubic, cubic samples to the source polyline
     // refined by the sample's own parameter.
+    // The even source samples are the fitted ones (q), evaluated already.
     let mut err: f64 = 0.0;
     for i in 0..=2 * SAMPLES {
-        let t = t0 + (t1 - t0) * i as f64 / (2 * SAMPLES) as f64;
-        let p = src.eval(t).0;
+        let p = if i % 2 == 0 {
+            q[i / 2]
+        } else {
+            src.eval(t0 + (t1 - t0) * i as f64 / (2 * SAMPLES) as f64).0
+        };
         err = err.max(c.nearest(p).1);
+        if err > stop {
+            return (c, err);
+        }
     }
     for i in 1..SAMPLES {
         let u = i as f64 / SAMPLES as f64;
         let p = c.eval(u);
-        err = err.max(dist_to_source(src, p, t0, t1, &q));
+        err = err.max(dist_to_source(src, p, t0, t1, &qd));
+        if err > stop {
+            return (c, err);
+        }
     }
     (c, err)
 }
 
-/// Distance from `p` to the source on [t0, t1] (nearest sample, then Newton on t).
-fn dist_to_source(src: &dyn Source, p: Point, t0: f64, t1: f64, q: &[Point]) -> f64 {
+/// Distance from `p` to the source on [t0, t1], from its samples `q` (points and derivatives
+/// at n + 1 even steps): the nearest sample, the foot on the cubic Hermite interpolant of the
+/// samples either side of it (no source evaluation), then Newton on t on the source itself.
+/// Every distance taken is to a real source point, so the result is never below the true one.
+fn dist_to_source(src: &dyn Source, p: Point, t0: f64, t1: f64, q: &[(Point, Vec2)]) -> f64 {
     let n = q.len() - 1;
     let (mut k, mut best) = (0, f64::INFINITY);
     for (i, qi) in q.iter().enumerate() {
-        let d = (*qi - p).hypot2();
+        let d = (qi.0 - p).hypot2();
         if d < best {
             best = d;
             k = i;
         }
     }
-    let mut t = t0 + (t1 - t0) * k as f64 / n as f64;
     let h = (t1 - t0) / n as f64;
-    let (lo, hi) = ((t - h).max(t0), (t + h).min(t1));
+    let tk = t0 + h * k as f64;
+    let (lo, hi) = ((tk - h).max(t0), (tk + h).min(t1));
+    // Foot on the Hermite pieces [k-1, k] and [k, k+1].
+    let mut t = tk;
+    let mut dh = f64::INFINITY;
+    for j in [k.wrapping_sub(1), k] {
+        if j >= n {
+            continue;
+        }
+        let (a, b) = (q[j], q[j + 1]);
+        let c = Cubic::new(a.0, a.0 + a.1 * (h / 3.0), b.0 - b.1 * (h / 3.0), b.0);
+        let mut u: f64 = if j == k { 0.0 } else { 1.0 };
+        for _ in 0..6 {
+            let r = c.eval(u) - p;
+            let d1 = c.deriv(u);
+            let den = d1.dot(d1) + r.dot(c.deriv2(u));
+            if den.abs() <= 1e-300 {
+                break;
+            }
+            u = (u - r.dot(d1) / den).clamp(0.0, 1.0);
+        }
+        let d = (c.eval(u) - p).hypot();
+        if d < dh {
+            dh = d;
+            t = t0 + h * (j as f64 + u);
+        }
+    }
     let mut d = best.sqrt();
     for _ in 0..12 {
         let (x, dx) = src.eval(t);
@@ -195,11 +236,13 @@ fn dist_to_source(src: &dyn Source, p: Point, t0: f64, t1: f64, q: &[Point]) -> 
         d = d.min(r.hypot());
         let den = dx.dot(dx);
         if den <= 1e-300 {
-            break;
+            return d;
         }
         let nt = (t - r.dot(dx) / den).clamp(lo, hi);
-        if (nt - t).abs() < 1e-15 {
-            break;
+        // Converged when the step moves the point by under a picometre (the distance then
+        // changes by far less).
+        if (nt - t).abs() * den.sqrt() < 1e-9 {
+            return d;
         }
         t = nt;
     }
