@@ -308,6 +308,21 @@ impl<'a> Writer<'a> {
         fixed(v, self.dec)
     }
 
+    /// ` X.. Y..` for a straight move to (xv, yv) (written as xt, yt), leaving out an axis
+    /// that keeps its value (G0/G1 axes are modal): an infill zigzag's connecting moves and the
+    /// sides of a rectangle name one axis.
+    fn xy_words(&self, xt: &str, xv: f64, yt: &str, yv: f64) -> String {
+        let (same_x, same_y) = match self.pos {
+            Some(p) => (p.x == xv, p.y == yv),
+            None => (false, false),
+        };
+        match (same_x, same_y) {
+            (true, false) => format!(" Y{yt}"),
+            (false, true) => format!(" X{xt}"),
+            _ => format!(" X{xt} Y{yt}"),
+        }
+    }
+
     /// ` F..` if the feed (mm/min) changes.
     fn feed_word(&mut self, f: f64) -> String {
         let (t, v) = format::feed(f);
@@ -449,7 +464,8 @@ impl<'a> Writer<'a> {
         }
         if need_xy {
             let f = self.feed_word(self.s.travel_speed * 60.0);
-            self.cmd(&format!("G0 X{xt} Y{yt}{f}"))?;
+            let xy = self.xy_words(&xt, xv, &yt, yv);
+            self.cmd(&format!("G0{xy}{f}"))?;
             let z = self.z.unwrap_or(0.0);
             let path = self.pos.map(|p| Segment::line(p, q));
             self.traced(MoveKind::Rapid, self.pos, Some(q), z, path, 0.0, [0.0; 4]);
@@ -503,7 +519,8 @@ impl<'a> Writer<'a> {
         };
         let f = self.feed_word(speed * 60.0);
         let g = if travel { "G0" } else { "G1" };
-        self.cmd(&format!("{g} X{xt} Y{yt}{ew}{f}"))?;
+        let xy = self.xy_words(&xt, xv, &yt, yv);
+        self.cmd(&format!("{g}{xy}{ew}{f}"))?;
         let kind = if travel {
             MoveKind::Rapid
         } else {
