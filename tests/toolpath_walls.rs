@@ -343,3 +343,61 @@ fn straight_cubics_offset_to_lines() {
     }
     check("straight cubics", &[r], &s);
 }
+
+#[test]
+fn free_form_walls_are_few_speed_uniform_cubics_across_input_joints() {
+    // A wall along a smooth curve given as many tangent-continuous cubics is refitted across
+    // their joints, with cubics whose parameter speed is near-uniform (Marlin's G5 spreads E
+    // evenly in the parameter, so the writer would otherwise split them).
+    use nurbslice::gcode::g5::{SPEED_RATIO_TARGET, speed_ratio};
+    let s = settings(2);
+    for (name, outer) in [
+        (
+            "ellipse",
+            fixtures::ellipse_cubics(20.0, 9.0)[0].outer.clone(),
+        ),
+        ("b-spline blob", fixtures::bspline_blob(11, 15.0)),
+    ] {
+        // The input split into twice as many cubics (exactly, at t = 1/2): same curve.
+        let halves: Vec<Segment> = outer
+            .segments
+            .iter()
+            .flat_map(|g| match g {
+                Segment::Cubic(c) => {
+                    let (a, b) = (c.subsegment(0.0, 0.5), c.subsegment(0.5, 1.0));
+                    vec![Segment::Cubic(a), Segment::Cubic(b)]
+                }
+                g => vec![*g],
+            })
+            .collect();
+        let r1 = Region {
+            outer: outer.clone(),
+            holes: vec![],
+        };
+        let r2 = Region {
+            outer: Contour::new(halves.clone()),
+            holes: vec![],
+        };
+        let w1 = walls(&r1, &s).unwrap();
+        let w2 = walls(&r2, &s).unwrap();
+        let count = |w: &Vec<Vec<Contour>>| w[0][0].segments.len();
+        let (n1, n2) = (count(&w1), count(&w2));
+        // Twice the input joints, (nearly) the same wall: the fit is not held at input joints.
+        assert!(
+            n2 <= n1 + n1 / 10 + 1,
+            "{name}: {} input cubics give {n1} wall pieces, {} give {n2}",
+            outer.segments.len(),
+            halves.len()
+        );
+        for w in [&w1, &w2] {
+            for g in &w[0][0].segments {
+                let Segment::Cubic(c) = g else {
+                    panic!("{name}: a {} in a wall along a smooth curve", g.kind());
+                };
+                let r = speed_ratio(c, 0.0, 1.0);
+                assert!(r <= SPEED_RATIO_TARGET, "{name}: speed ratio {r}");
+            }
+        }
+        check(name, std::slice::from_ref(&r2), &s);
+    }
+}

@@ -129,10 +129,7 @@ pub fn refit_piece(c: &Cubic, t0: f64, t1: f64, tol: f64, max_ratio: f64) -> Opt
         return None;
     }
     let (ta, tb) = (ta.normalize(), tb.normalize());
-    let mut m = [[0.0f64; 2]; 2];
-    let mut r = [0.0f64; 2];
-    let mut targets = Vec::with_capacity(N + 1);
-    for k in 0..=N {
+    let samples = (0..=N).map(|k| {
         let u = k as f64 / N as f64;
         let t = if k == 0 {
             0.0
@@ -141,30 +138,9 @@ pub fn refit_piece(c: &Cubic, t0: f64, t1: f64, tol: f64, max_ratio: f64) -> Opt
         } else {
             sub.inv_arclen(len * u, len * 1e-10)
         };
-        let q = sub.eval(t);
-        targets.push(q);
-        let mu = 1.0 - u;
-        let base = b0.to_vec2() * (mu * mu * mu + 3.0 * mu * mu * u)
-            + b3.to_vec2() * (3.0 * mu * u * u + u * u * u);
-        let a = ta * (3.0 * mu * mu * u);
-        let b = tb * (-3.0 * mu * u * u);
-        let d = q.to_vec2() - base;
-        m[0][0] += a.dot(a);
-        m[0][1] += a.dot(b);
-        m[1][1] += b.dot(b);
-        r[0] += a.dot(d);
-        r[1] += b.dot(d);
-    }
-    let det = m[0][0] * m[1][1] - m[0][1] * m[0][1];
-    if det.abs() < 1e-300 {
-        return None;
-    }
-    let alpha = (r[0] * m[1][1] - r[1] * m[0][1]) / det;
-    let beta = (m[0][0] * r[1] - m[0][1] * r[0]) / det;
-    if !(alpha > 0.0 && beta > 0.0) {
-        return None;
-    }
-    let fit = Cubic::new(b0, b0 + ta * alpha, b3 - tb * beta, b3);
+        (u, sub.eval(t))
+    });
+    let fit = crate::geom2d::fit_handles(b0, ta, b3, tb, samples)?;
     if speed_ratio(&fit, 0.0, 1.0) > max_ratio {
         return None;
     }

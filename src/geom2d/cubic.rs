@@ -128,3 +128,39 @@ impl Cubic {
         l.nearest(self.p[1]).1 <= tol && l.nearest(self.p[2]).1 <= tol
     }
 }
+
+/// The cubic from `a` to `b` with handles along the unit tangents `ta` (leaving `a`) and `tb`
+/// (arriving at `b`) whose lengths fit the points `(u, q)` best in least squares (q close to
+/// B(u)). None when the system is singular or a handle length is not positive and finite.
+pub fn fit_handles(
+    a: Point,
+    ta: Vec2,
+    b: Point,
+    tb: Vec2,
+    pts: impl IntoIterator<Item = (f64, Point)>,
+) -> Option<Cubic> {
+    let (mut m00, mut m01, mut m11, mut r0, mut r1) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (u, q) in pts {
+        let mu = 1.0 - u;
+        let base = a.to_vec2() * (mu * mu * mu + 3.0 * mu * mu * u)
+            + b.to_vec2() * (3.0 * mu * u * u + u * u * u);
+        let ea = ta * (3.0 * mu * mu * u);
+        let eb = tb * (-3.0 * mu * u * u);
+        let d = q.to_vec2() - base;
+        m00 += ea.dot(ea);
+        m01 += ea.dot(eb);
+        m11 += eb.dot(eb);
+        r0 += ea.dot(d);
+        r1 += eb.dot(d);
+    }
+    let det = m00 * m11 - m01 * m01;
+    if det.abs() < 1e-300 {
+        return None;
+    }
+    let alpha = (r0 * m11 - r1 * m01) / det;
+    let beta = (m00 * r1 - m01 * r0) / det;
+    if !(alpha > 0.0 && beta > 0.0 && alpha.is_finite() && beta.is_finite()) {
+        return None;
+    }
+    Some(Cubic::new(a, a + ta * alpha, b - tb * beta, b))
+}

@@ -9,9 +9,9 @@
 //! the parallel line at distance d, an arc to the concentric arc with radius r -+ d, a join to
 //! the input vertex it is centred on. Arcs are then rebuilt from the exact input centre and
 //! radius (so a circle's wall is a concentric circle to the last bit), split pieces of one
-//! input arc or line are merged again, and runs of arcs that came from one input cubic are
-//! fitted back to cubics within `3 tol / 8` ([`refit_run`]): walls along free-form curves are
-//! cubics, lines and arcs stay exact.
+//! input arc or line are merged again, and runs of arcs that came from input cubics (one, or
+//! several joined tangent-continuously) are fitted back to cubics within `3 tol / 8`
+//! ([`refit_run`]): walls along free-form curves are cubics, lines and arcs stay exact.
 
 use super::grid::Grid;
 use super::refit::refit_run;
@@ -352,36 +352,41 @@ impl Source {
         }
         // Start the loop at a run boundary (when there is one).
         let n = v.len();
-        let run_key = |i: usize| match v[i].1 {
-            OutOrigin::Cubic { contour, seg } => Some((contour, seg)),
-            _ => None,
+        // One run: offsets of one input cubic, or of consecutive input cubics of one contour,
+        // joined tangent-continuously (a smooth free-form curve fitted in several cubics is
+        // refitted across its joints; a corner between two cubics ends the run).
+        let contours = &self.contours;
+        let same_run = |v: &[(Segment, OutOrigin)], i: usize, j: usize| match (v[i].1, v[j].1) {
+            (
+                OutOrigin::Cubic { contour, seg },
+                OutOrigin::Cubic {
+                    contour: c2,
+                    seg: s2,
+                },
+            ) => {
+                let m = contours[contour].segments.len();
+                contour == c2
+                    && (s2 == seg || s2 == (seg + 1) % m || seg == (s2 + 1) % m)
+                    && (v[i].0.tangent(1.0) - v[j].0.tangent(0.0)).hypot() < 1e-3
+            }
+            _ => false,
         };
-        let same_run = |i: usize, j: usize| {
-            run_key(i).is_some()
-                && run_key(i) == run_key(j)
-                && (v[i].0.tangent(1.0) - v[j].0.tangent(0.0)).hypot() < 1e-3
-        };
-        let start = (0..n).find(|&i| !same_run((i + n - 1) % n, i)).unwrap_or(0);
+        let start = (0..n)
+            .find(|&i| !same_run(&v, (i + n - 1) % n, i))
+            .unwrap_or(0);
         v.rotate_left(start);
         let acc = self.tol * REFIT_FRACTION;
         let mut out = Vec::with_capacity(n);
         let mut i = 0;
         let segs_only: Vec<Segment> = v.iter().map(|(s, _)| *s).collect();
-        let key = |i: usize| match v[i].1 {
-            OutOrigin::Cubic { contour, seg } => Some((contour, seg)),
-            _ => None,
-        };
         while i < n {
-            if key(i).is_none() {
+            if !matches!(v[i].1, OutOrigin::Cubic { .. }) {
                 out.push(segs_only[i]);
                 i += 1;
                 continue;
             }
             let mut j = i + 1;
-            while j < n
-                && key(j) == key(i)
-                && (segs_only[j - 1].tangent(1.0) - segs_only[j].tangent(0.0)).hypot() < 1e-3
-            {
+            while j < n && same_run(&v, j - 1, j) {
                 j += 1;
             }
             refit_run(&segs_only[i..j], acc, &mut out);

@@ -1,9 +1,11 @@
-//! Fit runs of offset arcs that came from one cubic back to cubics within a tolerance.
+//! Fit runs of offset arcs that came from tangent-continuous cubics back to cubics within a
+//! tolerance.
 //!
-//! A run is tangent-continuous (the arcs are offsets of a tangent-continuous biarc chain), so
-//! it is a regular curve for kurbo's fitter. Each fitted cubic is checked both ways on samples;
-//! where the check fails the run is halved at a segment joint, down to single arcs, which are
-//! kept as they are (they are within the biarc tolerance of the exact offset already).
+//! A run is tangent-continuous (the arcs are offsets of a tangent-continuous biarc chain, across
+//! the joints of input cubics that meet smoothly), so it is a regular curve for kurbo's fitter.
+//! Each fitted cubic is checked both ways on samples. From each joint the longest stretch that
+//! one cubic fits is taken (greedy, binary search on the end joint); a stretch of a single arc
+//! is kept as it is (it is within the biarc tolerance of the exact offset already).
 
 use crate::geom2d::{Cubic, Segment};
 use kurbo::{CurveFitSample, ParamCurveFit, Point, Vec2};
@@ -91,33 +93,148 @@ pub(crate) fn refit_run(segs: &[Segment], acc: f64, out: &mut Vec<Segment>) {
     fit_range(&run, 0, segs.len(), acc, out);
 }
 
+/// Greedy: from each start, the longest stretch of whole segments one cubic fits (the whole
+/// rest first, then a binary search on the end), so a run that no single cubic fits is covered
+/// by as few cubics as its joints allow. The search first asks for speed-uniform cubics
+/// ([`UNIFORM_RATIO`]); where not even two segments have one, for any cubic. A stretch of one
+/// segment stays as it is.
 fn fit_range(run: &ArcRun, i0: usize, i1: usize, acc: f64, out: &mut Vec<Segment>) {
-    if i1 - i0 == 1 {
-        out.push(run.segs[i0]);
-        return;
-    }
     let total = run.total();
-    let (t0, t1) = (run.cum[i0] / total, run.cum[i1] / total);
-    if let Some(c) = fit_one(run, i0, i1, t0, t1, acc) {
-        out.push(Segment::Cubic(c));
-        return;
+    let fit = |a: usize, b: usize, uniform: bool| {
+        fit_one(
+            run,
+            a,
+            b,
+            run.cum[a] / total,
+            run.cum[b] / total,
+            acc,
+            uniform,
+        )
+    };
+    let mut i = i0;
+    while i < i1 {
+        if i1 - i == 1 {
+            out.push(run.segs[i]);
+            return;
+        }
+        let mut next = None;
+        for uniform in [true, false] {
+            if let Some(c) = fit(i, i1, uniform) {
+                next = Some((i1, Some(c)));
+                break;
+            }
+            // `lo` fits (one segment always does, as itself), `hi` does not.
+            let (mut lo, mut hi) = (i + 1, i1);
+            let mut best = None;
+            while hi - lo > 1 {
+                let mid = (lo + hi) / 2;
+                match fit(i, mid, uniform) {
+                    Some(c) => {
+                        lo = mid;
+                        best = Some(c);
+                    }
+                    None => hi = mid,
+                }
+            }
+            if best.is_some() {
+                next = Some((lo, best));
+                break;
+            }
+        }
+        match next {
+            Some((j, Some(c))) => {
+                out.push(Segment::Cubic(c));
+                i = j;
+            }
+            _ => {
+                out.push(run.segs[i]);
+                i += 1;
+            }
+        }
     }
-    let im = (i0 + i1) / 2;
-    fit_range(run, i0, im, acc, out);
-    fit_range(run, im, i1, acc, out);
 }
 
-fn fit_one(run: &ArcRun, i0: usize, i1: usize, t0: f64, t1: f64, acc: f64) -> Option<Cubic> {
-    let (c, _) = kurbo::fit_to_cubic(run, t0..t1, acc * FIT_SHARE)?;
-    let mut q = Cubic::from_kurbo(c);
-    // Pin the ends to the run's own joints (the fitter samples them; make them bit-exact).
+/// Largest max |B'| / min |B'| (sampled) of a cubic the greedy search prefers. Marlin's G5
+/// interpolates E linearly in the parameter, so the G-code writer splits a cubic whose
+/// parameter speed varies more than 4 %; a wall made of cubics within this ratio is written
+/// as it is.
+pub(crate) const UNIFORM_RATIO: f64 = 1.035;
+
+/// Sampled max |B'| / min |B'| of `c`.
+fn speed_ratio(c: &Cubic) -> f64 {
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for k in 0..=16 {
+        let s = c.deriv(k as f64 / 16.0).hypot();
+        lo = lo.min(s);
+        hi = hi.max(s);
+    }
+    if lo > 0.0 { hi / lo } else { f64::INFINITY }
+}
+
+/// A cubic from the run's joint `i0` to joint `i1` within `acc` both ways, or None: kurbo's
+/// geometric fit, and with `uniform` also a least-squares fit at equal arc-length steps (which
+/// gives near-uniform parameter speed); with `uniform` the cubic must be within
+/// [`UNIFORM_RATIO`].
+fn fit_one(
+    run: &ArcRun,
+    i0: usize,
+    i1: usize,
+    t0: f64,
+    t1: f64,
+    acc: f64,
+    uniform: bool,
+) -> Option<Cubic> {
     let a = run.segs[i0].start();
     let b = run.segs[i1 - 1].end();
-    q.p[1] += a - q.p[0];
-    q.p[0] = a;
-    q.p[2] += b - q.p[3];
-    q.p[3] = b;
+    let geometric = || {
+        let (c, _) = kurbo::fit_to_cubic(run, t0..t1, acc * FIT_SHARE)?;
+        let mut q = Cubic::from_kurbo(c);
+        // Pin the ends to the run's own joints (the fitter samples them; make them bit-exact).
+        q.p[1] += a - q.p[0];
+        q.p[0] = a;
+        q.p[2] += b - q.p[3];
+        q.p[3] = b;
+        Some(q)
+    };
     let part = &run.segs[i0..i1];
+    let geo = geometric();
+    if !uniform {
+        return geo.filter(|q| within(q, part, acc));
+    }
+    if let Some(q) = geo.filter(|q| speed_ratio(q) <= UNIFORM_RATIO) {
+        return within(&q, part, acc).then_some(q);
+    }
+    // The handles between the geometric fit's (best shape) and the arc-length fit's (uniform
+    // speed): the one nearest the geometric fit that is uniform enough (bisection).
+    let uni = arclen_fit(run, i0, i1, t0, t1)?;
+    if speed_ratio(&uni) > UNIFORM_RATIO {
+        return None;
+    }
+    let Some(g) = geo else {
+        return within(&uni, part, acc).then_some(uni);
+    };
+    let (ta, tb) = (run.segs[i0].tangent(0.0), run.segs[i1 - 1].tangent(1.0));
+    let (ga, gb) = ((g.p[1] - a).dot(ta), (b - g.p[2]).dot(tb));
+    let (ua, ub) = ((uni.p[1] - a).dot(ta), (b - uni.p[2]).dot(tb));
+    let blend = |l: f64| {
+        let (al, be) = (ga + (ua - ga) * l, gb + (ub - gb) * l);
+        Cubic::new(a, a + ta * al, b - tb * be, b)
+    };
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..12 {
+        let m = 0.5 * (lo + hi);
+        if speed_ratio(&blend(m)) <= UNIFORM_RATIO {
+            hi = m;
+        } else {
+            lo = m;
+        }
+    }
+    let q = blend(hi);
+    within(&q, part, acc).then_some(q)
+}
+
+/// `q` and the segments `part` are within `acc` of each other both ways (on samples).
+fn within(q: &Cubic, part: &[Segment], acc: f64) -> bool {
     for k in 0..CHECK_SAMPLES {
         let p = q.eval((k as f64 + 0.5) / CHECK_SAMPLES as f64);
         let d = part
@@ -125,7 +242,7 @@ fn fit_one(run: &ArcRun, i0: usize, i1: usize, t0: f64, t1: f64, acc: f64) -> Op
             .map(|s| s.distance(p))
             .fold(f64::INFINITY, f64::min);
         if d.is_nan() || d > acc {
-            return None;
+            return false;
         }
     }
     let per = (CHECK_SAMPLES / part.len()).max(2);
@@ -134,9 +251,26 @@ fn fit_one(run: &ArcRun, i0: usize, i1: usize, t0: f64, t1: f64, acc: f64) -> Op
             let p = s.eval((k as f64 + 0.5) / per as f64);
             let e = q.nearest(p).1;
             if e.is_nan() || e > acc {
-                return None;
+                return false;
             }
         }
     }
-    Some(q)
+    true
+}
+
+/// Least-squares cubic through the run's points at equal arc-length steps over [t0, t1] (the
+/// run is parameterised by arc length), ends pinned to the joints, handles along the end
+/// tangents.
+fn arclen_fit(run: &ArcRun, i0: usize, i1: usize, t0: f64, t1: f64) -> Option<Cubic> {
+    const N: usize = 24;
+    let a = run.segs[i0].start();
+    let b = run.segs[i1 - 1].end();
+    let ta = run.segs[i0].tangent(0.0);
+    let tb = run.segs[i1 - 1].tangent(1.0);
+    let pts = (1..N).map(|k| {
+        let u = k as f64 / N as f64;
+        let (p, _) = run.sample_pt_deriv(t0 + (t1 - t0) * u);
+        (u, crate::geom2d::Point::new(p.x, p.y))
+    });
+    crate::geom2d::fit_handles(a, ta, b, tb, pts)
 }
