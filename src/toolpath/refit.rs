@@ -94,8 +94,8 @@ pub(crate) fn refit_run(segs: &[Segment], acc: f64, out: &mut Vec<Segment>) {
 }
 
 /// Greedy: from each start, the longest stretch of whole segments one cubic fits (the whole
-/// rest first, then a binary search on the end), so a run that no single cubic fits is covered
-/// by as few cubics as its joints allow. The search first asks for speed-uniform cubics
+/// rest first, up to [`MAX_STRETCH`] segments, then a binary search on the end), so a run that
+/// no single cubic fits is covered by as few cubics as its joints allow. The search first asks for speed-uniform cubics
 /// ([`UNIFORM_RATIO`]); where not even two segments have one, for any cubic. A stretch of one
 /// segment stays as it is.
 fn fit_range(run: &ArcRun, i0: usize, i1: usize, acc: f64, out: &mut Vec<Segment>) {
@@ -117,14 +117,15 @@ fn fit_range(run: &ArcRun, i0: usize, i1: usize, acc: f64, out: &mut Vec<Segment
             out.push(run.segs[i]);
             return;
         }
+        let end = i1.min(i + MAX_STRETCH);
         let mut next = None;
         for uniform in [true, false] {
-            if let Some(c) = fit(i, i1, uniform) {
-                next = Some((i1, Some(c)));
+            if let Some(c) = fit(i, end, uniform) {
+                next = Some((end, Some(c)));
                 break;
             }
             // `lo` fits (one segment always does, as itself), `hi` does not.
-            let (mut lo, mut hi) = (i + 1, i1);
+            let (mut lo, mut hi) = (i + 1, end);
             let mut best = None;
             while hi - lo > 1 {
                 let mid = (lo + hi) / 2;
@@ -153,6 +154,11 @@ fn fit_range(run: &ArcRun, i0: usize, i1: usize, acc: f64, out: &mut Vec<Segment
         }
     }
 }
+
+/// Most segments one refitted cubic spans: a trial costs time in proportion to its segments,
+/// and a loop of thousands of biarcs is not tried whole at every piece. (Biarcs are within
+/// tol / 8 of their cubic, so one cubic rarely spans more than a few dozen.)
+const MAX_STRETCH: usize = 256;
 
 /// Largest max |B'| / min |B'| (sampled) of a cubic the greedy search prefers. Marlin's G5
 /// interpolates E linearly in the parameter, so the G-code writer splits a cubic whose
