@@ -31,8 +31,50 @@ pub fn xy_decimals(tol: f64) -> u32 {
 }
 
 /// `v` rounded to `decimals` places: the text and the value it denotes.
+///
+/// In integers: n = round(v 10^d), written as digits with the point d places from the right;
+/// the value is n / 10^d, which IEEE division rounds correctly, so it is bit for bit what a
+/// reader parsing the text gets. (Where v 10^d lands within an ulp of a half, the last digit
+/// may differ from `format!`'s rounding of the exact binary value; either is within q/2.)
 pub fn fixed(v: f64, decimals: u32) -> (String, f64) {
     debug_assert!(v.is_finite());
+    let d = decimals.min(15);
+    let scale = 10f64.powi(d as i32);
+    let r = (v * scale).round();
+    if r.is_nan() || r.abs() >= 9.0e15 {
+        return fixed_by_format(v, decimals);
+    }
+    let n = r as i64;
+    if n == 0 {
+        return ("0".into(), 0.0);
+    }
+    let val = n as f64 / scale;
+    let a = n.unsigned_abs();
+    let p = 10u64.pow(d);
+    let (ip, mut fp) = (a / p, a % p);
+    let mut s = String::with_capacity(24);
+    if n < 0 {
+        s.push('-');
+    }
+    s.push_str(&ip.to_string());
+    if fp != 0 {
+        let mut width = d as usize;
+        while fp % 10 == 0 {
+            fp /= 10;
+            width -= 1;
+        }
+        let digits = fp.to_string();
+        s.push('.');
+        for _ in digits.len()..width {
+            s.push('0');
+        }
+        s.push_str(&digits);
+    }
+    (s, val)
+}
+
+/// [`fixed`] through `format!` (values too large for the integer path).
+fn fixed_by_format(v: f64, decimals: u32) -> (String, f64) {
     let mut s = format!("{:.*}", decimals as usize, v);
     if s.contains('.') {
         while s.ends_with('0') {
@@ -112,6 +154,40 @@ mod tests {
             assert!(!s.contains('e') && !s.contains('E') && s != "-0", "{s}");
             assert!((v - x).abs() <= 0.5e-4 + 1e-12, "{x} -> {s}");
         }
+    }
+
+    #[test]
+    fn integer_path_matches_the_text_and_format() {
+        let mut differ = 0;
+        for i in 0..200_000u64 {
+            let x = ((i as f64) * 0.618_033_988_749_894_9).fract()
+                * 10f64.powi((i % 9) as i32 - 3)
+                * if i % 3 == 0 { -1.0 } else { 1.0 };
+            for d in [1u32, 3, 4, 5, 9] {
+                let (s, v) = fixed(x, d);
+                // The value is what the text parses to, bit for bit.
+                assert_eq!(s.parse::<f64>().unwrap(), v, "{x} {d} -> {s}");
+                assert!(!s.contains('e') && s != "-0" && !s.ends_with('.'), "{s}");
+                assert!(!s.contains('.') || !s.ends_with('0'), "{s}");
+                let q = 10f64.powi(-(d as i32));
+                assert!(
+                    (v - x).abs() <= 0.5 * q + x.abs() * 1e-15 + 1e-15,
+                    "{x} {d} -> {s}"
+                );
+                let (t, _) = fixed_by_format(x, d);
+                // The texts agree except where x 10^d is so large that its ulp reaches the
+                // half being rounded (nine decimals on 1e4 and up: beyond what a double holds).
+                if t != s {
+                    assert!(
+                        (x * 10f64.powi(d as i32)).abs() >= 1e11,
+                        "{x} {d}: {s} vs {t}"
+                    );
+                    differ += 1;
+                }
+            }
+        }
+        assert!(differ < 200, "{differ} texts differ from format!");
+        assert_eq!(fixed(1e300, 4).0, fixed_by_format(1e300, 4).0);
     }
 
     #[test]
