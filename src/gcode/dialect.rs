@@ -35,15 +35,15 @@ pub struct ConvertNotes {
 impl Convert {
     /// The conversion the writer uses for `s` with coordinates written to `decimals` places.
     /// The tolerance is a budget shared along the pipeline: walls along free-form curves reach
-    /// the writer within half of it (biarcs tol/8 + refit 3 tol/8, see
-    /// [`crate::toolpath`]'s offset), so the writer's own fitting gets 0.65 of it less 3 quanta
-    /// (what rounding may add, see [`super::format`]; the rounding actually made is about a
-    /// quarter of that allowance, which leaves the sum within the tolerance).
+    /// the writer within 0.425 of it (biarcs tol/8 + refit 0.3 tol, see
+    /// [`crate::toolpath`]'s offset), and rounding to the quantum q adds at most 2.2 q (see
+    /// [`super::format`]), so the writer's own fitting gets 0.575 tol - 2.2 q: the three add up
+    /// to the tolerance (at the default 1 um and q = 0.1 um the fitting gets 0.355 um).
     pub fn new(s: &crate::config::Settings, decimals: u32) -> Convert {
         let q = 10f64.powi(-(decimals as i32));
         Convert {
             dialect: s.dialect,
-            fit_tol: (0.65 * s.tolerance - 3.0 * q).max(s.tolerance * 0.15),
+            fit_tol: (0.575 * s.tolerance - 2.2 * q).max(s.tolerance * 0.15),
         }
     }
 

@@ -12,7 +12,8 @@
 //! So the written arc stays within about 2.2 q of the exact one, and a G5 (control points taken
 //! from the rounded P and the rounded end) within q/sqrt(2). With d = 4 (q = 0.1 um) that is
 //! 0.22 um of a 1 um budget; [`xy_decimals`] picks the smallest d >= 4 with q <= tol / 10, and the
-//! dialects fit curves to `tol - 3 q` so fit plus rounding stays within tol.
+//! dialects fit curves to what is left of tol after the walls and 2.2 q (see `dialect::Convert::new`),
+//! so fit plus rounding stays within tol.
 
 /// Marlin's MAX_CMD_SIZE is 96 bytes with the terminating NUL: 95 characters per line.
 pub const MAX_SENT_LINE: usize = 95;

@@ -10,7 +10,7 @@
 //! the input vertex it is centred on. Arcs are then rebuilt from the exact input centre and
 //! radius (so a circle's wall is a concentric circle to the last bit), split pieces of one
 //! input arc or line are merged again, and runs of arcs that came from input cubics (one, or
-//! several joined tangent-continuously) are fitted back to cubics within `3 tol / 8`
+//! several joined tangent-continuously) are fitted back to cubics within `0.3 tol`
 //! ([`refit_run`]): walls along free-form curves are cubics, lines and arcs stay exact.
 
 use super::grid::Grid;
@@ -23,7 +23,10 @@ use std::f64::consts::{FRAC_PI_2, TAU};
 /// Cubics become biarcs within this fraction of the tolerance before offsetting.
 pub const BIARC_FRACTION: f64 = 0.125;
 /// Offset arc runs from cubics are fitted back to cubics within this fraction of the tolerance.
-pub const REFIT_FRACTION: f64 = 0.375;
+/// With the biarcs' tol / 8, a wall along a free-form curve is within 0.425 tol of the exact
+/// offset; the G-code writer's fitting (0.575 tol less 2.2 quanta) and its rounding (at most
+/// 2.2 quanta) bring the sum to at most tol (see `gcode::dialect`).
+pub const REFIT_FRACTION: f64 = 0.3;
 /// Input pieces shorter than this (mm) are dropped before offsetting.
 const MIN_PIECE: f64 = 1e-7;
 /// How far (mm) an output segment may be from its input piece's exact offset to be traced.
