@@ -95,9 +95,9 @@ pub(crate) fn refit_run(segs: &[Segment], acc: f64, out: &mut Vec<Segment>) {
 
 /// Greedy: from each start, the longest stretch of whole segments one cubic fits (the whole
 /// rest first, up to [`MAX_STRETCH`] segments, then a binary search on the end), so a run that
-/// no single cubic fits is covered by as few cubics as its joints allow. The search first asks for speed-uniform cubics
-/// ([`UNIFORM_RATIO`]); where not even two segments have one, for any cubic. A stretch of one
-/// segment stays as it is.
+/// no single cubic fits is covered by as few cubics as its joints allow. The search first asks
+/// for speed-uniform cubics ([`UNIFORM_RATIO`]); where not even two segments have one, for any
+/// cubic. A stretch of one segment stays as it is.
 fn fit_range(run: &ArcRun, i0: usize, i1: usize, acc: f64, out: &mut Vec<Segment>) {
     let total = run.total();
     let fit = |a: usize, b: usize, uniform: bool| {
@@ -121,7 +121,7 @@ fn fit_range(run: &ArcRun, i0: usize, i1: usize, acc: f64, out: &mut Vec<Segment
         let mut next = None;
         for uniform in [true, false] {
             if let Some(c) = fit(i, end, uniform) {
-                next = Some((end, Some(c)));
+                next = Some((end, c));
                 break;
             }
             // `lo` fits (one segment always does, as itself), `hi` does not.
@@ -137,17 +137,17 @@ fn fit_range(run: &ArcRun, i0: usize, i1: usize, acc: f64, out: &mut Vec<Segment
                     None => hi = mid,
                 }
             }
-            if best.is_some() {
-                next = Some((lo, best));
+            if let Some(c) = best {
+                next = Some((lo, c));
                 break;
             }
         }
         match next {
-            Some((j, Some(c))) => {
+            Some((j, c)) => {
                 out.push(Segment::Cubic(c));
                 i = j;
             }
-            _ => {
+            None => {
                 out.push(run.segs[i]);
                 i += 1;
             }
@@ -164,7 +164,7 @@ const MAX_STRETCH: usize = 256;
 /// interpolates E linearly in the parameter, so the G-code writer splits a cubic whose
 /// parameter speed varies more than 4 %; a wall made of cubics within this ratio is written
 /// as it is.
-pub(crate) const UNIFORM_RATIO: f64 = 1.035;
+const UNIFORM_RATIO: f64 = 1.035;
 
 /// Sampled max |B'| / min |B'| of `c`.
 fn speed_ratio(c: &Cubic) -> f64 {
