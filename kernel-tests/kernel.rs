@@ -594,7 +594,7 @@ fn reference_sections() {
         paths.len()
     );
     // Every model has a reference.
-    for dir in ["models/fixtures", "models/real"] {
+    for dir in ["models/fixtures", "models/real", "models/stress"] {
         for e in std::fs::read_dir(root().join(dir)).unwrap() {
             let p = e.unwrap().path();
             let ext = p
@@ -624,6 +624,51 @@ fn reference_sections() {
             })
         })
         .collect();
+    let fails = check_models(&paths);
+    let (fails, known, fixed) = split_known(fails, KNOWN_REFERENCE_FAILURES);
+    report_known("reference_sections", &known);
+    let fails: Vec<String> = fails.into_iter().chain(fixed).collect();
+    if !fails.is_empty() {
+        for f in fails.iter().take(200) {
+            println!("FAIL {f}");
+        }
+        panic!(
+            "{} mismatches against OCCT (first: {})",
+            fails.len(),
+            fails[0]
+        );
+    }
+}
+
+/// The references in `KERNEL_REFERENCE_DIR` (made by scripts/stress_kernel.sh from random cadquery
+/// solids; the model paths inside are relative to the repository), checked like the stored ones.
+/// A tool, not a suite test: the models are generated, not shipped.
+#[test]
+#[ignore]
+fn stress_references() {
+    let dir = std::env::var("KERNEL_REFERENCE_DIR")
+        .expect("KERNEL_REFERENCE_DIR: a directory of reference JSON (scripts/stress_kernel.sh)");
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{dir}: {e}"))
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    paths.sort();
+    assert!(!paths.is_empty(), "{dir}: no reference JSON");
+    let fails = check_models(&paths);
+    for f in &fails {
+        println!("FAIL {f}");
+    }
+    assert!(
+        fails.is_empty(),
+        "{} mismatches against OCCT in {} models",
+        fails.len(),
+        paths.len()
+    );
+}
+
+/// Check every reference in `paths` (in parallel), print the per-model table, return the failures.
+fn check_models(paths: &[PathBuf]) -> Vec<String> {
     let rows: Vec<ModelRow> = paths
         .par_iter()
         .map(|p| {
@@ -674,19 +719,7 @@ fn reference_sections() {
         fails.extend(s.failures.iter().cloned());
     }
     println!("{out}");
-    let (fails, known, fixed) = split_known(fails, KNOWN_REFERENCE_FAILURES);
-    report_known("reference_sections", &known);
-    let fails: Vec<String> = fails.into_iter().chain(fixed).collect();
-    if !fails.is_empty() {
-        for f in fails.iter().take(200) {
-            println!("FAIL {f}");
-        }
-        panic!(
-            "{} mismatches against OCCT (first: {})",
-            fails.len(),
-            fails[0]
-        );
-    }
+    fails
 }
 
 /// Known failures, each with its cause: (model stem or file name, z as the failure prints it).

@@ -50,6 +50,7 @@ REPO = Path(__file__).resolve().parent.parent
 FORMAT_VERSION = 1
 LAYER_HEIGHT = 0.15
 N_GRID_LAYERS = 8
+ENDS = False  # also the two lowest and two highest grid layers (stress models, see is_stress)
 JOIN_TOL = 0.05  # mm: open chains whose ends are this close are joined (and a chain closed)
 POINT_DEFLECTION = 1e-5  # mm: max chord deviation of stored points on non-analytic edges
 ROUND = 9  # decimals (1e-9 mm)
@@ -615,6 +616,8 @@ def choose_layers(zmin: float, zmax: float, bodies, degenerate: bool) -> list[di
     n = int(math.floor((zmax - zmin) / LAYER_HEIGHT - 0.5 + 1e-9)) + 1  # k with z_k < zmax
     n = max(n, 0)
     ks = sorted({int((i + 0.5) * n / N_GRID_LAYERS) for i in range(N_GRID_LAYERS)}) if n >= N_GRID_LAYERS else list(range(n))
+    if ENDS and n >= 4:  # the first and last two layers too (fillets, tangencies, tilted caps live there)
+        ks = sorted(set(ks) | {0, 1, n - 2, n - 1})
     layers = [{"z": zmin + LAYER_HEIGHT * (k + 0.5), "kind": "grid", "k": k} for k in ks]
     if degenerate:
         faces = horizontal_face_zs(bodies)
@@ -671,7 +674,8 @@ def reference_for(path: Path, is_fixture: bool) -> dict:
         if b.index_in_part == 0:
             part_count[b.part_key] = part_count.get(b.part_key, 0) + 1
     solids = []
-    for i, (b, box) in enumerate(zip(bodies, boxes)):
+    for i, (b, box, e) in enumerate(zip(bodies, boxes, ext)):
+        box = [box[0], box[1], e[0], box[3], box[4], e[1]]  # z exact (Bnd_Box bounds whole tori, ...)
         props = GProp_GProps()
         BRepGProp.VolumeProperties_s(b.shape, props, 1e-9)
         nf = sum(face_type_counts(b.shape).values())
@@ -691,7 +695,14 @@ def reference_for(path: Path, is_fixture: bool) -> dict:
                 "bbox": [r(v) for v in box],
             }
         )
-    layers = choose_layers(zmin, zhi, bodies, is_fixture)
+    global N_GRID_LAYERS, ENDS
+    saved = (N_GRID_LAYERS, ENDS)
+    if is_stress(path):
+        N_GRID_LAYERS, ENDS = 16, True
+    try:
+        layers = choose_layers(zmin, zhi, bodies, is_fixture or is_stress(path))
+    finally:
+        N_GRID_LAYERS, ENDS = saved
     t1 = time.perf_counter()
     out_layers = []
     for lay in layers:
@@ -773,7 +784,14 @@ def dump(ref: dict, path: Path) -> None:
 def default_models() -> list[tuple[Path, bool]]:
     fx = sorted((REPO / "models" / "fixtures").glob("*.step"))
     real = sorted(p for p in (REPO / "models" / "real").iterdir() if p.suffix.lower() in (".step", ".stp"))
-    return [(p, True) for p in fx] + [(p, False) for p in real]
+    stress = sorted((REPO / "models" / "stress").glob("*.step"))
+    return [(p, True) for p in fx] + [(p, False) for p in real] + [(p, False) for p in stress]
+
+
+def is_stress(path: Path) -> bool:
+    """models/stress/: random solids from scripts/stress_models.py kept as regression cases; their references
+    are made as in scripts/stress_kernel.sh (degenerate planes, 16 grid layers plus the two lowest and highest)."""
+    return path.parent.name == "stress" or path.name.startswith("stress_")
 
 
 def main() -> int:

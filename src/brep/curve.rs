@@ -144,6 +144,23 @@ impl Curve3 {
             _ => None,
         }
     }
+    /// The period of the curve as a parameter of a surface swept from it: [`Curve3::period`],
+    /// or for a B-spline whose ends meet (a closed profile, periodic or clamped) the length of
+    /// its domain. A surface of extrusion or revolution of such a profile closes on itself.
+    pub fn sweep_period(&self) -> Option<f64> {
+        if let Some(p) = self.period() {
+            return Some(p);
+        }
+        match self {
+            Curve3::Nurbs(_) => {
+                let (a, b) = self.domain();
+                let (pa, pb) = (self.eval(a), self.eval(b));
+                let scale = 1.0 + pa.x.abs().max(pa.y.abs()).max(pa.z.abs());
+                ((pa - pb).magnitude() <= 1e-9 * scale && b > a).then_some(b - a)
+            }
+            _ => None,
+        }
+    }
     /// Is the curve closed over its natural domain (first point = last point)?
     pub fn is_closed(&self, tol: f64) -> bool {
         match self {
@@ -172,6 +189,16 @@ impl Curve3 {
                     self.newton_project(p, t0, f64::NEG_INFINITY, f64::INFINITY),
                     a,
                 )
+            }
+            // Unbounded conics: start from the parameter of the point's local y (exact on the
+            // curve), then Newton; sampling an infinite domain finds nothing near a far vertex.
+            Curve3::Hyperbola { f, b: hb, .. } => {
+                let t0 = (f.local(p).y / hb).asinh();
+                self.newton_project(p, t0, f64::NEG_INFINITY, f64::INFINITY)
+            }
+            Curve3::Parabola { f, focal } => {
+                let t0 = f.local(p).y / (2.0 * focal);
+                self.newton_project(p, t0, f64::NEG_INFINITY, f64::INFINITY)
             }
             _ => {
                 let (da, db) = self.domain();
@@ -288,4 +315,44 @@ pub fn wrap_from(a: f64, from: f64) -> f64 {
         x -= TAU;
     }
     x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use truck_base::cgmath64::EuclideanSpace;
+
+    /// Far along a hyperbola or a parabola (an edge where a plane cuts a cone, written by OCCT
+    /// with a semi-axis of 74 mm), projection finds the point's parameter: a coarse sampling of
+    /// the unbounded domain does not.
+    #[test]
+    fn unbounded_conics_project_far_points_exactly() {
+        let f = Frame::from_axis_ref(
+            Point3::new(-7.75, 0.0, 133.2),
+            Some(Vector3::new(1.0, 0.0, 0.0)),
+            Some(Vector3::new(0.0, 0.0, -1.0)),
+        )
+        .unwrap();
+        let curves = [
+            Curve3::Hyperbola {
+                f,
+                a: 73.6,
+                b: 7.75,
+            },
+            Curve3::Parabola { f, focal: 0.37 },
+        ];
+        for c in &curves {
+            for t in [-3.1, -1.07, 0.0, 0.4, 1.07, 2.5, 6.0] {
+                let p = c.eval(t);
+                let s = c.project(p, f64::NEG_INFINITY, f64::INFINITY);
+                let back = c.eval(s);
+                assert!(
+                    (back - p).magnitude() < 1e-9 * (1.0 + p.to_vec().magnitude()),
+                    "{c:?}: t {t} projected to {s} ({:?} vs {:?})",
+                    back,
+                    p
+                );
+            }
+        }
+    }
 }

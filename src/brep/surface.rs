@@ -65,6 +65,21 @@ pub struct Domain {
     pub v_period: Option<f64>,
 }
 
+/// The parameter of a swept profile: past the ends of a closed one (see
+/// [`Curve3::sweep_period`]) it goes round, so that the surface closes on itself; else as given.
+fn swept_param(curve: &Curve3, t: f64) -> f64 {
+    let (a, b) = curve.domain();
+    if t >= a && t <= b {
+        return t;
+    }
+    match curve.sweep_period() {
+        Some(p) if !matches!(curve, Curve3::Circle { .. } | Curve3::Ellipse { .. }) => {
+            a + (t - a).rem_euclid(p)
+        }
+        _ => t,
+    }
+}
+
 impl Surface {
     pub fn kind(&self) -> &'static str {
         match self {
@@ -148,11 +163,11 @@ impl Surface {
                 n.ders1(u, v)
             }
             Surface::Extrusion { curve, d } => {
-                let (p, c1, _) = curve.eval2(u);
+                let (p, c1, _) = curve.eval2(swept_param(curve, u));
                 (p + d * v, c1, *d)
             }
             Surface::Revolution { curve, axis } => {
-                let (p, c1, _) = curve.eval2(v);
+                let (p, c1, _) = curve.eval2(swept_param(curve, v));
                 let l = axis.local(p);
                 let dl = Vector3::new(c1.dot(axis.x), c1.dot(axis.y), c1.dot(axis.z));
                 let (s, c) = u.sin_cos();
@@ -230,14 +245,14 @@ impl Surface {
             Surface::Extrusion { curve, .. } => Domain {
                 u: curve.domain(),
                 v: inf,
-                u_period: curve.period(),
+                u_period: curve.sweep_period(),
                 v_period: None,
             },
             Surface::Revolution { curve, .. } => Domain {
                 u: (0.0, TAU),
                 v: curve.domain(),
                 u_period: Some(TAU),
-                v_period: curve.period(),
+                v_period: curve.sweep_period(),
             },
             Surface::Offset { base, .. } => base.domain(),
         }
@@ -323,13 +338,32 @@ impl Surface {
             }
             Surface::Revolution { curve, axis } => {
                 let l = axis.local(p);
-                let u = wrap_from(l.y.atan2(l.x), 0.0);
+                // The half plane the profile lies in (a CAD system rotates the part, and its
+                // profile with it, about the axis): the angle of its point farthest off it.
+                let (a, b) = curve.domain();
+                let (a, b) = if a.is_finite() && b.is_finite() {
+                    (a, b)
+                } else {
+                    (-1.0, 1.0)
+                };
+                let phi = (0..=8)
+                    .map(|k| axis.local(curve.eval(a + (b - a) * k as f64 / 8.0)))
+                    .max_by(|m, n| m.x.hypot(m.y).total_cmp(&n.x.hypot(n.y)))
+                    .map(|m| {
+                        if m.x.hypot(m.y) > 0.0 {
+                            m.y.atan2(m.x)
+                        } else {
+                            0.0
+                        }
+                    })
+                    .unwrap_or(0.0);
+                let u = wrap_from(l.y.atan2(l.x) - phi, 0.0);
                 // Turn the point back into the profile's half plane and project on the profile.
                 let rho = (l.x * l.x + l.y * l.y).sqrt();
-                let q = axis.global(Vector3::new(rho, 0.0, l.z));
+                let q = axis.global(Vector3::new(rho * phi.cos(), rho * phi.sin(), l.z));
                 let (a, b) = curve.domain();
                 let v = curve.project(q, a, b);
-                // The profile may not lie in the x half plane: refine with Newton.
+                // The profile need not be planar: refine with Newton.
                 self.newton_inverse(p, (u, v))
             }
             _ => {
@@ -428,11 +462,14 @@ impl Surface {
     /// (u, v) with periodic parameters brought into the domain's first period.
     fn wrap_uv(&self, mut u: f64, mut v: f64) -> (f64, f64) {
         let d = self.domain();
+        // By the surface's own period: a periodic B-spline, extrusion or profile of revolution
+        // has its knot span as period, not 2 pi.
+        let wrap = |x: f64, from: f64, p: f64| (from + (x - from).rem_euclid(p)).min(from + p);
         if let Some(pu) = d.u_period {
-            u = wrap_from(u, d.u.0).min(d.u.0 + pu);
+            u = wrap(u, d.u.0, pu);
         }
         if let Some(pv) = d.v_period {
-            v = wrap_from(v, d.v.0).min(d.v.0 + pv);
+            v = wrap(v, d.v.0, pv);
         }
         (u, v)
     }

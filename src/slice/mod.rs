@@ -81,7 +81,7 @@ pub struct PreparedSolid {
 
 impl PreparedSolid {
     pub fn new(instance: usize, solid: Solid) -> PreparedSolid {
-        let solid = orient_voids(solid);
+        let solid = orient_seam_loops(orient_voids(solid));
         let profiles: Vec<ZProfile> = solid.edges.iter().map(ZProfile::new).collect();
         let ranges: Vec<(f64, f64)> = profiles.iter().map(|p| (p.zmin, p.zmax)).collect();
         let faces: Vec<PreparedFace> = solid
@@ -322,6 +322,46 @@ fn face_crossings(
 /// .F. around it carries that turn (some turn twice), so decide it geometrically: at the point of
 /// the shell with the largest x (sampled inside its faces), the direction into the void is -x;
 /// a shell whose normal points +x there is turned around.
+/// Reverse the face loops that leave both sides of their seam outside the face (see
+/// [`uvtest::UvBoundary::inverted_seam_loops`]), so that the trimming, the entering crossings
+/// and the z range all see the face OCCT reads.
+fn orient_seam_loops(mut solid: Solid) -> Solid {
+    let mut fixes: Vec<(usize, usize, Vec<usize>)> = Vec::new();
+    for (i, sh) in solid.shells.iter().enumerate() {
+        for (k, f) in sh.faces.iter().enumerate() {
+            let mut seen = std::collections::HashSet::new();
+            let has_seam = f
+                .loops
+                .iter()
+                .flat_map(|l| &l.edges)
+                .any(|oe| !seen.insert(oe.edge));
+            if has_seam {
+                let bad = uvtest::UvBoundary::new(&solid, f).inverted_seam_loops();
+                if !bad.is_empty() {
+                    fixes.push((i, k, bad));
+                }
+            }
+        }
+    }
+    for (i, k, bad) in fixes {
+        let f = &mut solid.shells[i].faces[k];
+        if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+            eprintln!(
+                "face #{}: loops {bad:?} reversed (seam outside the face)",
+                f.id
+            );
+        }
+        for l in bad {
+            let lp = &mut f.loops[l];
+            lp.edges.reverse();
+            for oe in lp.edges.iter_mut() {
+                oe.forward = !oe.forward;
+            }
+        }
+    }
+    solid
+}
+
 fn orient_voids(mut solid: Solid) -> Solid {
     let mut flip = vec![false; solid.shells.len()];
     for (k, sh) in solid.shells.iter().enumerate() {

@@ -30,6 +30,8 @@ pub struct UvBoundary {
     /// +1 when the face normal is Su x Sv.
     pub sign: f64,
     pub bbox: (f64, f64, f64, f64),
+    /// Per loop, its index in `Face::loops` (VERTEX_LOOPs have no polyline).
+    src: Vec<usize>,
 }
 
 /// Samples per edge for the boundary polyline (the polyline only classifies points that lie
@@ -63,6 +65,7 @@ impl UvBoundary {
         let mut loops = Vec::new();
         let mut points = Vec::new();
         let mut seam = Vec::new();
+        let mut src = Vec::new();
         let mut uses: std::collections::HashMap<usize, usize> = Default::default();
         for l in &face.loops {
             for oe in &l.edges {
@@ -75,7 +78,7 @@ impl UvBoundary {
             f64::NEG_INFINITY,
             f64::NEG_INFINITY,
         );
-        for l in &face.loops {
+        for (li, l) in face.loops.iter().enumerate() {
             let mut poly: Vec<(f64, f64)> = Vec::new();
             let mut pts = Vec::new();
             let mut on_seam = Vec::new();
@@ -107,6 +110,7 @@ impl UvBoundary {
                 loops.push(poly);
                 points.push(pts);
                 seam.push(on_seam);
+                src.push(li);
             }
         }
         let whole = seam.iter().all(|l| l.iter().all(|&x| x));
@@ -125,7 +129,9 @@ impl UvBoundary {
             v_period: d.v_period,
             sign: if face.same_sense { 1.0 } else { -1.0 },
             bbox,
+            src,
         };
+
         let singular: Vec<f64> = match s {
             Surface::Cone { r, tan, .. } => vec![-r / tan],
             Surface::Sphere { .. } => {
@@ -212,11 +218,119 @@ impl UvBoundary {
                 break;
             }
         }
-        best.map(|b| b.1)
+        if best.is_some() || !wrap {
+            return best.map(|b| b.1);
+        }
+        // No ray met the boundary: a face on a sphere or a cone whose loops all close in the
+        // parameter plane (a sphere with a hole, seen from a point whose meridian and parallel
+        // miss it).
+        self.winding_inside(u, v)
     }
 
-    /// dir: 0 +v, 1 -v, 2 +u, 3 -u. `wrap`: rays go round the periods and pass seams; without
-    /// it they stay in the box and seams are boundary.
+    /// Inside test by winding numbers, for faces whose loops all close in (u, v) without going
+    /// round a period: a loop that runs counter-clockwise (face normal up) holds face inside it,
+    /// a clockwise one a hole; where the loops' signed areas add up to less than zero the face
+    /// has no outer loop and holds everything outside its holes.
+    fn winding_inside(&self, u: f64, v: f64) -> Option<bool> {
+        if self.loops.is_empty() {
+            return None;
+        }
+        let (mut total, mut area) = (0i64, 0.0);
+        for poly in &self.loops {
+            let n = poly.len();
+            let (f, l) = (poly[0], poly[n - 1]);
+            // The closing step must come back to the start (no period in between).
+            let gap = |a: f64, b: f64, p: Option<f64>| match p {
+                Some(p) => ((a - b) / p).round() != 0.0,
+                None => false,
+            };
+            if gap(f.0, l.0, self.u_period) || gap(f.1, l.1, self.v_period) {
+                return None;
+            }
+            let (mut u0, mut u1, mut v0, mut v1) = (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            );
+            for q in poly {
+                u0 = u0.min(q.0);
+                u1 = u1.max(q.0);
+                v0 = v0.min(q.1);
+                v1 = v1.max(q.1);
+            }
+            let shifts = |x: f64, lo: f64, hi: f64, p: Option<f64>| -> Vec<f64> {
+                match p {
+                    Some(p) => {
+                        let k0 = ((lo - x) / p).floor() as i64;
+                        let k1 = ((hi - x) / p).ceil() as i64;
+                        (k0..=k1.min(k0 + 4)).map(|k| x + k as f64 * p).collect()
+                    }
+                    None => vec![x],
+                }
+            };
+            for &uu in &shifts(u, u0, u1, self.u_period) {
+                for &vv in &shifts(v, v0, v1, self.v_period) {
+                    total += winding(poly, uu, vv);
+                }
+            }
+            for i in 0..n {
+                let (a, b) = (poly[i], poly[(i + 1) % n]);
+                area += a.0 * b.1 - b.0 * a.1;
+            }
+        }
+        let base = if area * self.sign < 0.0 { 1 } else { 0 };
+        Some(base + total * self.sign as i64 == 1)
+    }
+
+    /// The face loops (indices into `Face::loops`) that run along a seam, an edge the face uses
+    /// twice, with both sides of it outside the face. The surface goes on across a seam, so a
+    /// face always lies on both sides of one: such a loop is reversed. OCCT writes them (a
+    /// fillet band on a torus, bounded by its two circles and the seam twice, with a FACE_BOUND
+    /// orientation that only its pcurves put right) and reads them back by fixing the wire's
+    /// orientation; see [`crate::slice::PreparedSolid::new`].
+    pub fn inverted_seam_loops(&self) -> Vec<usize> {
+        let mut out = Vec::new();
+        if self.whole {
+            return out;
+        }
+        for l in 0..self.loops.len() {
+            let n = self.loops[l].len();
+            // The middle of the longest run of seam segments.
+            let (mut run, mut best) = (0usize, (0usize, 0usize));
+            for i in 0..2 * n {
+                if self.seam[l][i % n] {
+                    run += 1;
+                    if run > best.0 && run <= n {
+                        best = (run, i % n);
+                    }
+                } else {
+                    run = 0;
+                }
+            }
+            if best.0 == 0 || best.0 == n {
+                continue;
+            }
+            let i = (best.1 + n - best.0 / 2) % n;
+            let (a, b) = (self.loops[l][i], self.loops[l][(i + 1) % n]);
+            let (du, dv) = (b.0 - a.0, b.1 - a.1);
+            let len = (du * du + dv * dv).sqrt();
+            let size = (self.bbox.2 - self.bbox.0).max(self.bbox.3 - self.bbox.1);
+            if len == 0.0 || !size.is_finite() || len > 0.5 * size {
+                continue;
+            }
+            let (mu, mv) = (0.5 * (a.0 + b.0), 0.5 * (a.1 + b.1));
+            let eps = 1e-5 * size.max(1e-9);
+            let (nu, nv) = (-dv / len * eps, du / len * eps);
+            let left = self.cast_all(mu + nu, mv + nv, true);
+            let right = self.cast_all(mu - nu, mv - nv, true);
+            if left == Some(false) && right == Some(false) {
+                out.push(self.src[l]);
+            }
+        }
+        out
+    }
+
     fn cast(&self, u: f64, v: f64, dir: usize, wrap: bool) -> Option<(f64, bool)> {
         let along_v = dir < 2;
         let sgn = if dir.is_multiple_of(2) { 1.0 } else { -1.0 };
@@ -300,6 +414,24 @@ impl UvBoundary {
         }
         best
     }
+}
+
+/// Winding number of the closed polyline `poly` around (u, v).
+fn winding(poly: &[(f64, f64)], u: f64, v: f64) -> i64 {
+    let n = poly.len();
+    let mut w = 0;
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        let side = (b.0 - a.0) * (v - a.1) - (u - a.0) * (b.1 - a.1);
+        if a.1 <= v {
+            if b.1 > v && side > 0.0 {
+                w += 1;
+            }
+        } else if b.1 <= v && side < 0.0 {
+            w -= 1;
+        }
+    }
+    w
 }
 
 /// Is `p` at a singular point of the parametrisation (sphere pole, cone apex)?
