@@ -292,6 +292,12 @@ impl PreparedFace {
         }
     }
 
+    /// This face with its parameter-space boundary already built (from the same face loops).
+    pub fn with_uv(self, uvb: UvBoundary) -> PreparedFace {
+        let _ = self.uv.set(uvb);
+        self
+    }
+
     pub fn uv<'a>(&'a self, solid: &Solid, face: &Face) -> &'a UvBoundary {
         self.uv.get_or_init(|| UvBoundary::new(solid, face))
     }

@@ -25,10 +25,15 @@ use crossing::{Crossing, ZProfile, edge_crossings};
 use face::{FaceKind, PreparedFace, critical_heights};
 use pieces::{FaceCrossing, FaceCtx, Piece};
 use std::fmt;
+use std::sync::OnceLock;
 use truck_base::cgmath64::{InnerSpace, Point3};
 
 /// A layer closer than this to a degenerate height (mm) is moved to 2 Z_EPS from it.
 pub const Z_EPS: f64 = 1e-6;
+/// How far outside a face's exact z range a plane is still checked against it (see
+/// `PreparedSolid::misses_face`); farther out, the face's bounding range and the inside test
+/// decide.
+const FACE_BAND: f64 = 1e-3;
 /// At a vertex height (sliced `2 Z_EPS` off it), contours whose extent is below this (mm) are
 /// specks made by the move (see [`PreparedSolid::section`]), not material.
 pub const SPECK_AT_VERTEX: f64 = 0.1;
@@ -75,19 +80,29 @@ pub struct PreparedSolid {
     /// non-manifold one.
     edge_faces: Vec<Option<[usize; 2]>>,
     critical: Vec<f64>,
+    /// Per face, the exact z range of its boundary (edges and VERTEX_LOOPs).
+    face_edge_z: Vec<(f64, f64)>,
+    /// Per face, its exact z range (boundary and interior extremes), made when first needed.
+    face_z: Vec<OnceLock<(f64, f64)>>,
     pub zmin: f64,
     pub zmax: f64,
 }
 
 impl PreparedSolid {
     pub fn new(instance: usize, solid: Solid) -> PreparedSolid {
-        let solid = orient_seam_loops(orient_voids(solid));
+        let (solid, mut built) = orient_seam_loops(orient_voids(solid));
         let profiles: Vec<ZProfile> = solid.edges.iter().map(ZProfile::new).collect();
         let ranges: Vec<(f64, f64)> = profiles.iter().map(|p| (p.zmin, p.zmax)).collect();
         let faces: Vec<PreparedFace> = solid
             .faces()
             .enumerate()
-            .map(|(i, f)| PreparedFace::new(&solid, i, f, &ranges))
+            .map(|(i, f)| {
+                let pf = PreparedFace::new(&solid, i, f, &ranges);
+                match built[i].take() {
+                    Some(uvb) => pf.with_uv(uvb),
+                    None => pf,
+                }
+            })
             .collect();
         let zmin = faces.iter().map(|f| f.zmin).fold(f64::INFINITY, f64::min);
         let zmax = faces
@@ -95,6 +110,24 @@ impl PreparedSolid {
             .map(|f| f.zmax)
             .fold(f64::NEG_INFINITY, f64::max);
         let critical = critical_heights(&solid);
+        let face_edge_z: Vec<(f64, f64)> = solid
+            .faces()
+            .map(|f| {
+                f.loops
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |r, l| {
+                        let r = l.edges.iter().fold(r, |r, oe| {
+                            let (a, b) = edge_z_range(&solid.edges[oe.edge], &profiles[oe.edge]);
+                            (r.0.min(a), r.1.max(b))
+                        });
+                        match l.vertex {
+                            Some(p) => (r.0.min(p.z), r.1.max(p.z)),
+                            None => r,
+                        }
+                    })
+            })
+            .collect();
+        let face_z = (0..faces.len()).map(|_| OnceLock::new()).collect();
         let edge_faces = edge_face_pairs(&solid);
         // Tight z range from the edges, vertices and the faces' interior extremes.
         let (zlo, zhi) = tight_z_range(&solid, &faces, &profiles);
@@ -110,9 +143,28 @@ impl PreparedSolid {
             profiles,
             edge_faces,
             critical,
+            face_edge_z,
+            face_z,
             zmin: zlo,
             zmax: zhi,
         }
+    }
+
+    /// Does the plane at `h` pass within [`FACE_BAND`] outside face `k`'s exact z range? There
+    /// (a layer moved 2 Z_EPS off a horizontal face, which the face's walls end on) the face's
+    /// level curve hugs its boundary edge closer than the boundary polyline of the inside test
+    /// is exact, and only the exact range says it is outside the face.
+    fn misses_face(&self, k: usize, h: f64) -> bool {
+        let (a, b) = self.face_edge_z[k];
+        if !((h < a && a - h < FACE_BAND) || (h > b && h - b < FACE_BAND)) {
+            return false;
+        }
+        let (lo, hi) = *self.face_z[k].get_or_init(|| {
+            let f = self.solid.faces().nth(k).expect("face index");
+            let (c, d) = interior_z_extremes(&self.solid, &self.faces[k], f, a, b);
+            (a.min(c), b.max(d))
+        });
+        h < lo || h > hi
     }
 
     fn near_critical(&self, h: f64) -> Option<f64> {
@@ -165,11 +217,16 @@ impl PreparedSolid {
                 // off it by 2 Z_EPS the plane cuts a cap of radius sqrt(2 R 2 Z_EPS), 7 um for
                 // R = 12 mm, 63 um for R = 1 m. Such specks exist only because of the move: drop
                 // contours smaller than SPECK_AT_VERTEX there.
+                // Likewise a sliver along a horizontal edge between two nearly horizontal faces
+                // (a tilted box whose top is an edge): its mean width 2 A / L is below the
+                // tolerance, where the plane on the edge itself has a line, no area.
+                let tol = opts.tolerance;
                 let keep = |c: Vec<Contour>| -> Vec<Contour> {
                     c.into_iter()
                         .filter(|c| {
                             let b = c.bbox();
                             b.width().max(b.height()) >= SPECK_AT_VERTEX
+                                && 2.0 * c.area() >= tol * c.length()
                         })
                         .collect()
                 };
@@ -202,8 +259,8 @@ impl PreparedSolid {
         }
         // 2. Pieces per face.
         let mut pieces: Vec<Piece> = Vec::new();
-        for (pf, face) in self.faces.iter().zip(self.solid.faces()) {
-            if h < pf.zmin || h > pf.zmax {
+        for (k, (pf, face)) in self.faces.iter().zip(self.solid.faces()).enumerate() {
+            if h < pf.zmin || h > pf.zmax || self.misses_face(k, h) {
                 continue;
             }
             let fc = face_crossings(face, &crossings, &first_of_edge);
@@ -325,8 +382,12 @@ fn face_crossings(
 /// Reverse the face loops that leave both sides of their seam outside the face (see
 /// [`uvtest::UvBoundary::inverted_seam_loops`]), so that the trimming, the entering crossings
 /// and the z range all see the face OCCT reads.
-fn orient_seam_loops(mut solid: Solid) -> Solid {
+///
+/// Returns the solid and, per face (in [`Solid::faces`] order), the parameter-space boundary
+/// built for the check where it still holds (its loops were not reversed), for slicing to reuse.
+fn orient_seam_loops(mut solid: Solid) -> (Solid, Vec<Option<uvtest::UvBoundary>>) {
     let mut fixes: Vec<(usize, usize, Vec<usize>)> = Vec::new();
+    let mut built = Vec::with_capacity(solid.face_count());
     for (i, sh) in solid.shells.iter().enumerate() {
         for (k, f) in sh.faces.iter().enumerate() {
             let mut seen = std::collections::HashSet::new();
@@ -335,12 +396,17 @@ fn orient_seam_loops(mut solid: Solid) -> Solid {
                 .iter()
                 .flat_map(|l| &l.edges)
                 .any(|oe| !seen.insert(oe.edge));
+            let mut kept = None;
             if has_seam {
-                let bad = uvtest::UvBoundary::new(&solid, f).inverted_seam_loops();
-                if !bad.is_empty() {
+                let uvb = uvtest::UvBoundary::new(&solid, f);
+                let bad = uvb.inverted_seam_loops();
+                if bad.is_empty() {
+                    kept = Some(uvb);
+                } else {
                     fixes.push((i, k, bad));
                 }
             }
+            built.push(kept);
         }
     }
     for (i, k, bad) in fixes {
@@ -359,7 +425,7 @@ fn orient_seam_loops(mut solid: Solid) -> Solid {
             }
         }
     }
-    solid
+    (solid, built)
 }
 
 fn orient_voids(mut solid: Solid) -> Solid {
@@ -503,7 +569,6 @@ fn golden_max(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
 /// top of a torus or of a free-form dome), searched in its (u, v) domain. The faces' uv boundaries
 /// are built only for those faces (and kept for slicing).
 fn tight_z_range(solid: &Solid, faces: &[PreparedFace], profiles: &[ZProfile]) -> (f64, f64) {
-    use crate::brep::surface::Surface;
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
     for (e, p) in solid.edges.iter().zip(profiles) {
@@ -521,113 +586,135 @@ fn tight_z_range(solid: &Solid, faces: &[PreparedFace], profiles: &[ZProfile]) -
     }
     let (elo, ehi) = (lo, hi);
     for (pf, f) in faces.iter().zip(solid.faces()) {
-        let below = pf.zmin < elo - 1e-12;
-        let above = pf.zmax > ehi + 1e-12;
-        if !below && !above {
+        let (a, b) = interior_z_extremes(solid, pf, f, elo, ehi);
+        lo = lo.min(a);
+        hi = hi.max(b);
+    }
+    (lo, hi)
+}
+
+/// The lowest and highest z of face `f` inside it, where its bounding range `pf` goes past
+/// `elo` below or `ehi` above (the z range of the boundary it is compared with): a point where
+/// the normal is vertical, found by a grid and a pattern search. (INFINITY, -INFINITY) where
+/// there is none past them.
+fn interior_z_extremes(
+    solid: &Solid,
+    pf: &PreparedFace,
+    f: &Face,
+    elo: f64,
+    ehi: f64,
+) -> (f64, f64) {
+    use crate::brep::surface::Surface;
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    let below = pf.zmin < elo - 1e-12;
+    let above = pf.zmax > ehi + 1e-12;
+    if !below && !above {
+        return (lo, hi);
+    }
+    // Planes, cones and non-horizontal cylinders have no interior z extremes (a cone's apex
+    // is a vertex of its face or outside it).
+    match (&f.surface, &pf.kind) {
+        (Surface::Plane(_), _) | (Surface::Cone { .. }, _) => return (lo, hi),
+        (Surface::Cylinder { .. }, k) if !matches!(k, FaceKind::HorizontalCylinder) => {
+            return (lo, hi);
+        }
+        _ => {}
+    }
+    let uvb = pf.uv(solid, f);
+    let inside = |u: f64, v: f64| uvb.contains(u, v) == Some(true);
+    if let Surface::Sphere { f: fr, r } = &f.surface {
+        for s in [1.0, -1.0] {
+            let pole = Point3::new(fr.o.x, fr.o.y, fr.o.z + s * r);
+            let (u, v) = f.surface.inverse(pole, None);
+            if uvb.loops.is_empty() || inside(u, v) {
+                lo = lo.min(pole.z);
+                hi = hi.max(pole.z);
+            }
+        }
+        return (lo, hi);
+    }
+    let (u0, v0, u1, v1) = uvb.bbox;
+    if !(u0.is_finite() && v0.is_finite() && u1.is_finite() && v1.is_finite()) {
+        // No usable boundary: the face's bounding range.
+        lo = lo.min(pf.zmin);
+        hi = hi.max(pf.zmax);
+        return (lo, hi);
+    }
+    let z = |u: f64, v: f64| f.surface.eval(u, v).z;
+    let dom = f.surface.domain();
+    for (want, sign) in [(below, -1.0), (above, 1.0)] {
+        if !want {
             continue;
         }
-        // Planes, cones and non-horizontal cylinders have no interior z extremes (a cone's apex
-        // is a vertex of its face or outside it).
-        match (&f.surface, &pf.kind) {
-            (Surface::Plane(_), _) | (Surface::Cone { .. }, _) => continue,
-            (Surface::Cylinder { .. }, k) if !matches!(k, FaceKind::HorizontalCylinder) => continue,
-            _ => {}
-        }
-        let uvb = pf.uv(solid, f);
-        let inside = |u: f64, v: f64| uvb.contains(u, v) == Some(true);
-        if let Surface::Sphere { f: fr, r } = &f.surface {
-            for s in [1.0, -1.0] {
-                let pole = Point3::new(fr.o.x, fr.o.y, fr.o.z + s * r);
-                let (u, v) = f.surface.inverse(pole, None);
-                if uvb.loops.is_empty() || inside(u, v) {
-                    lo = lo.min(pole.z);
-                    hi = hi.max(pole.z);
-                }
-            }
-            continue;
-        }
-        let (u0, v0, u1, v1) = uvb.bbox;
-        if !(u0.is_finite() && v0.is_finite() && u1.is_finite() && v1.is_finite()) {
-            // No usable boundary: the face's bounding range.
-            lo = lo.min(pf.zmin);
-            hi = hi.max(pf.zmax);
-            continue;
-        }
-        let z = |u: f64, v: f64| f.surface.eval(u, v).z;
-        let dom = f.surface.domain();
-        for (want, sign) in [(below, -1.0), (above, 1.0)] {
-            if !want {
-                continue;
-            }
-            // A grid over the uv box, then a pattern search from the best sample inside the face.
-            let n = 16;
-            let mut best: Option<(f64, f64, f64)> = None;
-            for i in 0..=n {
-                for j in 0..=n {
-                    let (u, v) = (
-                        u0 + (u1 - u0) * i as f64 / n as f64,
-                        v0 + (v1 - v0) * j as f64 / n as f64,
-                    );
-                    if inside(u, v) {
-                        let val = sign * z(u, v);
-                        if best.is_none_or(|b| val > b.2) {
-                            best = Some((u, v, val));
-                        }
-                    }
-                }
-            }
-            let Some((mut u, mut v, mut val)) = best else {
-                continue;
-            };
-            let (mut du, mut dv) = ((u1 - u0) / n as f64, (v1 - v0) / n as f64);
-            for _ in 0..400 {
-                let mut moved = false;
-                for (a, b) in [(du, 0.0), (-du, 0.0), (0.0, dv), (0.0, -dv)] {
-                    // Periodic parameters go round (the top of a torus may sit on its seam).
-                    let wrap = |x: f64, lo: f64, hi: f64, p: Option<f64>| match p {
-                        Some(p) if x < lo || x > hi => lo + (x - lo).rem_euclid(p),
-                        _ => x,
-                    };
-                    let uu = wrap(u + a, u0, u1, dom.u_period);
-                    let vv = wrap(v + b, v0, v1, dom.v_period);
-                    if uu < u0 || uu > u1 || vv < v0 || vv > v1 || !inside(uu, vv) {
-                        continue;
-                    }
-                    let w = sign * z(uu, vv);
-                    if w > val {
-                        (u, v, val, moved) = (uu, vv, w, true);
-                    }
-                }
-                if !moved {
-                    du *= 0.5;
-                    dv *= 0.5;
-                    if du.abs() < 1e-13 * (1.0 + u.abs()) && dv.abs() < 1e-13 * (1.0 + v.abs()) {
-                        break;
-                    }
-                }
-            }
-            // The extreme of z over a face lies on its boundary (the edges, done above) or at an
-            // interior point where the normal is vertical. A search that ended against the uv
-            // boundary (where the polyline inside test is only approximate) found the former.
-            let (_, su, sv) = f.surface.ders(u, v);
-            let nrm = su.cross(sv);
-            let nz = nrm.z.abs() / nrm.magnitude().max(1e-300);
-            if nz < 0.9999 {
-                continue;
-            }
-            if std::env::var_os("NURBSLICE_DEBUG").is_some() {
-                eprintln!(
-                    "face #{} ({}) reaches z = {:.9} inside, at (u, v) = ({u:.6}, {v:.6})",
-                    f.id,
-                    f.surface.kind(),
-                    sign * val
+        // A grid over the uv box, then a pattern search from the best sample inside the face.
+        let n = 16;
+        let mut best: Option<(f64, f64, f64)> = None;
+        for i in 0..=n {
+            for j in 0..=n {
+                let (u, v) = (
+                    u0 + (u1 - u0) * i as f64 / n as f64,
+                    v0 + (v1 - v0) * j as f64 / n as f64,
                 );
+                if inside(u, v) {
+                    let val = sign * z(u, v);
+                    if best.is_none_or(|b| val > b.2) {
+                        best = Some((u, v, val));
+                    }
+                }
             }
-            if sign > 0.0 {
-                hi = hi.max(val);
-            } else {
-                lo = lo.min(-val);
+        }
+        let Some((mut u, mut v, mut val)) = best else {
+            continue;
+        };
+        let (mut du, mut dv) = ((u1 - u0) / n as f64, (v1 - v0) / n as f64);
+        for _ in 0..400 {
+            let mut moved = false;
+            for (a, b) in [(du, 0.0), (-du, 0.0), (0.0, dv), (0.0, -dv)] {
+                // Periodic parameters go round (the top of a torus may sit on its seam).
+                let wrap = |x: f64, lo: f64, hi: f64, p: Option<f64>| match p {
+                    Some(p) if x < lo || x > hi => lo + (x - lo).rem_euclid(p),
+                    _ => x,
+                };
+                let uu = wrap(u + a, u0, u1, dom.u_period);
+                let vv = wrap(v + b, v0, v1, dom.v_period);
+                if uu < u0 || uu > u1 || vv < v0 || vv > v1 || !inside(uu, vv) {
+                    continue;
+                }
+                let w = sign * z(uu, vv);
+                if w > val {
+                    (u, v, val, moved) = (uu, vv, w, true);
+                }
             }
+            if !moved {
+                du *= 0.5;
+                dv *= 0.5;
+                if du.abs() < 1e-13 * (1.0 + u.abs()) && dv.abs() < 1e-13 * (1.0 + v.abs()) {
+                    break;
+                }
+            }
+        }
+        // The extreme of z over a face lies on its boundary (the edges, done above) or at an
+        // interior point where the normal is vertical. A search that ended against the uv
+        // boundary (where the polyline inside test is only approximate) found the former.
+        let (_, su, sv) = f.surface.ders(u, v);
+        let nrm = su.cross(sv);
+        let nz = nrm.z.abs() / nrm.magnitude().max(1e-300);
+        if nz < 0.9999 {
+            continue;
+        }
+        if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+            eprintln!(
+                "face #{} ({}) reaches z = {:.9} inside, at (u, v) = ({u:.6}, {v:.6})",
+                f.id,
+                f.surface.kind(),
+                sign * val
+            );
+        }
+        if sign > 0.0 {
+            hi = hi.max(val);
+        } else {
+            lo = lo.min(-val);
         }
     }
     (lo, hi)
