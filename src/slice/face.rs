@@ -52,6 +52,10 @@ pub struct PreparedFace {
     uv: OnceLock<UvBoundary>,
     /// Heights of the surface on the seed grid over the uv box (the same at every layer).
     grid: OnceLock<Vec<f64>>,
+    /// (u, v) of the interior z extremes found when the solid was prepared (the bottom of a
+    /// dome that a tilted surface of revolution turns down): seeds for closed sections too
+    /// small for the grid.
+    pub extremes: Vec<(f64, f64)>,
 }
 
 fn axis_dot(f: &crate::brep::frame::Frame) -> f64 {
@@ -289,6 +293,7 @@ impl PreparedFace {
             sign,
             uv,
             grid: OnceLock::new(),
+            extremes: Vec::new(),
         }
     }
 

@@ -130,7 +130,8 @@ impl PreparedSolid {
         let face_z = (0..faces.len()).map(|_| OnceLock::new()).collect();
         let edge_faces = edge_face_pairs(&solid);
         // Tight z range from the edges, vertices and the faces' interior extremes.
-        let (zlo, zhi) = tight_z_range(&solid, &faces, &profiles);
+        let mut faces = faces;
+        let (zlo, zhi) = tight_z_range(&solid, &mut faces, &profiles);
         let (zlo, zhi) = if zlo <= zhi {
             (zlo.max(zmin), zhi.min(zmax))
         } else {
@@ -161,7 +162,7 @@ impl PreparedSolid {
         }
         let (lo, hi) = *self.face_z[k].get_or_init(|| {
             let f = self.solid.faces().nth(k).expect("face index");
-            let (c, d) = interior_z_extremes(&self.solid, &self.faces[k], f, a, b);
+            let (c, d) = interior_z_extremes(&self.solid, &self.faces[k], f, a, b, &mut Vec::new());
             (a.min(c), b.max(d))
         });
         h < lo || h > hi
@@ -568,7 +569,7 @@ fn golden_max(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
 /// whose bounding range reaches past those, the face's interior extremes (a sphere's pole, the
 /// top of a torus or of a free-form dome), searched in its (u, v) domain. The faces' uv boundaries
 /// are built only for those faces (and kept for slicing).
-fn tight_z_range(solid: &Solid, faces: &[PreparedFace], profiles: &[ZProfile]) -> (f64, f64) {
+fn tight_z_range(solid: &Solid, faces: &mut [PreparedFace], profiles: &[ZProfile]) -> (f64, f64) {
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
     for (e, p) in solid.edges.iter().zip(profiles) {
@@ -585,8 +586,10 @@ fn tight_z_range(solid: &Solid, faces: &[PreparedFace], profiles: &[ZProfile]) -
         }
     }
     let (elo, ehi) = (lo, hi);
-    for (pf, f) in faces.iter().zip(solid.faces()) {
-        let (a, b) = interior_z_extremes(solid, pf, f, elo, ehi);
+    for (pf, f) in faces.iter_mut().zip(solid.faces()) {
+        let mut found = Vec::new();
+        let (a, b) = interior_z_extremes(solid, pf, f, elo, ehi, &mut found);
+        pf.extremes = found;
         lo = lo.min(a);
         hi = hi.max(b);
     }
@@ -603,6 +606,7 @@ fn interior_z_extremes(
     f: &Face,
     elo: f64,
     ehi: f64,
+    found: &mut Vec<(f64, f64)>,
 ) -> (f64, f64) {
     use crate::brep::surface::Surface;
     let mut lo = f64::INFINITY;
@@ -711,6 +715,7 @@ fn interior_z_extremes(
                 sign * val
             );
         }
+        found.push((u, v));
         if sign > 0.0 {
             hi = hi.max(val);
         } else {

@@ -10,6 +10,7 @@
 
 use super::fit::{Source, fit_cubics};
 use super::pieces::{FaceCrossing, FaceCtx, Piece};
+use super::uvtest::UvBoundary;
 use crate::brep::surface::Surface;
 use crate::geom2d::{Point, Vec2};
 use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
@@ -810,38 +811,85 @@ pub fn traced_pieces(
                 };
                 mark(&tr, &mut marked);
                 marked[i * n + j] = true;
-                // A closed level curve belongs to the face only if it lies inside the face's
-                // boundary all the way round (the boundary does not cross this height, so a
-                // curve partly outside means the seed was outside).
-                let inside_all = tr
-                    .uv
-                    .iter()
-                    .step_by((tr.uv.len() / 24).max(1))
-                    .all(|&(u, v)| uvb.contains(u, v) == Some(true));
-                dbg_grid(
-                    cx,
-                    &format!(
-                        "closed {} inside_all {inside_all}, {} points",
-                        matches!(end, End::Closed),
-                        tr.pts.len()
-                    ),
-                    su,
-                    sv,
-                );
-                if matches!(end, End::Closed) && inside_all {
-                    let mut segs = Vec::new();
-                    fit_trace(cx, &tr, &mut segs)?;
-                    if !segs.is_empty() {
-                        out.push(Piece {
-                            segs,
-                            start: None,
-                            end: None,
-                            face: cx.face.id,
-                        });
-                    }
-                }
+                keep_closed(cx, uvb, &tr, &end, (su, sv), out)?;
                 traces.push(tr);
             }
+        }
+    }
+    // A closed section around an interior extreme (the bottom of a tilted dome just above the
+    // plane) may be smaller than a grid cell: march from the extreme along u and v to the level
+    // and trace from there.
+    for &(eu, ev) in &cx.pf.extremes {
+        let ze = s.eval(eu, ev).z - cx.h;
+        for (du1, dv1) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
+            let (stu, stv) = (du1 * du / 16.0, dv1 * dv / 16.0);
+            let mut seed = None;
+            for k in 1..=16 * n {
+                let (u, v) = (eu + stu * k as f64, ev + stv * k as f64);
+                if !(bu0..=bu1).contains(&u) && d.u_period.is_none()
+                    || !(bv0..=bv1).contains(&v) && d.v_period.is_none()
+                {
+                    break;
+                }
+                if (s.eval(u, v).z - cx.h) * ze < 0.0 {
+                    seed = Some((u, v));
+                    break;
+                }
+            }
+            let Some((su, sv)) = seed else { continue };
+            let Some((cu, cv, cp, _, _)) = correct(s, cx.h, su, sv) else {
+                continue;
+            };
+            if uvb.contains(cu, cv) != Some(true) || on_trace(cp, &traces) {
+                break;
+            }
+            let Ok((tr, end)) = walk(cx, (cu, cv), &[], &[], true, size) else {
+                continue;
+            };
+            keep_closed(cx, uvb, &tr, &end, (su, sv), out)?;
+            traces.push(tr);
+            break;
+        }
+    }
+    Ok(())
+}
+
+/// A closed level curve traced from a seed inside the face becomes a piece if it closed and lies
+/// inside the face's boundary all the way round (the boundary does not cross this height, so a
+/// curve partly outside means the seed was outside).
+fn keep_closed(
+    cx: &FaceCtx,
+    uvb: &UvBoundary,
+    tr: &Trace,
+    end: &End,
+    seed: (f64, f64),
+    out: &mut Vec<Piece>,
+) -> Result<(), String> {
+    let inside_all = tr
+        .uv
+        .iter()
+        .step_by((tr.uv.len() / 24).max(1))
+        .all(|&(u, v)| uvb.contains(u, v) == Some(true));
+    dbg_grid(
+        cx,
+        &format!(
+            "closed {} inside_all {inside_all}, {} points",
+            matches!(end, End::Closed),
+            tr.pts.len()
+        ),
+        seed.0,
+        seed.1,
+    );
+    if matches!(end, End::Closed) && inside_all {
+        let mut segs = Vec::new();
+        fit_trace(cx, tr, &mut segs)?;
+        if !segs.is_empty() {
+            out.push(Piece {
+                segs,
+                start: None,
+                end: None,
+                face: cx.face.id,
+            });
         }
     }
     Ok(())
