@@ -10,7 +10,8 @@ primitives at random positions and orientations (tilted holes, bosses, spheres, 
 fillets / chamfers on some edges, sometimes a shell, and in half the models a rotation about a random
 axis (so that planes, cylinders and cones meet the layer planes at general angles). Shapes OCCT itself
 rejects (BRepCheck invalid, or an operation that throws) are skipped and the skip is printed; the rest
-are written with the fixture writer (AP214, one PRODUCT). Each written model's recipe goes to
+are written with the fixture writer (AP214, one PRODUCT) and read back with OCCT: a model whose volume or
+solid count OCCT's reader changes is skipped too (its reference would not be the part). Each written model's recipe goes to
 OUT_DIR/MANIFEST.json.
 """
 
@@ -192,7 +193,18 @@ def main() -> int:
             continue
         bb = shape.BoundingBox()
         shape = shape.translate(cq.Vector(0, 0, -bb.zmin))
-        mf.write_part(shape, args.out / f"{name}.step", name, json.dumps(recipe)[:200])
+        path = args.out / f"{name}.step"
+        mf.write_part(shape, path, name, json.dumps(recipe)[:200])
+        # The reference is OCCT reading the file back: where that changes the solid (its reader's
+        # healing turned a revolved body with three dents into the dents alone: 13053 -> 44 mm3),
+        # the reference is not the part, so the model is left out.
+        v0, back = shape.Volume(), cq.importers.importStep(str(path)).val()
+        v1 = back.Volume()
+        if abs(v1 - v0) > 1e-3 * abs(v0) or len(back.Solids()) != len(shape.Solids()):
+            print(f"skip {name}: OCCT reads its own file back as another solid (volume {v0:.3f} -> {v1:.3f} mm3, "
+                  f"{len(shape.Solids())} -> {len(back.Solids())} solids)")
+            path.unlink()
+            continue
         manifest[name] = recipe
         written += 1
         print(f"{name}: {len(shape.Faces())} faces, {json.dumps(recipe)[:160]}")
