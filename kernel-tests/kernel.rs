@@ -41,6 +41,9 @@ const HAUSDORFF: f64 = TOL + SAMPLE_DEV;
 /// any real difference in how the circle is computed (a wrong axis point, a radius taken from a
 /// point on the section) shows far above it.
 const ARC_BOUND: f64 = 1e-8;
+/// The reference JSON stores lengths and areas rounded to 1e-9 (scripts/reference_sections.py
+/// `r`): a tiny loop's area (5e-5 mm2) is known to 5e-10 only, above its 1e-6 relative bound.
+const REF_ROUNDING: f64 = 1e-9;
 /// Sample spacing along segments for the Hausdorff distance (local maxima are then refined).
 const SPACING: f64 = 0.05;
 
@@ -283,7 +286,8 @@ fn compare_loops(ctx: &str, sec: &RefSection, ours: &[Contour], st: &mut Stats) 
         // |ours - OCCT| <= |ours - true| + |true - OCCT|: our budget (1e-6 relative, plus the fit)
         // plus the reference's own uncertainty (area_tolerance: OCCT's two area computations
         // apart, and its loops' joint gaps), by the triangle inequality.
-        let allow = 1e-6 * ra + l.area_tolerance + h * cubic_len;
+        // The stored areas are rounded to 1e-9 mm2 (REF_ROUNDING).
+        let allow = 1e-6 * ra + l.area_tolerance + h * cubic_len + REF_ROUNDING;
         fit_allow += h * cubic_len;
         if ra > 0.0 {
             st.worst_area_rel = st.worst_area_rel.max(da / ra);
@@ -382,7 +386,8 @@ fn compare_loops(ctx: &str, sec: &RefSection, ours: &[Contour], st: &mut Stats) 
     let allow = 1e-6 * sec.area.abs()
         + refs.iter().map(|l| l.area_tolerance).sum::<f64>()
         + fit_allow
-        + unmatched_fit;
+        + unmatched_fit
+        + REF_ROUNDING;
     if exceeds((net - sec.area).abs(), allow) {
         st.failures.push(format!(
             "{ctx}: net area {net:.9}, OCCT {:.9} (diff {:.3e} > {:.3e})",
