@@ -109,7 +109,16 @@ impl PreparedSolid {
             .iter()
             .map(|f| f.zmax)
             .fold(f64::NEG_INFINITY, f64::max);
-        let critical = critical_heights(&solid);
+        let mut critical = critical_heights(&solid);
+        // An edge's own z extremes (the top of a tilted circle or of a curved trimming edge): a
+        // plane there touches the edge at a point and the section of the faces beside it is
+        // decided off it, like at a vertex.
+        for (e, p) in solid.edges.iter().zip(&profiles) {
+            let (a, b) = edge_z_range(e, p);
+            critical.extend([a, b]);
+        }
+        critical.sort_by(f64::total_cmp);
+        critical.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
         let face_edge_z: Vec<(f64, f64)> = solid
             .faces()
             .map(|f| {
