@@ -821,6 +821,13 @@ pub fn traced_pieces(
     // and trace from there.
     for &(eu, ev) in &cx.pf.extremes {
         let ze = s.eval(eu, ev).z - cx.h;
+        // Only where the grid cannot see it: all four corners of the extreme's cell on the other
+        // side of the plane (else a cell edge has a sign change and the grid seeds the curve).
+        let Some((i, j)) = cell(eu, ev) else { continue };
+        let corners = [zat(i, j), zat(i + 1, j), zat(i, j + 1), zat(i + 1, j + 1)];
+        if !corners.iter().all(|&c| c * ze < 0.0) {
+            continue;
+        }
         for (du1, dv1) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
             let (stu, stv) = (du1 * du / 16.0, dv1 * dv / 16.0);
             let mut seed = None;
