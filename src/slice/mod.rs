@@ -762,9 +762,9 @@ impl Slicer {
                 .collect(),
         }
     }
-    /// Build every face's parameter-space boundary now, all faces in parallel (a one-off per
-    /// face that slicing otherwise does lazily, inside the layer loop, where a face's first
-    /// layers wait on it). For callers that cut many layers.
+    /// Build every face's parameter-space boundary (and a traced face's seed grid) now, all
+    /// faces in parallel (a one-off per face that slicing otherwise does lazily, inside the
+    /// layer loop, where a face's first layers wait on it). For callers that cut many layers.
     pub fn prepare_faces(&self) {
         use rayon::prelude::*;
         let jobs: Vec<(&PreparedSolid, usize, &Face)> = self
@@ -773,7 +773,11 @@ impl Slicer {
             .flat_map(|s| s.solid.faces().enumerate().map(move |(i, f)| (s, i, f)))
             .collect();
         jobs.par_iter().for_each(|(s, i, f)| {
-            s.faces[*i].uv(&s.solid, f);
+            let pf = &s.faces[*i];
+            let uvb = pf.uv(&s.solid, f);
+            if matches!(pf.kind, FaceKind::Generic) {
+                pf.grid_z(f, uvb.bbox, trace::SEED_GRID);
+            }
         });
     }
     pub fn z_range(&self) -> (f64, f64) {

@@ -21,6 +21,8 @@ const MAX_TURN: f64 = 0.12;
 const EDGE_GAP: f64 = 0.07;
 /// Steps per piece before the tracer gives up.
 const MAX_STEPS: usize = 200_000;
+/// Cells per side of the grid over a face's (u, v) box whose sign changes seed closed sections.
+pub const SEED_GRID: usize = 32;
 
 /// Newton onto z = h along the (u, v) gradient. Returns the corrected point or None.
 ///
@@ -701,7 +703,7 @@ pub fn traced_pieces(
         traces.push(tr);
     }
     // Closed sections inside the face: sign changes on a grid no trace passed through.
-    let n = 32usize;
+    let n = SEED_GRID;
     let (du, dv) = ((bu1 - bu0) / n as f64, (bv1 - bv0) / n as f64);
     if !(du > 0.0 && dv > 0.0 && du.is_finite() && dv.is_finite()) {
         return Ok(());
@@ -759,11 +761,8 @@ pub fn traced_pieces(
         })
     };
     let s = &cx.face.surface;
-    let z: Vec<f64> = (0..=n)
-        .flat_map(|i| (0..=n).map(move |j| (i, j)))
-        .map(|(i, j)| s.eval(bu0 + du * i as f64, bv0 + dv * j as f64).z - cx.h)
-        .collect();
-    let zat = |i: usize, j: usize| z[i * (n + 1) + j];
+    let z = cx.pf.grid_z(cx.face, uvb.bbox, n);
+    let zat = |i: usize, j: usize| z[i * (n + 1) + j] - cx.h;
     for i in 0..n {
         for j in 0..n {
             if marked[i * n + j] {
