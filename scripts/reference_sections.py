@@ -2,7 +2,8 @@
 """Compute OCCT reference plane sections for the kernel tests.
 
 Usage:
-  .venv/bin/python scripts/reference_sections.py [--out DIR] [--only STEM,...] [MODEL.step ...]
+  .venv/bin/python scripts/reference_sections.py [--out DIR] [--only STEM,...] [--layer-height H] [--grid N]
+      [MODEL.step ...]
 
 Without MODEL arguments: every models/fixtures/*.step and models/real/*.st[e]p (case-insensitive).
 Writes DIR/<model-file-stem>.json (default DIR: kernel-tests/reference). The format is documented in
@@ -612,13 +613,29 @@ def vertex_zs(bodies) -> list[float]:
     return sorted(zs)
 
 
-def choose_layers(zmin: float, zmax: float, bodies, degenerate: bool) -> list[dict]:
+# Layers that failed at another layer height than the stored grid's (found by scripts/kernel_layers.sh or
+# scripts/stress_kernel.sh), kept as regression layers of the model's reference: stem -> [(z, why)]. They are
+# grid layers (compared loop by loop) with a "regression" note.
+REGRESSION_LAYERS: dict[str, list[tuple[float, str]]] = {
+    "voron0_minisb_adxl_mount_ldo_asm": [
+        (288.150003662, "0.3 mm layer 1.5 um above a corner whose vertex is 3 um off its line edge: open chains"),
+    ],
+    "stress_1_28": [
+        (24.3500001, "0.1 mm layer 6.6 um below the top of a spline edge, between two edge samples: section lost"),
+    ],
+}
+
+
+def choose_layers(zmin: float, zmax: float, bodies, degenerate: bool, stem: str = "") -> list[dict]:
     n = int(math.floor((zmax - zmin) / LAYER_HEIGHT - 0.5 + 1e-9)) + 1  # k with z_k < zmax
     n = max(n, 0)
     ks = sorted({int((i + 0.5) * n / N_GRID_LAYERS) for i in range(N_GRID_LAYERS)}) if n >= N_GRID_LAYERS else list(range(n))
     if ENDS and n >= 4:  # the first and last two layers too (fillets, tangencies, tilted caps live there)
         ks = sorted(set(ks) | {0, 1, n - 2, n - 1})
     layers = [{"z": zmin + LAYER_HEIGHT * (k + 0.5), "kind": "grid", "k": k} for k in ks]
+    for z, why in REGRESSION_LAYERS.get(stem, []):
+        if all(abs(z - lay["z"]) > 1e-9 for lay in layers):
+            layers.append({"z": z, "kind": "grid", "regression": why})
     if degenerate:
         faces = horizontal_face_zs(bodies)
         verts = vertex_zs(bodies)
@@ -700,7 +717,7 @@ def reference_for(path: Path, is_fixture: bool) -> dict:
     if is_stress(path):
         N_GRID_LAYERS, ENDS = 16, True
     try:
-        layers = choose_layers(zmin, zhi, bodies, is_fixture or is_stress(path))
+        layers = choose_layers(zmin, zhi, bodies, is_fixture or is_stress(path), path.stem)
     finally:
         N_GRID_LAYERS, ENDS = saved
     t1 = time.perf_counter()
@@ -725,8 +742,9 @@ def reference_for(path: Path, is_fixture: bool) -> dict:
             if s.get("error") or s.get("n_section_edges", 0) > 0 or s.get("n_section_vertices", 0) > 0:
                 secs.append({"solid": i, **s})
         lay_out = {"z": z, "kind": lay["kind"]}
-        if "k" in lay:
-            lay_out["k"] = lay["k"]
+        for key in ("k", "regression"):
+            if key in lay:
+                lay_out[key] = lay[key]
         lay_out["n_loops"] = sum(len(s.get("loops", [])) for s in secs)
         lay_out["area"] = r(sum(s.get("area") or 0.0 for s in secs))
         if lay["kind"] != "grid":
@@ -795,12 +813,17 @@ def is_stress(path: Path) -> bool:
 
 
 def main() -> int:
+    global LAYER_HEIGHT, N_GRID_LAYERS
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("models", nargs="*", type=Path)
     ap.add_argument("--out", type=Path, default=REPO / "kernel-tests" / "reference")
     ap.add_argument("--only", default="", help="comma-separated model stems")
     ap.add_argument("--fixture", action="store_true", help="treat the given MODEL files as fixtures (degenerate planes)")
+    ap.add_argument("--layer-height", type=float, default=LAYER_HEIGHT, help="grid layer height in mm (default %(default)s)")
+    ap.add_argument("--grid", type=int, default=N_GRID_LAYERS, help="grid layers per model, spread over its height; 0: every layer")
     args = ap.parse_args()
+    LAYER_HEIGHT = args.layer_height
+    N_GRID_LAYERS = args.grid if args.grid > 0 else 10**9
     models = [(p.resolve(), args.fixture or "fixtures" in p.parts) for p in args.models] or default_models()
     if args.only:
         want = set(args.only.split(","))

@@ -8,13 +8,21 @@ use crate::brep::topology::Edge;
 use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
 
 /// Samples of z along an edge, to bracket roots quickly.
+///
+/// For curves other than lines and conics (whose crossings are solved exactly) the samples
+/// include every interior local extreme of z that the regular samples bracket, refined onto the
+/// curve: z is monotone between consecutive samples, so a sign change between them finds every
+/// crossing, also those of a plane just below the top of a bulge between two regular samples.
 #[derive(Clone, Debug)]
 pub struct ZProfile {
     /// Curve parameters from t0 to t1 (possibly decreasing).
     pub ts: Vec<f64>,
     pub zs: Vec<f64>,
+    /// A bound of z over the curve (the control polygon's range for NURBS, padded for others).
     pub zmin: f64,
     pub zmax: f64,
+    /// z at the refined interior local extremes (a part of `zs`).
+    pub extremes: Vec<f64>,
 }
 
 /// One crossing of an edge with the plane.
@@ -28,6 +36,14 @@ pub struct Crossing {
     pub p: Point3,
     /// Edge direction (d/ds), start to end.
     pub dir: Vector3,
+}
+
+impl Crossing {
+    /// Is this the crossing in the gap between the curve's end and the edge's vertex (see
+    /// [`edge_crossings`]), i.e. at the curve's very end with a vertical direction?
+    pub fn in_gap(&self) -> bool {
+        (self.s == 0.0 || self.s == 1.0) && self.dir.x == 0.0 && self.dir.y == 0.0
+    }
 }
 
 fn samples_for(curve: &Curve3) -> usize {
@@ -50,6 +66,16 @@ impl ZProfile {
             let t = e.t0 + (e.t1 - e.t0) * i as f64 / n as f64;
             ts.push(t);
             zs.push(e.curve.eval(t).z);
+        }
+        let mut extremes = Vec::new();
+        if !matches!(
+            e.curve,
+            Curve3::Line { .. }
+                | Curve3::Circle { .. }
+                | Curve3::Ellipse { .. }
+                | Curve3::Polyline(_)
+        ) {
+            refine_extremes(&e.curve, &mut ts, &mut zs, &mut extremes);
         }
         let (mut zmin, mut zmax) = zs
             .iter()
@@ -77,8 +103,88 @@ impl ZProfile {
             zmin -= pad;
             zmax += pad;
         }
-        ZProfile { ts, zs, zmin, zmax }
+        ZProfile {
+            ts,
+            zs,
+            zmin,
+            zmax,
+            extremes,
+        }
     }
+}
+
+/// Insert the interior local extremes of z bracketed by the samples (ts, zs) of `curve`, found by
+/// golden-section search, into the samples; their z values go to `extremes` too.
+fn refine_extremes(curve: &Curve3, ts: &mut Vec<f64>, zs: &mut Vec<f64>, extremes: &mut Vec<f64>) {
+    let n = zs.len();
+    if n < 3 {
+        return;
+    }
+    let mut t_out = Vec::with_capacity(n + 4);
+    let mut z_out = Vec::with_capacity(n + 4);
+    t_out.push(ts[0]);
+    z_out.push(zs[0]);
+    for i in 1..n - 1 {
+        let (a, b) = (zs[i] - zs[i - 1], zs[i + 1] - zs[i]);
+        let sign = if a > 0.0 && b < 0.0 {
+            1.0
+        } else if a < 0.0 && b > 0.0 {
+            -1.0
+        } else {
+            0.0
+        };
+        if sign != 0.0 {
+            let (t, z) = golden_argmax(|t| sign * curve.eval(t).z, ts[i - 1], ts[i + 1]);
+            let z = sign * z;
+            if (sign * z > sign * zs[i]) && t != ts[i] {
+                // On the side of sample i the extreme lies, in the samples' order.
+                let before = (t - ts[i]) * (ts[i + 1] - ts[i - 1]) < 0.0;
+                if before {
+                    t_out.extend([t, ts[i]]);
+                    z_out.extend([z, zs[i]]);
+                } else {
+                    t_out.extend([ts[i], t]);
+                    z_out.extend([zs[i], z]);
+                }
+                extremes.push(z);
+                continue;
+            }
+            extremes.push(zs[i]);
+        }
+        t_out.push(ts[i]);
+        z_out.push(zs[i]);
+    }
+    t_out.push(ts[n - 1]);
+    z_out.push(zs[n - 1]);
+    *ts = t_out;
+    *zs = z_out;
+}
+
+/// Where f has its largest value on [a, b] (f unimodal there), by golden-section search to 1e-8 of
+/// the interval: (t, f(t)). Near a smooth maximum f is flat, so f(t) is within f'' (1e-8 (b - a))^2
+/// of the maximum.
+pub fn golden_argmax(f: impl Fn(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
+    let (mut a, mut b) = (a.min(b), a.max(b));
+    let stop = (b - a) * 1e-8;
+    let g = 0.618_033_988_749_895;
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (f(c), f(d));
+    while b - a > stop {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    if fc > fd { (c, fc) } else { (d, fd) }
 }
 
 /// All crossings of edge `idx` with z = h, in order along the edge. Tangential touches (no sign
@@ -285,6 +391,61 @@ mod tests {
             assert_eq!(c.edge, which);
             assert!(c.dir.z > 0.0 && (c.p.z - h).abs() < 1e-15);
             assert_eq!(c.s, if which == 0 { 1.0 } else { 0.0 });
+        }
+    }
+
+    /// A B-spline edge whose bump peaks between two of its regular z samples, cut 0.1 um below
+    /// the peak: the samples alone see no sign change; with the refined extreme among them both
+    /// crossings are found, on the plane, one each side of the peak.
+    #[test]
+    fn a_plane_just_below_a_bump_between_samples_crosses_it_twice() {
+        use crate::brep::nurbs::Nurbs3;
+        let zc = [0.0, 0.3, 1.0, 0.9, 0.1, 0.0, 0.0, 0.0];
+        let n = Nurbs3 {
+            degree: 3,
+            knots: vec![0.0, 0.0, 0.0, 0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.0, 1.0, 1.0],
+            ctrl: zc
+                .iter()
+                .enumerate()
+                .map(|(i, z)| [i as f64, 0.0, *z, 1.0])
+                .collect(),
+            rational: false,
+        };
+        let curve = Curve3::Nurbs(std::sync::Arc::new(n));
+        let (a, b) = (curve.eval(0.0), curve.eval(1.0));
+        let e = Edge {
+            id: 0,
+            curve: curve.clone(),
+            t0: 0.0,
+            t1: 1.0,
+            start: a,
+            end: b,
+            vertices: [a, b],
+        };
+        let top = (0..=1_000_000)
+            .map(|i| curve.eval(i as f64 / 1e6).z)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let h = top - 1e-7;
+        let prof = ZProfile::new(&e);
+        // The regular samples (every sample but the refined extremes) all lie below h.
+        let regular = samples_for(&curve);
+        assert!(
+            (0..=regular)
+                .map(|i| curve.eval(i as f64 / regular as f64).z)
+                .all(|z| z < h)
+        );
+        assert_eq!(prof.extremes.len(), 1);
+        assert!(
+            (prof.extremes[0] - top).abs() < 1e-9,
+            "{}",
+            prof.extremes[0] - top
+        );
+        let mut out = Vec::new();
+        edge_crossings(0, &e, &prof, h, &mut out);
+        assert_eq!(out.len(), 2);
+        assert!(out[0].s < out[1].s && out[0].dir.z > 0.0 && out[1].dir.z < 0.0);
+        for c in &out {
+            assert!((c.p.z - h).abs() < 1e-12 && (curve.eval(c.t) - c.p).magnitude() < 1e-12);
         }
     }
 }

@@ -116,6 +116,7 @@ impl PreparedSolid {
         for (e, p) in solid.edges.iter().zip(&profiles) {
             let (a, b) = edge_z_range(e, p);
             critical.extend([a, b]);
+            critical.extend(&p.extremes);
         }
         critical.sort_by(f64::total_cmp);
         critical.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
@@ -267,6 +268,15 @@ impl PreparedSolid {
                 }
             }
         }
+        if std::env::var("NURBSLICE_DEBUG").as_deref() == Ok("2") {
+            for (k, c) in crossings.iter().enumerate() {
+                let e = &self.solid.edges[c.edge];
+                eprintln!(
+                    "crossing {k}: edge #{} s {:.6} at ({:.5}, {:.5}, {:.6})",
+                    e.id, c.s, c.p.x, c.p.y, c.p.z
+                );
+            }
+        }
         // 2. Pieces per face.
         let mut pieces: Vec<Piece> = Vec::new();
         for (k, (pf, face)) in self.faces.iter().zip(self.solid.faces()).enumerate() {
@@ -377,6 +387,7 @@ fn face_crossings(
                     p: c.p,
                     entering: dz < 0.0,
                     dir: c.dir,
+                    gap: c.in_gap(),
                 });
             }
         }
@@ -493,7 +504,7 @@ fn orient_voids(mut solid: Solid) -> Solid {
 }
 
 /// Exact z range of one edge: conics in closed form, lines at their ends, other curves from their
-/// z samples refined at the extreme samples.
+/// z samples, which hold every interior extreme refined onto the curve.
 fn edge_z_range(e: &crate::brep::topology::Edge, prof: &ZProfile) -> (f64, f64) {
     use crate::brep::curve::Curve3;
     let (mut lo, mut hi) = (e.start.z.min(e.end.z), e.start.z.max(e.end.z));
@@ -527,51 +538,14 @@ fn edge_z_range(e: &crate::brep::topology::Edge, prof: &ZProfile) -> (f64, f64) 
             }
         }
         _ => {
-            let zs = &prof.zs;
-            let n = zs.len();
-            for z in zs {
+            // The samples hold the curve's refined interior extremes (ZProfile::new).
+            for z in &prof.zs {
                 lo = lo.min(*z);
                 hi = hi.max(*z);
-            }
-            let z_at = |t: f64| e.curve.eval(t).z;
-            let imax = (0..n).max_by(|a, b| zs[*a].total_cmp(&zs[*b]));
-            let imin = (0..n).min_by(|a, b| zs[*a].total_cmp(&zs[*b]));
-            if let Some(i) = imax.filter(|i| *i > 0 && *i + 1 < n) {
-                hi = hi.max(golden_max(z_at, prof.ts[i - 1], prof.ts[i + 1]));
-            }
-            if let Some(i) = imin.filter(|i| *i > 0 && *i + 1 < n) {
-                lo = lo.min(-golden_max(|t| -z_at(t), prof.ts[i - 1], prof.ts[i + 1]));
             }
         }
     }
     (lo, hi)
-}
-
-/// Largest value of f on [a, b] (either order), by golden-section search.
-fn golden_max(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
-    let (mut a, mut b) = (a.min(b), a.max(b));
-    let g = 0.618_033_988_749_895;
-    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
-    let (mut fc, mut fd) = (f(c), f(d));
-    for _ in 0..80 {
-        if fc > fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - g * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + g * (b - a);
-            fd = f(d);
-        }
-        if b - a <= 1e-14 * (1.0 + a.abs()) {
-            break;
-        }
-    }
-    fc.max(fd)
 }
 
 /// Exact z range of a solid: the z extremes of its edges and vertices and, only for the faces

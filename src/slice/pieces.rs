@@ -30,6 +30,8 @@ pub struct FaceCrossing {
     /// Tangent of the crossing's edge there (not normalised; vertical for a crossing in the gap
     /// between a curve's end and its vertex).
     pub dir: Vector3,
+    /// In the gap between a curve's end and its vertex ([`super::crossing::Crossing::in_gap`]).
+    pub gap: bool,
 }
 
 /// A directed piece of section (material on its left).
@@ -778,12 +780,14 @@ mod tests {
                 p: Point3::new(1.5e-3, -1.0, 0.0),
                 entering: true,
                 dir: -up,
+                gap: false,
             },
             FaceCrossing {
                 id: 1,
                 p: Point3::new(0.0, 1.0, 0.0),
                 entering: false,
                 dir: up,
+                gap: false,
             },
         ];
         let mut out = Vec::new();

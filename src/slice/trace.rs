@@ -12,7 +12,7 @@ use super::fit::{Source, fit_cubics};
 use super::pieces::{FaceCrossing, FaceCtx, Piece};
 use super::uvtest::UvBoundary;
 use crate::brep::surface::Surface;
-use crate::geom2d::{Point, Vec2};
+use crate::geom2d::{Point, Segment, Vec2};
 use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
 
 /// Largest turn of the tangent per step, radians.
@@ -23,6 +23,9 @@ const EDGE_GAP: f64 = 0.07;
 const MAX_STEPS: usize = 200_000;
 /// Cells per side of the grid over a face's (u, v) box whose sign changes seed closed sections.
 pub const SEED_GRID: usize = 32;
+/// Largest distance, in tolerances, between an entering and an exiting crossing of a face that a
+/// failed trace joins by a null piece (see `null_piece_exit`).
+const NULL_PIECE: f64 = 4.0;
 
 /// Newton onto z = h along the (u, v) gradient. Returns the corrected point or None.
 ///
@@ -594,6 +597,33 @@ fn level_foot(cx: &FaceCtx, x: &FaceCrossing, hint: Option<(f64, f64)>, size: f6
 }
 
 /// Pieces of a free-form face.
+/// The exit that closes a null piece of the face from entering crossing `c`, if any: the
+/// nearest available exit within NULL_PIECE tolerances of `c`, where either of the two is in the
+/// gap between a curve's end and its vertex (`gap_only`), or any such exit (after a trace from
+/// `c` found none).
+///
+/// A layer that passes within the file's own gap of a vertex (the writer left the vertex micrometres
+/// off the curves: the face's corner is not where its edges' curves are) crosses the face's
+/// boundary twice side by side, on the curve and in the gap, and the corner refinement puts both
+/// crossings on the one point where the two faces meet the plane. The face's section between
+/// them is a null piece; the level set of its surface past the corner runs outside the face, where
+/// the approximate inside test near the corner can let a trace wander (out and back, or off any
+/// crossing). The straight line joining the two is within their distance of the face's section.
+fn null_piece_exit(
+    cx: &FaceCtx,
+    c: &FaceCrossing,
+    avail: &[FaceCrossing],
+    gap_only: bool,
+) -> Option<FaceCrossing> {
+    avail
+        .iter()
+        .filter(|x| !gap_only || c.gap || x.gap)
+        .map(|x| (x, (x.p - c.p).magnitude()))
+        .filter(|(_, d)| *d <= NULL_PIECE * cx.tol)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(x, _)| *x)
+}
+
 pub fn traced_pieces(
     cx: &FaceCtx,
     crossings: &[FaceCrossing],
@@ -642,11 +672,6 @@ pub fn traced_pieces(
     let mut traces: Vec<Trace> = Vec::new();
     for c in crossings.iter().filter(|c| c.entering) {
         let hint = uvb.hint(c.p);
-        // From where the boundary meets the level set (on a nearly flat face the gradient foot
-        // of the crossing can lie well outside the face).
-        let (u, v) = boundary_level_foot(cx, c, hint, size)
-            .map(|f| f.1)
-            .unwrap_or_else(|| start_uv(&cx.face.surface, c.p, hint, size));
         let avail: Vec<FaceCrossing> = exits
             .iter()
             .zip(&used_exit)
@@ -659,8 +684,40 @@ pub fn traced_pieces(
             .filter(|(_, u)| !**u)
             .map(|(x, _)| *x)
             .collect();
-        let (mut tr, end) = walk(cx, (u, v), &avail, &avail_aims, false, size)
-            .map_err(|e| format!("face #{}: {e}", cx.face.id))?;
+        let mut null_exit = null_piece_exit(cx, c, &avail, true);
+        let walked = if null_exit.is_some() {
+            None
+        } else {
+            // From where the boundary meets the level set (on a nearly flat face the gradient
+            // foot of the crossing can lie well outside the face).
+            let (u, v) = boundary_level_foot(cx, c, hint, size)
+                .map(|f| f.1)
+                .unwrap_or_else(|| start_uv(&cx.face.surface, c.p, hint, size));
+            Some(
+                walk(cx, (u, v), &avail, &avail_aims, false, size)
+                    .map_err(|e| format!("face #{}: {e}", cx.face.id)),
+            )
+        };
+        if matches!(&walked, Some(w) if !matches!(w, Ok((_, End::Crossing(_))))) {
+            null_exit = null_piece_exit(cx, c, &avail, false);
+        }
+        if let Some(x) = null_exit {
+            if let Some(i) = exits.iter().position(|e| e.id == x.id) {
+                used_exit[i] = true;
+            }
+            out.push(Piece {
+                segs: vec![Segment::line(
+                    Point::new(c.p.x, c.p.y),
+                    Point::new(x.p.x, x.p.y),
+                )],
+                start: Some(c.id),
+                end: Some(x.id),
+                face: cx.face.id,
+            });
+            continue;
+        }
+        let Some(walked) = walked else { continue };
+        let (mut tr, end) = walked?;
         // First point exactly on the crossing.
         tr.pts[0] = c.p;
         let end_id = match end {
@@ -876,6 +933,23 @@ fn keep_closed(
         .iter()
         .step_by((tr.uv.len() / 24).max(1))
         .all(|&(u, v)| uvb.contains(u, v) == Some(true));
+    if std::env::var("NURBSLICE_DEBUG").as_deref() == Ok("2") {
+        for (k, (&(u, v), p)) in tr.uv.iter().zip(&tr.pts).enumerate() {
+            let d = uvb
+                .points
+                .iter()
+                .flatten()
+                .map(|q| (q - p).magnitude())
+                .fold(f64::INFINITY, f64::min);
+            eprintln!(
+                "  closed trace {k}: uv ({u:.6}, {v:.6}) ({:.5}, {:.5}, {:.6}) inside {:?}, {d:.5} mm from the nearest boundary sample",
+                p.x,
+                p.y,
+                p.z,
+                uvb.contains(u, v)
+            );
+        }
+    }
     dbg_grid(
         cx,
         &format!(
@@ -962,6 +1036,7 @@ mod tests {
             p,
             entering: false,
             dir,
+            gap: false,
         };
         // The gradient foot is too far for the old rule.
         let (u, v) = face.surface.inverse(p, None);
