@@ -757,7 +757,7 @@ def reference_for(path: Path, is_fixture: bool) -> dict:
         "format_version": FORMAT_VERSION,
         "generator": {"script": "scripts/reference_sections.py", **oc.generator_info()},
         "unit": "mm",
-        "model": str(path.relative_to(REPO)) if path.is_relative_to(REPO) else path.name,
+        "model": str(path.relative_to(REPO)) if path.is_relative_to(REPO) else str(path),
         "model_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
         "unit_in_file": model.unit_in_file,
         "layer_height": LAYER_HEIGHT,

@@ -46,6 +46,16 @@ pub struct Loop {
     pub vertex: Option<Point3>,
 }
 
+impl Loop {
+    /// The same loop run the other way: edges in reverse order, each used in the other sense.
+    pub fn reverse(&mut self) {
+        self.edges.reverse();
+        for oe in self.edges.iter_mut() {
+            oe.forward = !oe.forward;
+        }
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct Face {
     /// STEP entity id of the ADVANCED_FACE / FACE_SURFACE.

@@ -113,8 +113,13 @@ impl PreparedSolid {
         // An edge's own z extremes (the top of a tilted circle or of a curved trimming edge): a
         // plane there touches the edge at a point and the section of the faces beside it is
         // decided off it, like at a vertex.
-        for (e, p) in solid.edges.iter().zip(&profiles) {
-            let (a, b) = edge_z_range(e, p);
+        let edge_z: Vec<(f64, f64)> = solid
+            .edges
+            .iter()
+            .zip(&profiles)
+            .map(|(e, p)| edge_z_range(e, p))
+            .collect();
+        for (&(a, b), p) in edge_z.iter().zip(&profiles) {
             critical.extend([a, b]);
             critical.extend(&p.extremes);
         }
@@ -127,7 +132,7 @@ impl PreparedSolid {
                     .iter()
                     .fold((f64::INFINITY, f64::NEG_INFINITY), |r, l| {
                         let r = l.edges.iter().fold(r, |r, oe| {
-                            let (a, b) = edge_z_range(&solid.edges[oe.edge], &profiles[oe.edge]);
+                            let (a, b) = edge_z[oe.edge];
                             (r.0.min(a), r.1.max(b))
                         });
                         match l.vertex {
@@ -141,7 +146,7 @@ impl PreparedSolid {
         let edge_faces = edge_face_pairs(&solid);
         // Tight z range from the edges, vertices and the faces' interior extremes.
         let mut faces = faces;
-        let (zlo, zhi) = tight_z_range(&solid, &mut faces, &profiles);
+        let (zlo, zhi) = tight_z_range(&solid, &mut faces, &edge_z);
         let (zlo, zhi) = if zlo <= zhi {
             (zlo.max(zmin), zhi.min(zmax))
         } else {
@@ -439,11 +444,7 @@ fn orient_seam_loops(mut solid: Solid) -> (Solid, Vec<Option<uvtest::UvBoundary>
             );
         }
         for l in bad {
-            let lp = &mut f.loops[l];
-            lp.edges.reverse();
-            for oe in lp.edges.iter_mut() {
-                oe.forward = !oe.forward;
-            }
+            f.loops[l].reverse();
         }
     }
     (solid, built)
@@ -551,12 +552,11 @@ fn edge_z_range(e: &crate::brep::topology::Edge, prof: &ZProfile) -> (f64, f64) 
 /// Exact z range of a solid: the z extremes of its edges and vertices and, only for the faces
 /// whose bounding range reaches past those, the face's interior extremes (a sphere's pole, the
 /// top of a torus or of a free-form dome), searched in its (u, v) domain. The faces' uv boundaries
-/// are built only for those faces (and kept for slicing).
-fn tight_z_range(solid: &Solid, faces: &mut [PreparedFace], profiles: &[ZProfile]) -> (f64, f64) {
+/// are built only for those faces (and kept for slicing). `edge_z`: each edge's exact z range.
+fn tight_z_range(solid: &Solid, faces: &mut [PreparedFace], edge_z: &[(f64, f64)]) -> (f64, f64) {
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
-    for (e, p) in solid.edges.iter().zip(profiles) {
-        let (a, b) = edge_z_range(e, p);
+    for &(a, b) in edge_z {
         lo = lo.min(a);
         hi = hi.max(b);
     }

@@ -144,9 +144,12 @@ fn revolution_radii(s: &Surface, h: f64) -> Vec<f64> {
             }
             let cv = (1.0 - sv * sv).sqrt();
             let mut v = vec![];
+            // A radius below zero is a point across the axis: on a spindle torus (major <
+            // minor, a DEGENERATE_TOROIDAL_SURFACE), the inner, lemon-shaped sheet, which is not
+            // the surface (the loader takes the outer sheet only).
             for rr in [major + minor * cv, major - minor * cv] {
-                if rr.abs() > 1e-12 {
-                    v.push(rr.abs());
+                if rr > 1e-12 {
+                    v.push(rr);
                 }
             }
             v
@@ -691,6 +694,33 @@ fn fit_check(cx: &FaceCtx, worst: f64) -> Result<(), String> {
 
 #[cfg(test)]
 mod tests {
+    /// A spindle torus (major radius 1 < minor radius 3.5, a DEGENERATE_TOROIDAL_SURFACE with
+    /// select_outer, as Onshape writes a rounded dome): a plane 1.3 mm above its centre meets the
+    /// outer sheet in one circle of radius 1 + sqrt(3.5^2 - 1.3^2); the second root, 1 - sqrt(..),
+    /// lies across the axis on the inner sheet, which is not the surface (it was kept as a
+    /// circle of radius 2.25 inside the dome's section).
+    #[test]
+    fn a_spindle_torus_cuts_one_circle_of_its_outer_sheet() {
+        use crate::brep::frame::Frame;
+        let t = Surface::Torus {
+            f: Frame::WORLD,
+            major: 1.0,
+            minor: 3.5,
+        };
+        let r = revolution_radii(&t, 1.3);
+        let want = 1.0 + (3.5f64 * 3.5 - 1.3 * 1.3).sqrt();
+        assert_eq!(r.len(), 1, "{r:?}");
+        assert!((r[0] - want).abs() < 1e-12);
+        // An ordinary torus still cuts two circles.
+        let t = Surface::Torus {
+            f: Frame::WORLD,
+            major: 5.0,
+            minor: 2.0,
+        };
+        let r = revolution_radii(&t, 1.0);
+        assert_eq!(r.len(), 2, "{r:?}");
+    }
+
     use super::*;
     use crate::brep::frame::Frame;
     use crate::brep::topology::Shell;

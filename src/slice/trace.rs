@@ -21,6 +21,13 @@ const MAX_TURN: f64 = 0.12;
 const EDGE_GAP: f64 = 0.07;
 /// Steps per piece before the tracer gives up.
 const MAX_STEPS: usize = 200_000;
+/// Largest step of a trace in a periodic parameter, as a part of the period: the fitting source
+/// interpolates (u, v) between trace points, which on a surface whose speed varies round its
+/// period (a rounded-rectangle tube) must stay near the curve; and a closed trace closes only
+/// where it meets its start within a step in (u, v) too.
+const UV_STEP: f64 = 1.0 / 16.0;
+/// Largest gap, in tolerances, that closes a closed trace onto its start.
+const CLOSE_GAP: f64 = 20.0;
 /// Cells per side of the grid over a face's (u, v) box whose sign changes seed closed sections.
 pub const SEED_GRID: usize = 32;
 /// Largest distance, in tolerances, between an entering and an exiting crossing of a face that a
@@ -169,6 +176,17 @@ fn walk(
         pts: vec![p],
         uv: vec![(u, v)],
     };
+    // Largest step in a periodic parameter: UV_STEP of the period (None: not periodic).
+    let uv_max = {
+        let d = s.domain();
+        (
+            d.u_period.map(|p| p * UV_STEP),
+            d.v_period.map(|p| p * UV_STEP),
+        )
+    };
+    let uv_ok = |cu: f64, cv: f64, u: f64, v: f64| {
+        uv_max.0.is_none_or(|m| (cu - u).abs() <= m) && uv_max.1.is_none_or(|m| (cv - v).abs() <= m)
+    };
     let l_max = (size / 16.0).max(cx.tol * 20.0);
     let l_min = 1e-9 * size.max(1.0);
     let mut l = (size / 64.0).max(cx.tol * 4.0).min(l_max);
@@ -189,7 +207,7 @@ fn walk(
             {
                 let turn = t0.dot(t1).clamp(-1.0, 1.0).acos();
                 let chord = (cp - p).magnitude();
-                if turn <= MAX_TURN && chord > 0.25 * l && chord < 2.0 * l {
+                if turn <= MAX_TURN && chord > 0.25 * l && chord < 2.0 * l && uv_ok(cu, cv, u, v) {
                     break Some((cu, cv, cp, csu, csv, turn));
                 }
             }
@@ -366,12 +384,11 @@ fn walk(
             lam > 0.0 && (a + ab * lam - p_start).magnitude() <= 0.05 * ab2.sqrt() + 1e-7
         };
         travelled += (np - p).magnitude();
-        if closed_seed
-            && travelled > 3.0 * l
-            && (passes_start || (np - p_start).magnitude() < 0.5 * l.max((np - p).magnitude()))
-        {
-            // The start again, its periodic parameters unwrapped next to the last point so the
-            // closing step does not run back around the surface.
+        let to_start = (np - p_start).magnitude();
+        // The start in (u, v) too, its periodic parameters next to this step's end: a surface
+        // can touch itself (the windings of a coil), where the level set meets the start's
+        // point on another sheet.
+        let start_uv = {
             let d = s.domain();
             let (mut u0, mut v0) = tr.uv[0];
             if let Some(per) = d.u_period {
@@ -380,6 +397,26 @@ fn walk(
             if let Some(per) = d.v_period {
                 v0 += per * ((nv - v0) / per).round();
             }
+            (u0, v0)
+        };
+        let same_sheet =
+            uv_ok(start_uv.0, start_uv.1, nu, nv) || uv_ok(start_uv.0, start_uv.1, u, v);
+        let passes_start = passes_start && same_sheet;
+        let near_start = closed_seed
+            && same_sheet
+            && travelled > 3.0 * l
+            && !passes_start
+            && to_start < 0.5 * l.max((np - p).magnitude());
+        if near_start && to_start > CLOSE_GAP * cx.tol {
+            // Near the start but not on it: closing here would leave a step that long, whose
+            // (u, v) chord the fitting source projects back onto the level set (on a seamless
+            // tube a 0.9 mm closing step ran half a period round it and projected onto the far
+            // side). Go on with steps no longer than the distance left, onto the start.
+            l = l.min(to_start);
+        } else if closed_seed && travelled > 3.0 * l && (passes_start || near_start) {
+            // The start again, its periodic parameters unwrapped next to the last point so the
+            // closing step does not run back around the surface.
+            let (u0, v0) = start_uv;
             if !passes_start {
                 tr.pts.push(np);
                 tr.uv.push((nu, nv));
@@ -395,7 +432,7 @@ fn walk(
         sv = nsv;
         tr.pts.push(p);
         tr.uv.push((u, v));
-        if turn < MAX_TURN * 0.3 {
+        if turn < MAX_TURN * 0.3 && !near_start {
             l = (l * 1.5).min(l_max);
         }
         if travelled > 1e3 * size.max(1.0) {
@@ -481,6 +518,20 @@ fn fit_trace(
     };
     let worst = fit_cubics(&src, cx.tol, out);
     if worst > cx.tol {
+        if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+            for (k, w) in tr.pts.windows(2).enumerate() {
+                let d = (w[1] - w[0]).magnitude();
+                if d > 0.3 {
+                    eprintln!(
+                        "  unfittable trace of face #{}: step {k} of {} is {d:.4} mm, uv {:?} -> {:?}",
+                        cx.face.id,
+                        tr.pts.len(),
+                        tr.uv[k],
+                        tr.uv[k + 1]
+                    );
+                }
+            }
+        }
         let p = tr.pts[0];
         return Err(format!(
             "face #{}: the section from ({:.6}, {:.6}) cannot be fitted within the tolerance {} mm (a span stays {:.6} mm off: the surface is not smooth there)",
@@ -629,6 +680,8 @@ pub fn traced_pieces(
     crossings: &[FaceCrossing],
     out: &mut Vec<Piece>,
 ) -> Result<(), String> {
+    // This face's pieces are out[n0..].
+    let n0 = out.len();
     let uvb = cx.pf.uv(cx.solid, cx.face);
     let (bu0, bv0, bu1, bv1) = uvb.bbox;
     // Face size in mm, for step control.
@@ -802,8 +855,17 @@ pub fn traced_pieces(
     for tr in &traces {
         mark(tr, &mut marked);
     }
-    // Is a point already on a traced curve?
-    let on_trace = |p: Point3, traces: &[Trace]| -> bool {
+    // Is a point already on a traced curve? On the pieces fitted so far (within the tolerance
+    // of the true curve), or near a traced polyline (its chords can cut a bend by more than a
+    // tolerance: a closed trace round a seamless tube took 1.4 mm steps).
+    let on_trace = |p: Point3, traces: &[Trace], out: &[Piece]| -> bool {
+        let q = Point::new(p.x, p.y);
+        if out[n0..]
+            .iter()
+            .any(|pc| pc.segs.iter().any(|s| s.distance(q) <= 10.0 * cx.tol))
+        {
+            return true;
+        }
         traces.iter().any(|tr| {
             tr.pts.windows(2).any(|w| {
                 let ab = w[1] - w[0];
@@ -835,16 +897,29 @@ pub fn traced_pieces(
                 if za * zb >= 0.0 {
                     continue;
                 }
-                let f = za / (za - zb);
-                let (su, sv) = (
-                    bu0 + du * (a0 as f64 + (b0 as f64 - a0 as f64) * f),
-                    bv0 + dv * (a1 as f64 + (b1 as f64 - a1 as f64) * f),
+                // The level point on the cell's edge, by regula falsi (Illinois) between the
+                // two corners: Newton from the linear guess alone can jump far off the cell
+                // where the surface's speed varies (a seamless coil tube), onto another curve.
+                let at = |f: f64| {
+                    (
+                        bu0 + du * (a0 as f64 + (b0 as f64 - a0 as f64) * f),
+                        bv0 + dv * (a1 as f64 + (b1 as f64 - a1 as f64) * f),
+                    )
+                };
+                let f = edge_root(
+                    |f| {
+                        let (u, v) = at(f);
+                        s.eval(u, v).z - cx.h
+                    },
+                    za,
+                    zb,
                 );
+                let (su, sv) = at(f);
                 let Some((cu, cv, cp, _, _)) = correct(s, cx.h, su, sv) else {
                     dbg_grid(cx, "correct failed", su, sv);
                     continue;
                 };
-                if uvb.contains(cu, cv) != Some(true) || on_trace(cp, &traces) {
+                if uvb.contains(cu, cv) != Some(true) || on_trace(cp, &traces, out) {
                     dbg_grid(
                         cx,
                         &format!(
@@ -903,7 +978,7 @@ pub fn traced_pieces(
             let Some((cu, cv, cp, _, _)) = correct(s, cx.h, su, sv) else {
                 continue;
             };
-            if uvb.contains(cu, cv) != Some(true) || on_trace(cp, &traces) {
+            if uvb.contains(cu, cv) != Some(true) || on_trace(cp, &traces, out) {
                 break;
             }
             let Ok((tr, end)) = walk(cx, (cu, cv), &[], &[], true, size) else {
@@ -920,6 +995,37 @@ pub fn traced_pieces(
 /// A closed level curve traced from a seed inside the face becomes a piece if it closed and lies
 /// inside the face's boundary all the way round (the boundary does not cross this height, so a
 /// curve partly outside means the seed was outside).
+/// Root in [0, 1] of g, whose values at 0 and 1 are ga and gb of opposite signs: regula falsi
+/// with the Illinois step, to 1e-12 of the interval.
+fn edge_root(g: impl Fn(f64) -> f64, ga: f64, gb: f64) -> f64 {
+    let (mut a, mut b, mut fa, mut fb) = (0.0, 1.0, ga, gb);
+    let mut side = 0i8;
+    let mut x = fa / (fa - fb);
+    for _ in 0..60 {
+        x = a + (b - a) * fa / (fa - fb);
+        let fx = g(x);
+        if fx == 0.0 || b - a < 1e-12 {
+            break;
+        }
+        if (fx < 0.0) == (fa < 0.0) {
+            a = x;
+            fa = fx;
+            if side == -1 {
+                fb *= 0.5;
+            }
+            side = -1;
+        } else {
+            b = x;
+            fb = fx;
+            if side == 1 {
+                fa *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    x
+}
+
 fn keep_closed(
     cx: &FaceCtx,
     uvb: &UvBoundary,

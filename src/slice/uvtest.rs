@@ -114,6 +114,15 @@ impl UvBoundary {
             }
         }
         let whole = seam.iter().all(|l| l.iter().all(|&x| x));
+        // Loops that go round a period (the two end circles of a seamless closed tube) are each
+        // unwrapped from their own start, so together they can span more than one period: the
+        // face's box is one period wide in a periodic direction (the inside test wraps).
+        if let Some(p) = d.u_period {
+            bbox.2 = bbox.2.min(bbox.0 + p);
+        }
+        if let Some(p) = d.v_period {
+            bbox.3 = bbox.3.min(bbox.1 + p);
+        }
         if loops.is_empty() {
             // Bounded by VERTEX_LOOPs at most: the face's box is the surface's domain.
             bbox = (d.u.0, d.v.0, d.u.1, d.v.1);

@@ -463,6 +463,11 @@ impl<'a> GeomReader<'a> {
                             "major radius {major} mm must be within 0 to {MAX_LENGTH_MM:e} mm"
                         )));
                     }
+                    if e.name() == "DEGENERATE_TOROIDAL_SURFACE" && !e.boolean(4, "select_outer")? {
+                        return Err(e.err(
+                            "select_outer .F. (the inner, lemon-shaped sheet of a spindle torus) is not supported",
+                        ));
+                    }
                     Surface::Torus { f, major, minor }
                 }
                 "SURFACE_OF_LINEAR_EXTRUSION" => {

@@ -152,13 +152,13 @@ impl<'g, 'a> TopoReader<'g, 'a> {
             let orient = be.boolean(2, "orientation")?;
             let mut l = self.loop_(be.refr(1, "bound")?, &be)?;
             if !orient {
-                reverse_loop(&mut l);
+                l.reverse();
             }
             loops.push(l);
         }
         if flip {
             for l in loops.iter_mut() {
-                reverse_loop(l);
+                l.reverse();
             }
         }
         self.check_on_surface(&e, &surface, &loops)?;
@@ -337,13 +337,6 @@ impl<'g, 'a> TopoReader<'g, 'a> {
         });
         self.edge_of.insert(id, self.edges.len() - 1);
         Ok(self.edges.len() - 1)
-    }
-}
-
-fn reverse_loop(l: &mut Loop) {
-    l.edges.reverse();
-    for oe in l.edges.iter_mut() {
-        oe.forward = !oe.forward;
     }
 }
 
