@@ -22,7 +22,14 @@ const MAX_DEPTH: u32 = 24;
 /// Returns the largest deviation of a span that could not be brought within `tol` (0 when every
 /// span is within it): callers turn a miss into an error rather than print it.
 pub fn fit_cubics(src: &dyn Source, tol: f64, out: &mut Vec<Segment>) -> f64 {
-    let mut budget = MAX_FITS;
+    fit_cubics_within(src, tol, MAX_FITS, out)
+}
+
+/// [`fit_cubics`] with at most `budget` span fits (at least [`MAX_FITS`]): a long traced curve
+/// across many C1 knot lines of its surface (each a curvature jump the fit halves down to)
+/// needs more than a short one.
+pub fn fit_cubics_within(src: &dyn Source, tol: f64, budget: usize, out: &mut Vec<Segment>) -> f64 {
+    let mut budget = budget.max(MAX_FITS);
     let mut worst = 0.0;
     fit_span(src, 0.0, 1.0, tol, MAX_DEPTH, &mut budget, &mut worst, out);
     worst

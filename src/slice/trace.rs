@@ -8,7 +8,7 @@
 //! surface and on the plane to 1e-12 mm); cubics are then fitted to the true curve within the
 //! tolerance, the fitting source projecting interpolated (u, v) back onto the level set.
 
-use super::fit::{Source, fit_cubics};
+use super::fit::{Source, fit_cubics_within};
 use super::pieces::{FaceCrossing, FaceCtx, Piece};
 use super::uvtest::UvBoundary;
 use crate::brep::surface::Surface;
@@ -26,6 +26,9 @@ const MAX_STEPS: usize = 200_000;
 /// period (a rounded-rectangle tube) must stay near the curve; and a closed trace closes only
 /// where it meets its start within a step in (u, v) too.
 const UV_STEP: f64 = 1.0 / 16.0;
+/// How far the middle of a step's (u, v), projected onto the level set, may land from the middle
+/// of its chord, in chords (see `walk`).
+const MID_SLACK: f64 = 0.1;
 /// Largest gap, in tolerances, that closes a closed trace onto its start.
 const CLOSE_GAP: f64 = 20.0;
 /// Cells per side of the grid over a face's (u, v) box whose sign changes seed closed sections.
@@ -187,6 +190,21 @@ fn walk(
     let uv_ok = |cu: f64, cv: f64, u: f64, v: f64| {
         uv_max.0.is_none_or(|m| (cu - u).abs() <= m) && uv_max.1.is_none_or(|m| (cv - v).abs() <= m)
     };
+    // The fitting source takes the curve between two trace points from their interpolated
+    // (u, v), projected onto the level set: on a long step of a rational surface whose speed
+    // varies (a 1.3 m SolidWorks part took 20 mm steps) that lands away from the arc between
+    // them. A step is kept where the middle (u, v) lands within MID_SLACK of the chord's length
+    // from the chord's middle (an arc turning MAX_TURN is 0.015 chords off it).
+    let mid_ok = |(u, v, p): (f64, f64, Point3), (cu, cv, cp): (f64, f64, Point3)| {
+        let chord = (cp - p).magnitude();
+        if chord <= 50.0 * cx.tol {
+            return true;
+        }
+        match correct(s, h, 0.5 * (u + cu), 0.5 * (v + cv)) {
+            Some((_, _, mp, _, _)) => (mp - (p + (cp - p) * 0.5)).magnitude() <= MID_SLACK * chord,
+            None => false,
+        }
+    };
     let l_max = (size / 16.0).max(cx.tol * 20.0);
     let l_min = 1e-9 * size.max(1.0);
     let mut l = (size / 64.0).max(cx.tol * 4.0).min(l_max);
@@ -207,7 +225,12 @@ fn walk(
             {
                 let turn = t0.dot(t1).clamp(-1.0, 1.0).acos();
                 let chord = (cp - p).magnitude();
-                if turn <= MAX_TURN && chord > 0.25 * l && chord < 2.0 * l && uv_ok(cu, cv, u, v) {
+                if turn <= MAX_TURN
+                    && chord > 0.25 * l
+                    && chord < 2.0 * l
+                    && uv_ok(cu, cv, u, v)
+                    && mid_ok((u, v, p), (cu, cv, cp))
+                {
                     break Some((cu, cv, cp, csu, csv, turn));
                 }
             }
@@ -492,6 +515,12 @@ impl Source for TraceSource<'_> {
                     d / d.magnitude().max(1e-300)
                 })
         });
+        // Along the trace: where the surface's normal turns over between two trace points (a
+        // degenerate row of a rational B-spline), the level set's direction from the surface
+        // points back along the curve (a 1.3 m SolidWorks part: 12 % of a trace reversed,
+        // no cubic fitted).
+        let chord = self.tr.pts[i + 1] - self.tr.pts[i];
+        let tan = if tan.dot(chord) < 0.0 { -tan } else { tan };
         (Point::new(p.x, p.y), Vec2::new(tan.x, tan.y) * total)
     }
 }
@@ -516,7 +545,8 @@ fn fit_trace(
         tr,
         cum,
     };
-    let worst = fit_cubics(&src, cx.tol, out);
+    // Budget: 32 span fits per trace point (the trace's steps follow its turning).
+    let worst = fit_cubics_within(&src, cx.tol, 32 * tr.pts.len(), out);
     if worst > cx.tol {
         if std::env::var_os("NURBSLICE_DEBUG").is_some() {
             for (k, w) in tr.pts.windows(2).enumerate() {
