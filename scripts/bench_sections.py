@@ -6,9 +6,10 @@ Usage:
       [--layer-height 0.15] [--runs 3] [--out docs/bench_sections.md] [--json out/bench_sections.json]
 
 Without models: every file in models/fixtures and models/real. For each model, in this one process:
-  1. `nurbslice sections MODEL --layer-height H --json --threads 1` (and `--threads 2`), --runs times
-     each; the time per layer is timing.slice_s / timing.layers from its JSON (median of the runs);
-     timing.prepare_s is reported next to it (one-off per model, not per layer);
+  1. `nurbslice sections MODEL --layer-height H --json --threads 1` and `--threads 2`, back to back, --runs
+     pairs; the time per layer is timing.slice_s / timing.layers from its JSON (median of the runs); the
+     2-thread speedup is the median over the pairs of (1-thread time / 2-thread time), each pair measured
+     under the same machine load; timing.prepare_s is reported next to it (one-off per model, not per layer);
   2. OCCT BRepAlgoAPI_Section (one thread, scripts/bench_occt_sections.py's `section`) on exactly the z
      values our JSON reports, each placed solid whose z range holds the plane, --runs times, median.
 The z values OCCT would have picked (bench_occt_sections.py's rule) are compared with ours; the largest
@@ -38,38 +39,57 @@ NOTES_HEADING = "## Notes (hand-written; kept when the script regenerates this f
 LONG_RUN_S = 20.0  # a side whose first run takes longer is run once
 
 
-def ours(binary: Path, model: Path, h: float, threads: int, runs: int) -> dict:
-    """Run our sections command `runs` times; median slice time, the z list, the timing block."""
-    slice_s, prep_s, load_s, zs, timing = [], [], [], None, None
+def run_ours(binary: Path, model: Path, h: float, threads: int) -> tuple[dict, list[float], float]:
+    """One run of our sections command: its timing block, its z list, its wall time."""
+    cmd = [str(binary), "sections", str(model), "--layer-height", f"{h}", "--json", "--threads", str(threads)]
+    t = time.perf_counter()
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - t
+    if p.returncode != 0:
+        raise RuntimeError(f"nurbslice sections exit {p.returncode}: {p.stderr.strip()[-300:]}")
+    j = json.loads(p.stdout)
+    return j["timing"], [s["z"] for s in j["sections"]], wall
+
+
+def ours(binary: Path, model: Path, h: float, runs: int) -> tuple[dict, dict, list[float]]:
+    """Our sections command on 1 and 2 threads, `runs` pairs of runs (1 thread, then 2, back to back, so
+    both runs of a pair see the same machine: the shared machine's speed drifts by up to 1.6x between
+    minutes). Per side: median slice time, the z list, the timing block; and each pair's speedup."""
+    sides = {t: {"slice": [], "prep": [], "load": [], "zs": None, "timing": None} for t in (1, 2)}
+    pair_speedups = []
     for _ in range(runs):
-        if slice_s and slice_s[-1] > LONG_RUN_S:
+        if sides[1]["slice"] and sides[1]["slice"][-1] > LONG_RUN_S:
             break
-        cmd = [str(binary), "sections", str(model), "--layer-height", f"{h}", "--json", "--threads", str(threads)]
-        t = time.perf_counter()
-        p = subprocess.run(cmd, capture_output=True, text=True)
-        wall = time.perf_counter() - t
-        if p.returncode != 0:
-            raise RuntimeError(f"nurbslice sections exit {p.returncode}: {p.stderr.strip()[-300:]}")
-        j = json.loads(p.stdout)
-        timing = j["timing"]
-        slice_s.append(timing["slice_s"])
-        prep_s.append(timing.get("prepare_s", 0.0))
-        load_s.append(timing.get("load_s", 0.0))
-        zs = [s["z"] for s in j["sections"]]
-        timing["wall_s"] = wall
-    n = timing["layers"] or len(zs)
-    med = statistics.median(slice_s)
-    return {
-        "threads": threads,
-        "layers": n,
-        "zs": zs,
-        "slice_runs_s": slice_s,
-        "slice_s": med,
-        "prepare_s": statistics.median(prep_s),
-        "load_s": statistics.median(load_s),
-        "ms_per_layer": 1000 * med / n if n else None,
-        "threads_reported": timing.get("threads"),
-    }
+        pair = {}
+        for t in (1, 2):
+            timing, zs, wall = run_ours(binary, model, h, t)
+            sd = sides[t]
+            sd["slice"].append(timing["slice_s"])
+            sd["prep"].append(timing.get("prepare_s", 0.0))
+            sd["load"].append(timing.get("load_s", 0.0))
+            sd["zs"], sd["timing"] = zs, dict(timing, wall_s=wall)
+            pair[t] = timing["slice_s"]
+        if pair[2] > 0:
+            pair_speedups.append(pair[1] / pair[2])
+    out = []
+    for t in (1, 2):
+        sd = sides[t]
+        n = sd["timing"]["layers"] or len(sd["zs"])
+        med = statistics.median(sd["slice"])
+        out.append(
+            {
+                "threads": t,
+                "layers": n,
+                "zs": sd["zs"],
+                "slice_runs_s": sd["slice"],
+                "slice_s": med,
+                "prepare_s": statistics.median(sd["prep"]),
+                "load_s": statistics.median(sd["load"]),
+                "ms_per_layer": 1000 * med / n if n else None,
+                "threads_reported": sd["timing"].get("threads"),
+            }
+        )
+    return out[0], out[1], pair_speedups
 
 
 def occt(model: Path, zs: list[float], runs: int) -> dict:
@@ -167,10 +187,9 @@ def run_all(args) -> tuple[list, dict]:
         p = p.resolve()
         res = {"model": str(p.relative_to(REPO)) if p.is_relative_to(REPO) else str(p)}
         try:
-            o1 = ours(args.bin, p, args.layer_height, 1, args.runs)
+            o1, o2, pairs = ours(args.bin, p, args.layer_height, args.runs)
             if not o1["layers"]:
                 raise RuntimeError("no layers: nurbslice sections reported none (empty z range)")
-            o2 = ours(args.bin, p, args.layer_height, 2, args.runs)
             if o1["zs"] != o2["zs"]:
                 raise RuntimeError("1- and 2-thread runs report different z values")
             oc_res = occt(p, o1["zs"], args.runs)
@@ -183,7 +202,8 @@ def run_all(args) -> tuple[list, dict]:
             o.pop("zs")
         res.update({"layers": o1["layers"], "ours_1t": o1, "ours_2t": o2, "occt_1t": oc_res})
         res["ratio_1t"] = o1["ms_per_layer"] / oc_res["ms_per_layer"] if oc_res["ms_per_layer"] else None
-        res["speedup_2t"] = o1["slice_s"] / o2["slice_s"] if o2["slice_s"] else None
+        res["speedup_pairs"] = pairs
+        res["speedup_2t"] = statistics.median(pairs) if pairs else None
         results.append(res)
         print(row(res), file=sys.stderr, flush=True)
     meta["load_end"] = os.getloadavg()[0]
@@ -209,13 +229,14 @@ def write(results: list, meta: dict, args) -> None:
         f"Generated by `scripts/bench_sections.sh`, run started {meta.get('start_utc', '?')}; {os.cpu_count()} CPUs "
         f"(load average {meta.get('load_start', float('nan')):.1f} at the start, "
         f"{meta.get('load_end', float('nan')):.1f} at the end: the machine is shared with other builders, so "
-        "times are noisy and the 2-thread speedup is a lower bound); layer height "
+        "times are noisy); layer height "
         f"{meta.get('layer_height', args.layer_height)} mm; median of {meta.get('runs', args.runs)} runs (one run "
         f"where the first took over {LONG_RUN_S:.0f} s).",
         "Ours: `nurbslice sections --layer-height H --json --threads N`, timing.slice_s / layers (load and prepare "
         "excluded; prepare is a one-off per model, in the last column). OCCT: BRepAlgoAPI_Section per placed "
         "solid (SetRunParallel(False), Approximation on, no pcurves; scripts/bench_occt_sections.py's `section`) "
-        "on exactly the z values our JSON reports, in the same run; load excluded.",
+        "on exactly the z values our JSON reports, in the same run; load excluded. 2t speedup: median over the "
+        "run pairs (1 thread, then 2, back to back) of 1-thread time / 2-thread time.",
         "Targets: ours(1t) <= 0.5 x OCCT per layer; 2 threads >= 1.8x faster than 1.",
         "",
         "| model | layers | ours 1t ms/layer | ours 2t ms/layer | OCCT 1t ms/layer | ours/OCCT | 2t speedup | prepare ms |",

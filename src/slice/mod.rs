@@ -273,7 +273,7 @@ impl PreparedSolid {
                 }
             }
         }
-        if std::env::var("NURBSLICE_DEBUG").as_deref() == Ok("2") {
+        if debug_level() == 2 {
             for (k, c) in crossings.iter().enumerate() {
                 let e = &self.solid.edges[c.edge];
                 eprintln!(
@@ -318,7 +318,7 @@ impl PreparedSolid {
                 }
                 FaceKind::Generic => trace::traced_pieces(&cx, &fc, &mut pieces)?,
             }
-            if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+            if debug_level() >= 1 {
                 let segs: usize = pieces[dbg_n..].iter().map(|p| p.segs.len()).sum();
                 eprintln!(
                     "face #{} {} {:?}: {} crossings ({} entering), {} pieces, {} segs, {:?}",
@@ -334,7 +334,7 @@ impl PreparedSolid {
             }
         }
         // 3. Stitch.
-        if std::env::var("NURBSLICE_DEBUG").as_deref() == Ok("2") {
+        if debug_level() == 2 {
             for p in &pieces {
                 let (a, b) = (p.segs[0].start(), p.segs.last().unwrap().end());
                 eprintln!(
@@ -437,7 +437,7 @@ fn orient_seam_loops(mut solid: Solid) -> (Solid, Vec<Option<uvtest::UvBoundary>
     }
     for (i, k, bad) in fixes {
         let f = &mut solid.shells[i].faces[k];
-        if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+        if debug_level() >= 1 {
             eprintln!(
                 "face #{}: loops {bad:?} reversed (seam outside the face)",
                 f.id
@@ -690,7 +690,7 @@ fn interior_z_extremes(
         if nz < 0.9999 {
             continue;
         }
-        if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+        if debug_level() >= 1 {
             eprintln!(
                 "face #{} ({}) reaches z = {:.9} inside, at (u, v) = ({u:.6}, {v:.6})",
                 f.id,
@@ -706,6 +706,16 @@ fn interior_z_extremes(
         }
     }
     (lo, hi)
+}
+
+/// NURBSLICE_DEBUG: 0 when unset, its number when set (1 when not a number). Read once: the
+/// environment's lock, taken per face and layer, was shared by the layer threads.
+pub(crate) fn debug_level() -> u8 {
+    static LEVEL: OnceLock<u8> = OnceLock::new();
+    *LEVEL.get_or_init(|| match std::env::var("NURBSLICE_DEBUG") {
+        Ok(v) => v.trim().parse().unwrap_or(1),
+        Err(_) => 0,
+    })
 }
 
 /// Contours of one layer, per solid.

@@ -8,6 +8,7 @@
 //! surface and on the plane to 1e-12 mm); cubics are then fitted to the true curve within the
 //! tolerance, the fitting source projecting interpolated (u, v) back onto the level set.
 
+use super::debug_level;
 use super::fit::{Source, fit_cubics_within};
 use super::pieces::{FaceCrossing, FaceCtx, Piece};
 use super::uvtest::UvBoundary;
@@ -155,7 +156,7 @@ fn walk(
     let (mut u, mut v, mut p, mut su, mut sv) = match correct(s, h, start.0, start.1) {
         Some(x) => x,
         None => {
-            if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+            if debug_level() >= 1 {
                 let (p0, su0, sv0) = s.ders(start.0, start.1);
                 let d = s.domain();
                 eprintln!(
@@ -250,7 +251,7 @@ fn walk(
                     .map(|(i, x)| (i, (x.p - p).magnitude()))
                     .min_by(|a, b| a.1.total_cmp(&b.1));
                 if let Some((i, d)) = near.filter(|n| n.1 <= EDGE_GAP) {
-                    if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+                    if debug_level() >= 1 {
                         eprintln!(
                             "face #{}: outside the domain, joined exit crossing {} at {:.2e} mm",
                             cx.face.id, exits[i].id, d
@@ -263,7 +264,7 @@ fn walk(
                     return Ok((tr, End::Crossing(i)));
                 }
                 // Otherwise end on the domain edge after all.
-                if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+                if debug_level() >= 1 {
                     eprintln!(
                         "face #{}: stalled outside the domain at ({:.6}, {:.6})",
                         cx.face.id, p.x, p.y
@@ -331,7 +332,7 @@ fn walk(
                     guess
                 }
             };
-            if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+            if debug_level() >= 1 {
                 let q = s.eval(xu, xv);
                 eprintln!(
                     "face #{}: exit {} at lam {lam:.3}, uv ({xu:.6}, {xv:.6}) from ({:.6}, {:.6}), {:.2e} mm off, domain {:?}",
@@ -381,7 +382,7 @@ fn walk(
         if let Some((k, ep, euv)) = outside
             && travelled - outside_from > outside_max
         {
-            if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+            if debug_level() >= 1 {
                 eprintln!(
                     "face #{}: {:.4} mm outside the domain without an exit, at ({:.6}, {:.6}), uv ({nu:.6}, {nv:.6})",
                     cx.face.id,
@@ -548,7 +549,7 @@ fn fit_trace(
     // Budget: 32 span fits per trace point (the trace's steps follow its turning).
     let worst = fit_cubics_within(&src, cx.tol, 32 * tr.pts.len(), out);
     if worst > cx.tol {
-        if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+        if debug_level() >= 1 {
             for (k, w) in tr.pts.windows(2).enumerate() {
                 let d = (w[1] - w[0]).magnitude();
                 if d > 0.3 {
@@ -817,7 +818,7 @@ pub fn traced_pieces(
                     .iter()
                     .map(|x| (x, (x.p - last).magnitude()))
                     .min_by(|a, b| a.1.total_cmp(&b.1));
-                if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+                if debug_level() >= 1 {
                     eprintln!(
                         "face #{}: trace from crossing {} ended off any crossing at ({:.6}, {:.6}); nearest exit {:?}",
                         cx.face.id,
@@ -1069,7 +1070,7 @@ fn keep_closed(
         .iter()
         .step_by((tr.uv.len() / 24).max(1))
         .all(|&(u, v)| uvb.contains(u, v) == Some(true));
-    if std::env::var("NURBSLICE_DEBUG").as_deref() == Ok("2") {
+    if debug_level() == 2 {
         for (k, (&(u, v), p)) in tr.uv.iter().zip(&tr.pts).enumerate() {
             let d = uvb
                 .points
@@ -1112,7 +1113,7 @@ fn keep_closed(
 }
 
 fn dbg_grid(cx: &FaceCtx, what: &str, u: f64, v: f64) {
-    if std::env::var_os("NURBSLICE_DEBUG").is_some() {
+    if debug_level() >= 1 {
         eprintln!("face #{} grid seed ({u:.5}, {v:.5}): {what}", cx.face.id);
     }
 }
