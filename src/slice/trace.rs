@@ -678,7 +678,6 @@ fn level_foot(cx: &FaceCtx, x: &FaceCrossing, hint: Option<(f64, f64)>, size: f6
         .unwrap_or(x.p)
 }
 
-/// Pieces of a free-form face.
 /// The exit that closes a null piece of the face from entering crossing `c`, if any: the
 /// nearest available exit within NULL_PIECE tolerances of `c`, where either of the two is in the
 /// gap between a curve's end and its vertex (`gap_only`), or any such exit (after a trace from
@@ -706,6 +705,7 @@ fn null_piece_exit(
         .map(|(x, _)| *x)
 }
 
+/// Pieces of a free-form face.
 pub fn traced_pieces(
     cx: &FaceCtx,
     crossings: &[FaceCrossing],
