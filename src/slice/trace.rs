@@ -180,14 +180,16 @@ fn walk(
         pts: vec![p],
         uv: vec![(u, v)],
     };
-    // Largest step in a periodic parameter: UV_STEP of the period (None: not periodic).
-    let uv_max = {
+    // The surface's periods, and the largest step in a periodic parameter: UV_STEP of the
+    // period (None: not periodic).
+    let periods = {
         let d = s.domain();
-        (
-            d.u_period.map(|p| p * UV_STEP),
-            d.v_period.map(|p| p * UV_STEP),
-        )
+        (d.u_period, d.v_period)
     };
+    let uv_max = (
+        periods.0.map(|p| p * UV_STEP),
+        periods.1.map(|p| p * UV_STEP),
+    );
     let uv_ok = |cu: f64, cv: f64, u: f64, v: f64| {
         uv_max.0.is_none_or(|m| (cu - u).abs() <= m) && uv_max.1.is_none_or(|m| (cv - v).abs() <= m)
     };
@@ -413,18 +415,18 @@ fn walk(
         // can touch itself (the windings of a coil), where the level set meets the start's
         // point on another sheet.
         let start_uv = {
-            let d = s.domain();
             let (mut u0, mut v0) = tr.uv[0];
-            if let Some(per) = d.u_period {
+            if let Some(per) = periods.0 {
                 u0 += per * ((nu - u0) / per).round();
             }
-            if let Some(per) = d.v_period {
+            if let Some(per) = periods.1 {
                 v0 += per * ((nv - v0) / per).round();
             }
             (u0, v0)
         };
-        let same_sheet =
-            uv_ok(start_uv.0, start_uv.1, nu, nv) || uv_ok(start_uv.0, start_uv.1, u, v);
+        // Only closed traces look for their start.
+        let same_sheet = closed_seed
+            && (uv_ok(start_uv.0, start_uv.1, nu, nv) || uv_ok(start_uv.0, start_uv.1, u, v));
         let passes_start = passes_start && same_sheet;
         let near_start = closed_seed
             && same_sheet
