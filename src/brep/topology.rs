@@ -173,3 +173,36 @@ pub fn surface_kind_counts<'a>(
     v.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
     v
 }
+
+impl Edge {
+    /// The straight edge from `a` to `b` (t in [0, 1]) with its vertices at `va` and `vb`; id 0
+    /// (made by the loader or a test).
+    pub fn line(a: Point3, b: Point3, va: Point3, vb: Point3) -> Edge {
+        Edge {
+            id: 0,
+            curve: Curve3::Line { o: a, d: b - a },
+            t0: 0.0,
+            t1: 1.0,
+            start: a,
+            end: b,
+            vertices: [va, vb],
+        }
+    }
+}
+
+#[cfg(test)]
+impl Solid {
+    /// A solid of the one face `face` (in one shell) over `edges`.
+    pub fn of_face(face: Face, edges: Vec<Edge>) -> Solid {
+        Solid {
+            id: 0,
+            name: String::new(),
+            shells: vec![Shell {
+                id: 0,
+                faces: vec![face],
+                void: false,
+            }],
+            edges,
+        }
+    }
+}

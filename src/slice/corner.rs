@@ -28,7 +28,7 @@ pub fn edge_face_pairs(solid: &Solid) -> Vec<Option<[usize; 2]>> {
 
 /// Largest move of an edge crossing onto the common point of its two faces (mm): what STEP
 /// writers leave between an edge and its faces' surfaces (real files: up to ~0.07 mm).
-const CORNER_GAP: f64 = 0.07;
+pub const CORNER_GAP: f64 = 0.07;
 /// Smallest sine of the angle between the two faces' section curves at a crossing for the
 /// common point to be used: below it the faces meet nearly tangentially, their common point on
 /// the plane is ill-conditioned and the edge's own crossing is the better estimate.
@@ -50,14 +50,17 @@ const CORNER_ON: f64 = 1e-6;
 /// typically just past that face's parameter domain, where its surface is not evaluated), that
 /// face is taken as its tangent plane at `p` (an error of the order of curvature x move^2).
 /// None where `p` is already on both, where the faces meet nearly tangentially
-/// ([`CORNER_SIN`]), where `p` or the point found lie further than [`CORNER_GAP`], or where
-/// Newton does not converge.
+/// ([`CORNER_SIN`]), where `p` lies further than [`CORNER_GAP`] from either, where the point
+/// found lies further than `reach` (at most [`CORNER_GAP`]) from `p`, or where Newton does not
+/// converge.
 pub fn corner(
     solid: &Solid,
     a: (&PreparedFace, &Face),
     b: (&PreparedFace, &Face),
     p: Point3,
+    reach: f64,
 ) -> Option<Point3> {
+    let reach = reach.min(CORNER_GAP);
     use crate::brep::surface::Surface;
     let hint = |f: (&PreparedFace, &Face)| -> Option<(f64, f64)> {
         match f.1.surface {
@@ -120,7 +123,7 @@ pub fn corner(
             let dx = (-da * nb.y + na.y * db) / det;
             let dy = (-na.x * db + nb.x * da) / det;
             x = Point3::new(x.x + dx, x.y + dy, p.z);
-            if (x - p).magnitude() > CORNER_GAP {
+            if (x - p).magnitude() > reach {
                 return None;
             }
         }
@@ -192,7 +195,7 @@ mod tests {
             .enumerate()
             .map(|(i, face)| PreparedFace::new(s, i, face, &[]))
             .collect();
-        corner(s, (&pf[0], f[0]), (&pf[1], f[1]), p)
+        corner(s, (&pf[0], f[0]), (&pf[1], f[1]), p, CORNER_GAP)
     }
 
     /// The plane x = 0 and a horizontal cylinder of radius 10 about the x axis meet at z = -5 in

@@ -360,15 +360,7 @@ mod tests {
     #[test]
     fn a_plane_through_the_gap_at_a_vertex_crosses_once() {
         let v = Point3::new(1.0, 0.0, 1.0);
-        let line = |a: Point3, b: Point3, va: Point3, vb: Point3| Edge {
-            id: 0,
-            curve: Curve3::Line { o: a, d: b - a },
-            t0: 0.0,
-            t1: 1.0,
-            start: a,
-            end: b,
-            vertices: [va, vb],
-        };
+        let line = Edge::line;
         // Up to just below the vertex, then on from just above it.
         let e0 = line(
             Point3::new(0.0, 0.0, 0.0),

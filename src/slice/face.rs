@@ -223,9 +223,12 @@ impl PreparedFace {
         let uv = OnceLock::new();
         for l in &face.loops {
             for oe in &l.edges {
+                // The curve's range and its vertices (a writer's vertex can lie off the curve:
+                // the plane between them crosses the loop in that gap).
                 let (a, b) = edge_ranges[oe.edge];
-                zmin = zmin.min(a);
-                zmax = zmax.max(b);
+                let [v0, v1] = solid.edges[oe.edge].vertices;
+                zmin = zmin.min(a).min(v0.z).min(v1.z);
+                zmax = zmax.max(b).max(v0.z).max(v1.z);
             }
             if let Some(p) = l.vertex {
                 zmin = zmin.min(p.z);
@@ -369,4 +372,53 @@ pub fn critical_heights(solid: &Solid) -> Vec<f64> {
     z.sort_by(f64::total_cmp);
     z.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
     z
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brep::frame::Frame;
+    use crate::brep::topology::{Edge, Loop, OrientedEdge};
+    use truck_base::cgmath64::Vector3;
+
+    /// A triangle of lines on the plane y = 0 whose curves all lie at z >= 0 while the writer
+    /// left the vertex at the origin 5.7 um below them (a Creo corner): a plane between the
+    /// vertex and the curves' ends crosses the loop in the vertex's gaps, so the face's z range
+    /// must reach the vertex (the face was skipped and its two gap crossings left unmatched).
+    #[test]
+    fn a_face_z_range_reaches_a_vertex_below_its_curves() {
+        let p = |x: f64, z: f64| Point3::new(x, 0.0, z);
+        let line = Edge::line;
+        let low = p(0.0, -0.0057);
+        let edges = vec![
+            line(p(0.0, 0.0), p(1.0, 0.0), low, p(1.0, 0.0)),
+            line(p(1.0, 0.0), p(0.0, 1.0), p(1.0, 0.0), p(0.0, 1.0)),
+            line(p(0.0, 1.0), p(0.0, 0.0), p(0.0, 1.0), low),
+        ];
+        let face = Face {
+            id: 1,
+            surface: Surface::Plane(Frame {
+                o: p(0.0, 0.0),
+                x: Vector3::new(1.0, 0.0, 0.0),
+                y: Vector3::new(0.0, 0.0, 1.0),
+                z: Vector3::new(0.0, -1.0, 0.0),
+            }),
+            same_sense: true,
+            loops: vec![Loop {
+                id: 2,
+                edges: (0..3)
+                    .map(|edge| OrientedEdge {
+                        edge,
+                        forward: true,
+                    })
+                    .collect(),
+                vertex: None,
+            }],
+        };
+        let solid = Solid::of_face(face.clone(), edges);
+        let ranges = [(0.0, 0.0), (0.0, 1.0), (0.0, 1.0)];
+        let pf = PreparedFace::new(&solid, 0, &face, &ranges);
+        assert!(pf.zmin <= -0.0057, "{}", pf.zmin);
+        assert!(pf.zmax >= 1.0, "{}", pf.zmax);
+    }
 }

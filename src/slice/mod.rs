@@ -20,7 +20,7 @@ pub mod uvtest;
 use crate::brep::model::Model;
 use crate::brep::topology::{Face, Solid};
 use crate::geom2d::{Contour, Region, nest_contours};
-use corner::{corner, edge_face_pairs};
+use corner::{CORNER_GAP, corner, edge_face_pairs};
 use crossing::{Crossing, ZProfile, edge_crossings};
 use face::{FaceKind, PreparedFace, critical_heights};
 use pieces::{FaceCrossing, FaceCtx, Piece};
@@ -133,7 +133,11 @@ impl PreparedSolid {
                     .fold((f64::INFINITY, f64::NEG_INFINITY), |r, l| {
                         let r = l.edges.iter().fold(r, |r, oe| {
                             let (a, b) = edge_z[oe.edge];
-                            (r.0.min(a), r.1.max(b))
+                            let [v0, v1] = solid.edges[oe.edge].vertices;
+                            (
+                                r.0.min(a).min(v0.z).min(v1.z),
+                                r.1.max(b).max(v0.z).max(v1.z),
+                            )
                         });
                         match l.vertex {
                             Some(p) => (r.0.min(p.z), r.1.max(p.z)),
@@ -268,7 +272,21 @@ impl PreparedSolid {
             if let Some([a, b]) = self.edge_faces[c.edge] {
                 let pa = (&self.faces[a], faces[a]);
                 let pb = (&self.faces[b], faces[b]);
-                if let Some(p) = corner(&self.solid, pa, pb, c.p) {
+                // A crossing in a vertex gap moves no further than the gap is long: the faces'
+                // common point lies between the vertex and the curve's end (past them both
+                // surfaces are extrapolated; a Creo corner 5.7 um tall moved 50 um).
+                let reach = if c.in_gap() {
+                    let e = &self.solid.edges[c.edge];
+                    let (v, q) = if c.s == 0.0 {
+                        (e.vertices[0], e.start)
+                    } else {
+                        (e.vertices[1], e.end)
+                    };
+                    (v - q).magnitude()
+                } else {
+                    CORNER_GAP
+                };
+                if let Some(p) = corner(&self.solid, pa, pb, c.p, reach) {
                     c.p = p;
                 }
             }
@@ -288,7 +306,7 @@ impl PreparedSolid {
             if h < pf.zmin || h > pf.zmax || self.misses_face(k, h) {
                 continue;
             }
-            let fc = face_crossings(face, &crossings, &first_of_edge);
+            let fc = face_crossings(&self.solid, face, &crossings, &first_of_edge);
             let cx = FaceCtx {
                 solid: &self.solid,
                 face,
@@ -350,7 +368,7 @@ impl PreparedSolid {
                 );
             }
         }
-        let (contours, open) = stitch::stitch(pieces);
+        let (contours, open) = stitch::stitch(pieces, opts.tolerance);
         if let Some(o) = open.first() {
             let faces: Vec<String> = o.faces.iter().take(6).map(|f| format!("#{f}")).collect();
             return Err(format!(
@@ -377,6 +395,7 @@ impl PreparedSolid {
 /// The crossings on a face's boundary with their entering flags: a crossing enters the face
 /// where the loop runs downward (see [`pieces`]).
 fn face_crossings(
+    solid: &Solid,
     face: &Face,
     crossings: &[Crossing],
     first_of_edge: &[(usize, usize)],
@@ -392,7 +411,9 @@ fn face_crossings(
                     p: c.p,
                     entering: dz < 0.0,
                     dir: c.dir,
-                    gap: c.in_gap(),
+                    gap: c
+                        .in_gap()
+                        .then(|| solid.edges[oe.edge].vertices[usize::from(c.s == 1.0)]),
                 });
             }
         }

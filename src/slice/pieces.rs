@@ -30,8 +30,9 @@ pub struct FaceCrossing {
     /// Tangent of the crossing's edge there (not normalised; vertical for a crossing in the gap
     /// between a curve's end and its vertex).
     pub dir: Vector3,
-    /// In the gap between a curve's end and its vertex ([`super::crossing::Crossing::in_gap`]).
-    pub gap: bool,
+    /// The vertex, for a crossing in the gap between a curve's end and its vertex
+    /// ([`super::crossing::Crossing::in_gap`]).
+    pub gap: Option<Point3>,
 }
 
 /// A directed piece of section (material on its left).
@@ -670,7 +671,6 @@ pub fn extrusion_pieces(
         }
         segs.retain(|s| s.length() > 0.0);
         if !segs.is_empty() {
-            bridge_ends(&mut segs, xy(ca.p), xy(cb.p), cx.tol);
             out.push(Piece {
                 segs,
                 start: Some(ca.id),
@@ -680,22 +680,6 @@ pub fn extrusion_pieces(
         }
     }
     fit_check(cx, worst)
-}
-
-/// A profile piece that stops short of its crossing by more than `tol` (the face's edge lies
-/// past the end of the surface's B-spline, as Onshape writes them: 30 um, where OCCT evaluates
-/// the end polynomial on) is joined to it by a straight line, which stays within the curvature's
-/// d^2 / 2 of that extension, instead of the stitcher pulling the end cubic over (7 um off the
-/// profile in its middle).
-fn bridge_ends(segs: &mut Vec<Segment>, from: Point, to: Point, tol: f64) {
-    let first = segs[0].start();
-    if (first - from).hypot() > tol {
-        segs.insert(0, Segment::line(from, first));
-    }
-    let last = segs[segs.len() - 1].end();
-    if (to - last).hypot() > tol {
-        segs.push(Segment::line(last, to));
-    }
 }
 
 /// A profile curve's fit that missed the tolerance is an error naming the face.
@@ -711,31 +695,6 @@ fn fit_check(cx: &FaceCtx, worst: f64) -> Result<(), String> {
 
 #[cfg(test)]
 mod tests {
-    /// A profile piece 30 um short of its crossings at both ends gets a straight line to each;
-    /// one within the tolerance keeps its ends (the stitcher moves them onto the crossing).
-    #[test]
-    fn a_profile_piece_short_of_its_crossings_is_bridged_by_lines() {
-        let seg = Segment::line(Point::new(0.0, 0.0), Point::new(1.0, 0.0));
-        let mut segs = vec![seg];
-        bridge_ends(
-            &mut segs,
-            Point::new(-0.03, 0.0),
-            Point::new(1.03, 0.0),
-            1e-3,
-        );
-        assert_eq!(segs.len(), 3);
-        assert_eq!(segs[0].start(), Point::new(-0.03, 0.0));
-        assert_eq!(segs[2].end(), Point::new(1.03, 0.0));
-        let mut segs = vec![seg];
-        bridge_ends(
-            &mut segs,
-            Point::new(-5e-4, 0.0),
-            Point::new(1.0, 5e-4),
-            1e-3,
-        );
-        assert_eq!(segs.len(), 1);
-    }
-
     /// A spindle torus (major radius 1 < minor radius 3.5, a DEGENERATE_TOROIDAL_SURFACE with
     /// select_outer, as Onshape writes a rounded dome): a plane 1.3 mm above its centre meets the
     /// outer sheet in one circle of radius 1 + sqrt(3.5^2 - 1.3^2); the second root, 1 - sqrt(..),
@@ -765,7 +724,6 @@ mod tests {
 
     use super::*;
     use crate::brep::frame::Frame;
-    use crate::brep::topology::Shell;
 
     /// A cylinder of radius 5 tilted 60 degrees from vertical: its sections are ellipses with
     /// semi-axes 10 and 5 about the axis point at that height; the cubics stay within the bound
@@ -827,16 +785,7 @@ mod tests {
             same_sense: true,
             loops: Vec::new(),
         };
-        let solid = Solid {
-            id: 0,
-            name: String::new(),
-            shells: vec![Shell {
-                id: 0,
-                faces: vec![face.clone()],
-                void: false,
-            }],
-            edges: Vec::new(),
-        };
+        let solid = Solid::of_face(face.clone(), Vec::new());
         let pf = PreparedFace::new(&solid, 0, &face, &[]);
         let cx = FaceCtx {
             solid: &solid,
@@ -852,14 +801,14 @@ mod tests {
                 p: Point3::new(1.5e-3, -1.0, 0.0),
                 entering: true,
                 dir: -up,
-                gap: false,
+                gap: None,
             },
             FaceCrossing {
                 id: 1,
                 p: Point3::new(0.0, 1.0, 0.0),
                 entering: false,
                 dir: up,
-                gap: false,
+                gap: None,
             },
         ];
         let mut out = Vec::new();

@@ -20,8 +20,9 @@ pub struct OpenChain {
     pub end: Point,
 }
 
-/// Chain `pieces` into closed contours; open chains are returned separately.
-pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
+/// Chain `pieces` into closed contours; open chains are returned separately. Gaps between
+/// consecutive pieces wider than `tol` are bridged by lines ([`close_gaps`]).
+pub fn stitch(pieces: Vec<Piece>, tol: f64) -> (Vec<Contour>, Vec<OpenChain>) {
     let mut contours = Vec::new();
     let mut open_pieces: Vec<Piece> = Vec::new();
     for p in pieces {
@@ -31,7 +32,7 @@ pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
         if p.start.is_none() && p.end.is_none() {
             let c = Contour::new(p.segs);
             if c.max_gap() <= MAX_GAP {
-                contours.push(remove_spurs(close_gaps(c)));
+                contours.push(remove_spurs(close_gaps(c, tol)));
                 continue;
             }
             open_pieces.push(Piece {
@@ -110,7 +111,7 @@ pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
                 .iter()
                 .flat_map(|&k| open_pieces[k].segs.iter().copied())
                 .collect();
-            contours.push(remove_spurs(close_gaps(Contour::new(segs))));
+            contours.push(remove_spurs(close_gaps(Contour::new(segs), tol)));
         } else {
             open.push(OpenChain {
                 faces: chain.iter().map(|&k| open_pieces[k].face).collect(),
@@ -122,10 +123,13 @@ pub fn stitch(pieces: Vec<Piece>) -> (Vec<Contour>, Vec<OpenChain>) {
     (contours, open)
 }
 
-/// Make consecutive segments meet exactly: a cubic (fitted within the tolerance) moves its end
-/// point first, then a line (exact, on its surface, but a gap is the file's own); arcs keep their
-/// exact circle, and a gap between two arcs larger than JOIN_EPS gets a short line.
-pub fn close_gaps(c: Contour) -> Contour {
+/// Make consecutive segments meet exactly. A gap wider than `bridge` (the section tolerance: the
+/// file's faces do not meet there, e.g. a Fusion fillet whose tangent edge lies 7.5 um off the
+/// plane it meets) gets a line across it, so that both sides stay on their faces. A narrower
+/// one is closed by moving a cubic's end point (fitted within the tolerance) first, then a
+/// line's (exact, on its surface, but the gap is the file's own); arcs keep their exact circle,
+/// and a gap between two arcs larger than JOIN_EPS gets a short line.
+pub fn close_gaps(c: Contour, bridge: f64) -> Contour {
     let segs: Vec<Segment> = c
         .segments
         .into_iter()
@@ -142,6 +146,13 @@ pub fn close_gaps(c: Contour) -> Contour {
         let j = (i + 1) % n;
         let (e, s) = (segs[i].end(), segs[j].start());
         let gap = (e - s).hypot();
+        if gap > bridge {
+            // Each side is its own face's section (a cubic within the tolerance of it, a line
+            // exactly): moved, the cubic would leave it by the gap.
+            out.push(segs[i]);
+            out.push(Segment::line(e, s));
+            continue;
+        }
         if gap > 0.0 {
             // Move the start of the next segment, unless only the previous one is a cubic.
             let moved_next = if cubic(&segs[i]) && !cubic(&segs[j]) {
@@ -259,26 +270,41 @@ mod tests {
     use super::*;
     use crate::geom2d::Cubic;
 
-    /// A fitted cubic ending 1.5 um beside the start of an exact line (faces meeting tangentially,
-    /// the edge off one of them): the cubic's end moves, the line stays on its surface.
+    /// A fitted cubic ending 0.8 um beside the start of an exact line (faces meeting tangentially,
+    /// the edge off one of them), within the 1 um tolerance: the cubic's end moves, the line
+    /// stays on its surface. At 7.5 um (a Fusion fillet tangent to a wall, its edge 7.5 um off
+    /// the wall: moving the cubic put it up to 7.5 um off the fillet, 10 um off OCCT's section)
+    /// both stay and a line bridges the gap.
     #[test]
-    fn a_gap_between_a_cubic_and_a_line_moves_the_cubic() {
+    fn a_gap_between_a_cubic_and_a_line_moves_the_cubic_within_the_tolerance() {
         let p = |x: f64, y: f64| Point::new(x, y);
-        let line = Segment::line(p(0.0, 1.5e-3), p(10.0, 1.5e-3));
         let cubic = Segment::Cubic(Cubic::new(
             p(0.0, -5.0),
             p(-3.0, -4.0),
             p(-3.0, 0.0),
             p(0.0, 0.0),
         ));
-        let back = Segment::line(p(10.0, 1.5e-3), p(0.0, -5.0));
-        let c = close_gaps(Contour::new(vec![cubic, line, back]));
-        assert_eq!(c.segments.len(), 3);
-        assert_eq!(c.segments[1].start(), p(0.0, 1.5e-3));
-        assert_eq!(c.segments[1].end(), p(10.0, 1.5e-3));
-        assert_eq!(c.segments[0].end(), p(0.0, 1.5e-3));
-        assert_eq!(c.segments[0].start(), p(0.0, -5.0));
-        assert!(c.max_gap() == 0.0);
+        for gap in [0.8e-3, 7.5e-3] {
+            let line = Segment::line(p(0.0, gap), p(10.0, gap));
+            let back = Segment::line(p(10.0, gap), p(0.0, -5.0));
+            let c = close_gaps(Contour::new(vec![cubic, line, back]), 1e-3);
+            assert!(c.max_gap() == 0.0);
+            assert_eq!(c.segments[0].start(), p(0.0, -5.0));
+            let lines: Vec<_> = c.segments[1..]
+                .iter()
+                .map(|s| (s.start(), s.end()))
+                .collect();
+            if gap < 1e-3 {
+                assert_eq!(c.segments.len(), 3);
+                assert_eq!(c.segments[0].end(), p(0.0, gap));
+                assert_eq!(lines[0], (p(0.0, gap), p(10.0, gap)));
+            } else {
+                assert_eq!(c.segments.len(), 4);
+                assert_eq!(c.segments[0], cubic);
+                assert_eq!(lines[0], (p(0.0, 0.0), p(0.0, gap)));
+                assert_eq!(lines[1], (p(0.0, gap), p(10.0, gap)));
+            }
+        }
     }
 
     /// nist_ctc_02 z = -272.625: two B-spline faces meet tangentially at an edge crossing 13 um

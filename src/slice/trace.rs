@@ -692,17 +692,65 @@ fn level_foot(cx: &FaceCtx, x: &FaceCrossing, hint: Option<(f64, f64)>, size: f6
 /// them is a null piece; the level set of its surface past the corner runs outside the face, where
 /// the approximate inside test near the corner can let a trace wander (out and back, or off any
 /// crossing). The straight line joining the two is within their distance of the face's section.
+///
+/// Two crossings in the gaps of one vertex (the plane passes between the vertex and both its
+/// curves' ends: a Creo corner whose vertex lies 5.7 um below the three curves meeting there) cut
+/// only that corner off the face: a null piece too, however far the corner refinement moved the
+/// two apart (up to [`EDGE_GAP`] each).
 fn null_piece_exit(
     cx: &FaceCtx,
     c: &FaceCrossing,
     avail: &[FaceCrossing],
     gap_only: bool,
 ) -> Option<FaceCrossing> {
+    let same_vertex = |x: &FaceCrossing| matches!((c.gap, x.gap), (Some(a), Some(b)) if a == b);
+    if let Some(x) = avail
+        .iter()
+        .filter(|x| same_vertex(x) && (x.p - c.p).magnitude() <= 2.0 * EDGE_GAP)
+        .min_by(|a, b| (a.p - c.p).magnitude().total_cmp(&(b.p - c.p).magnitude()))
+    {
+        return Some(*x);
+    }
     avail
         .iter()
-        .filter(|x| !gap_only || c.gap || x.gap)
+        .filter(|x| !gap_only || c.gap.is_some() || x.gap.is_some())
         .map(|x| (x, (x.p - c.p).magnitude()))
         .filter(|(_, d)| *d <= NULL_PIECE * cx.tol)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(x, _)| *x)
+}
+
+/// Whether the face's surface passes under or over the plane at crossing `x` without reaching
+/// it: the surface point nearest to `x` lies within [`EDGE_GAP`] of `x` but no point on the plane
+/// can be reached from it along the surface's gradient (inside the surface's box).
+///
+/// A layer within the writer's gap of a nearly horizontal face: its boundary edges lie off its
+/// surface by that gap (a Creo fillet 6 um tall whose edge climbs 5.7 um above it to a vertex),
+/// so the plane crosses the edges while the surface stays below the plane. The face's section is
+/// then no curve of its surface; the line joining its two crossings stands for it (both lie on
+/// the neighbouring faces' sections, within the gap of this face).
+fn grazes(cx: &FaceCtx, x: &FaceCrossing, hint: Option<(f64, f64)>, size: f64) -> bool {
+    let s = &cx.face.surface;
+    let (u, v) = start_uv(s, x.p, hint, size);
+    (s.eval(u, v) - x.p).magnitude() <= EDGE_GAP && correct(s, cx.h, u, v).is_none()
+}
+
+/// The exit that closes the section of a face grazed at entering crossing `c` ([`grazes`]): the
+/// nearest available exit where the face is grazed too, or within NULL_PIECE tolerances of `c`.
+fn grazed_exit(
+    cx: &FaceCtx,
+    c: &FaceCrossing,
+    avail: &[FaceCrossing],
+    uvb: &UvBoundary,
+    size: f64,
+) -> Option<FaceCrossing> {
+    if !grazes(cx, c, uvb.hint(c.p), size) {
+        return None;
+    }
+    avail
+        .iter()
+        .map(|x| (x, (x.p - c.p).magnitude()))
+        .filter(|(x, d)| *d <= NULL_PIECE * cx.tol || grazes(cx, x, uvb.hint(x.p), size))
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(x, _)| *x)
 }
@@ -786,6 +834,9 @@ pub fn traced_pieces(
         };
         if matches!(&walked, Some(w) if !matches!(w, Ok((_, End::Crossing(_))))) {
             null_exit = null_piece_exit(cx, c, &avail, false);
+        }
+        if null_exit.is_none() && matches!(&walked, Some(Err(_))) {
+            null_exit = grazed_exit(cx, c, &avail, uvb, size);
         }
         if let Some(x) = null_exit {
             if let Some(i) = exits.iter().position(|e| e.id == x.id) {
@@ -1124,7 +1175,7 @@ fn dbg_grid(cx: &FaceCtx, what: &str, u: f64, v: f64) {
 mod tests {
     use super::*;
     use crate::brep::frame::Frame;
-    use crate::brep::topology::{Face, Shell, Solid};
+    use crate::brep::topology::{Face, Solid};
     use crate::slice::face::PreparedFace;
 
     /// A face on the plane z = 0.05 x (slope 0.05, as flat as nist_ctc_02's face #13788) and a
@@ -1149,16 +1200,7 @@ mod tests {
             same_sense: true,
             loops: Vec::new(),
         };
-        let solid = Solid {
-            id: 0,
-            name: String::new(),
-            shells: vec![Shell {
-                id: 0,
-                faces: vec![face.clone()],
-                void: false,
-            }],
-            edges: Vec::new(),
-        };
+        let solid = Solid::of_face(face.clone(), Vec::new());
         let pf = PreparedFace::new(&solid, 0, &face, &[]);
         let h = 1.0;
         let cx = FaceCtx {
@@ -1175,7 +1217,7 @@ mod tests {
             p,
             entering: false,
             dir,
-            gap: false,
+            gap: None,
         };
         // The gradient foot is too far for the old rule.
         let (u, v) = face.surface.inverse(p, None);
@@ -1188,5 +1230,143 @@ mod tests {
         assert!((got - want).magnitude() < 1e-9, "{got:?} != {want:?}");
         let (fu, fv) = face.surface.inverse(got, None);
         assert!((face.surface.eval(fu, fv) - got).magnitude() < 1e-12);
+    }
+
+    fn lone_face_solid(surface: Surface) -> (Face, Solid) {
+        let face = Face {
+            id: 7,
+            surface,
+            same_sense: true,
+            loops: Vec::new(),
+        };
+        (face.clone(), Solid::of_face(face, Vec::new()))
+    }
+
+    /// A 1 x 1 mm bilinear patch falling from z = -2 um (its edge u = 0) to -6 um, cut at
+    /// z = 0: its boundary edge along u = 0 lies 2 um above it (the writer's gap) and crosses the
+    /// plane twice, 0.4 mm apart, while no point of the surface reaches the plane (the Creo
+    /// fillet 6 um tall of creo_gp1247ai at z = -1.0534, which failed the file: "trace start is
+    /// not on the plane"). The face's section is the line joining its two crossings.
+    #[test]
+    fn a_face_below_the_plane_whose_edge_crosses_it_is_joined_by_a_line() {
+        use crate::brep::nurbs::NurbsSurf;
+        let z = |u: f64| -0.002 - 0.004 * u;
+        let ctrl = vec![
+            [0.0, 0.0, z(0.0), 1.0],
+            [0.0, 1.0, z(0.0), 1.0],
+            [1.0, 0.0, z(1.0), 1.0],
+            [1.0, 1.0, z(1.0), 1.0],
+        ];
+        let n = NurbsSurf {
+            udeg: 1,
+            vdeg: 1,
+            uknots: vec![0.0, 0.0, 1.0, 1.0],
+            vknots: vec![0.0, 0.0, 1.0, 1.0],
+            nu: 2,
+            nv: 2,
+            ctrl,
+            rational: false,
+            closed: [false, false],
+        };
+        let (face, solid) = lone_face_solid(Surface::Nurbs(std::sync::Arc::new(n)));
+        let pf = PreparedFace::new(&solid, 0, &face, &[]);
+        let cx = FaceCtx {
+            solid: &solid,
+            face: &face,
+            pf: &pf,
+            h: 0.0,
+            tol: 1e-3,
+        };
+        let along = Vector3::new(0.0, 1.0, 0.0);
+        let xs = [
+            FaceCrossing {
+                id: 0,
+                p: Point3::new(0.0, 0.3, 0.0),
+                entering: true,
+                dir: along,
+                gap: None,
+            },
+            FaceCrossing {
+                id: 1,
+                p: Point3::new(0.0, 0.7, 0.0),
+                entering: false,
+                dir: along,
+                gap: None,
+            },
+        ];
+        assert!(grazes(&cx, &xs[0], None, 1.0));
+        let mut out = Vec::new();
+        traced_pieces(&cx, &xs, &mut out).unwrap();
+        assert_eq!(out.len(), 1);
+        assert_eq!((out[0].start, out[0].end), (Some(0), Some(1)));
+        let want = Segment::line(Point::new(0.0, 0.3), Point::new(0.0, 0.7));
+        assert_eq!(out[0].segs.len(), 1);
+        let got = &out[0].segs[0];
+        assert!((got.start() - want.start()).length() < 1e-12);
+        assert!((got.end() - want.end()).length() < 1e-12);
+        // Lifted 4 um, the surface reaches the plane at u = 0.5: not grazed.
+        let lifted = Surface::Nurbs(std::sync::Arc::new({
+            let mut m = match &face.surface {
+                Surface::Nurbs(n) => (**n).clone(),
+                _ => unreachable!(),
+            };
+            m.ctrl.iter_mut().for_each(|c| c[2] += 0.004);
+            m
+        }));
+        let (face2, solid2) = lone_face_solid(lifted);
+        let pf2 = PreparedFace::new(&solid2, 0, &face2, &[]);
+        let cx2 = FaceCtx {
+            solid: &solid2,
+            face: &face2,
+            pf: &pf2,
+            h: 0.0,
+            tol: 1e-3,
+        };
+        assert!(!grazes(&cx2, &xs[0], None, 1.0));
+    }
+
+    /// Two crossings of a face in the gaps of one vertex (the plane between the vertex and both
+    /// curves' ends there) 50 um apart, where the corner refinement moved one: a null piece.
+    /// Crossings 50 um apart at different vertices, or off any gap, are not.
+    #[test]
+    fn crossings_in_the_gaps_of_one_vertex_close_a_null_piece() {
+        let (face, solid) = lone_face_solid(Surface::Plane(Frame {
+            o: Point3::new(0.0, 0.0, 0.0),
+            x: Vector3::new(1.0, 0.0, 0.0),
+            y: Vector3::new(0.0, 0.0, 1.0),
+            z: Vector3::new(0.0, -1.0, 0.0),
+        }));
+        let pf = PreparedFace::new(&solid, 0, &face, &[]);
+        let cx = FaceCtx {
+            solid: &solid,
+            face: &face,
+            pf: &pf,
+            h: 0.0,
+            tol: 1e-3,
+        };
+        let v = Point3::new(0.0, 0.0, -0.005);
+        let up = Vector3::new(0.0, 0.0, 1.0);
+        let c = FaceCrossing {
+            id: 0,
+            p: Point3::new(0.05, 0.0, 0.0),
+            entering: true,
+            dir: up,
+            gap: Some(v),
+        };
+        let x = FaceCrossing {
+            id: 1,
+            p: Point3::new(0.0, 0.0, 0.0),
+            entering: false,
+            dir: -up,
+            gap: Some(v),
+        };
+        assert_eq!(null_piece_exit(&cx, &c, &[x], true).map(|e| e.id), Some(1));
+        let other = FaceCrossing {
+            gap: Some(Point3::new(0.0, 0.0, -0.004)),
+            ..x
+        };
+        assert!(null_piece_exit(&cx, &c, &[other], true).is_none());
+        let plain = FaceCrossing { gap: None, ..x };
+        assert!(null_piece_exit(&cx, &FaceCrossing { gap: None, ..c }, &[plain], false).is_none());
     }
 }

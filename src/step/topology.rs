@@ -269,15 +269,7 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                             if (pb - pa).magnitude() < 1e-12 {
                                 continue;
                             }
-                            self.edges.push(Edge {
-                                id: 0,
-                                curve: Curve3::Line { o: pa, d: pb - pa },
-                                t0: 0.0,
-                                t1: 1.0,
-                                start: pa,
-                                end: pb,
-                                vertices: [pa, pb],
-                            });
+                            self.edges.push(Edge::line(pa, pb, pa, pb));
                             self.poly_edge_of.insert(key, self.edges.len() - 1);
                             self.edges.len() - 1
                         }
