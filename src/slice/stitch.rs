@@ -3,8 +3,9 @@
 //! Pieces meet at boundary crossings, which neighbouring faces share by id: chaining is by id
 //! first (exact, topological), then, for ends that have no partner by id (the domain edge of a
 //! periodic spline without a seam edge, a file whose faces do not share their edges), by the
-//! nearest free start within `gap`. Small gaps left by the file's own tolerance are closed by
-//! moving line and cubic end points; arcs keep their exact circle.
+//! nearest free start within `gap`. Gaps left by the file's own tolerance are closed by moving
+//! line and cubic end points where they are within the section tolerance, and bridged by a line
+//! where wider (both sides then stay on their faces); arcs keep their exact circle.
 
 use super::pieces::Piece;
 use crate::geom2d::{Contour, JOIN_EPS, Point, Segment};
