@@ -447,12 +447,18 @@ fn compare_region(ctx: &str, layer: &RefLayer, sec: &RefSection, ours: &[Contour
     if sec.loops.iter().all(|l| l.closed) {
         cands.push(("loops".into(), sec.area, sec.area));
     }
-    // OCCT's side values are 1e-6 mm off the plane, ours 2e-6 (slice::Z_EPS): the area there lies
-    // between the 1e-6 value and its linear extrapolation to 2e-6 from the region at the plane.
+    // OCCT's side values are 1e-6 mm off the plane, ours 2 Z_EPS = 2e-6 off, or Z_OFF = 2e-9 where
+    // that cut has the same contours (slice::Z_OFF). The area there lies between the linear and
+    // the square-root (a fillet tangent to the plane) extrapolation of the 1e-6 value from the
+    // region at the plane: for 2e-6 between the 1e-6 value and twice its offset from the region.
+    let off = nurbslice::slice::Z_OFF / 1e-6;
     for (name, side) in [("below", sec.area_below), ("above", sec.area_above)] {
         if let Some(a) = side {
-            let ext = sec.region_area + 2.0 * (a - sec.region_area);
+            let r = sec.region_area;
+            let ext = r + 2.0 * (a - r);
             cands.push((name.into(), a.min(ext), a.max(ext)));
+            let (lin, root) = (r + off * (a - r), r + off.sqrt() * (a - r));
+            cands.push((format!("{name} at Z_OFF"), lin.min(root), lin.max(root)));
         }
     }
     let ok = cands
@@ -933,4 +939,34 @@ fn sweep_sections_cross_the_seam_of_a_closed_b_spline() {
         }
         last = Some(a);
     }
+}
+
+/// A layer exactly on fillets_chamfers' horizontal face at z = 15, which a fillet is tangent to:
+/// the section is that face's outline (OCCT's region at the plane), not the fillet's level curve
+/// 2 um below it (slice::Z_EPS), which lay 0.17 mm2 outside it (a mean 1.4 um over the outline).
+/// Cut Z_OFF = 2 nm off, the fillet's curve lies within sqrt(2 r 2 nm) of the outline: the mean
+/// offset (area over outline length) must be under 0.1 um.
+#[test]
+fn a_layer_on_a_face_a_fillet_is_tangent_to_is_the_face_outline() {
+    let r = reference::load(&root().join("kernel-tests/reference/fillets_chamfers.json"));
+    let layer = r
+        .layers
+        .iter()
+        .find(|l| l.kind == "face" && (l.z - 15.0).abs() < 1e-9)
+        .expect("the reference's face layer at z = 15");
+    let sec = &layer.sections[0];
+    let model = nurbslice::step::load(&root().join(&r.model)).unwrap();
+    let slicer = Slicer::new(&model);
+    let c = slicer.solids[0]
+        .section(layer.z, &SliceOptions { tolerance: TOL })
+        .unwrap();
+    let net: f64 = c.iter().map(|c| c.signed_area()).sum();
+    let length: f64 = c.iter().map(|c| c.length()).sum();
+    let mean = (net - sec.region_area) / length;
+    assert!(
+        mean.abs() < 1e-4,
+        "net area {net:.6}, OCCT's region {:.6}: mean offset {:.3} um over {length:.3} mm",
+        sec.region_area,
+        mean * 1e3
+    );
 }

@@ -5,7 +5,8 @@
 //! profile curves where the face's section has an exact form ([`pieces`]), cubics fitted within
 //! the tolerance to a traced intersection otherwise ([`trace`]) — and the pieces are chained into
 //! closed contours at the shared crossings ([`stitch`]). Heights that hit a vertex, a horizontal
-//! face or the top of a sphere are moved off it by [`Z_EPS`] to the side with more material.
+//! face or the top of a sphere are moved off it by 2 [`Z_EPS`] to the side with more material,
+//! then to [`Z_OFF`] where that gives the same contours.
 
 pub mod corner;
 pub mod crossing;
@@ -28,8 +29,12 @@ use std::fmt;
 use std::sync::OnceLock;
 use truck_base::cgmath64::{InnerSpace, Point3};
 
-/// A layer closer than this to a degenerate height (mm) is moved to 2 Z_EPS from it.
+/// A layer closer than this to a degenerate height (mm) is moved to 2 Z_EPS from it, then to
+/// Z_OFF where that gives the same contours.
 pub const Z_EPS: f64 = 1e-6;
+/// How close to a degenerate height (mm) a layer there is cut where the section is the same as
+/// 2 Z_EPS off it.
+pub const Z_OFF: f64 = 2e-9;
 /// How far outside a face's exact z range a plane is still checked against it (see
 /// `PreparedSolid::misses_face`); farther out, the face's bounding range and the inside test
 /// decide.
@@ -224,12 +229,14 @@ impl PreparedSolid {
             None => run(z),
             Some(zc) => {
                 // Both sides; keep the one with more material (the closure of the solid there).
-                let mut best: Option<(f64, Vec<Contour>)> = None;
+                let mut best: Option<(f64, f64, Vec<Contour>)> = None;
+                let mut areas = Vec::new();
                 for h in [zc - 2.0 * Z_EPS, zc + 2.0 * Z_EPS] {
                     if let Ok(c) = run(h) {
                         let area: f64 = c.iter().map(|c| c.signed_area()).sum();
+                        areas.push(area);
                         if best.as_ref().is_none_or(|b| area > b.0 + 1e-12) {
-                            best = Some((area, c));
+                            best = Some((area, h, c));
                         }
                     }
                 }
@@ -250,8 +257,28 @@ impl PreparedSolid {
                         })
                         .collect()
                 };
+                // 2 Z_EPS off the height, a fillet tangent to a horizontal face there is
+                // sqrt(2 r 2 Z_EPS) off the face's outline: 2.9 um for r = 2.1 mm (a Fusion phone
+                // case's bottom). The same side Z_OFF off is within 0.1 um of it; it is kept
+                // where it has the same contours (count, areas, boxes; see `same_contours`) and
+                // its area is nearer to this side's than to the other side's (a face a writer
+                // put nanometres off its vertices' height is on the other side of it).
+                // Where it does not, the plane that close is inside the file's own gaps (a
+                // vertex's section lost, walls' level curves outside their face, a sliver at a
+                // tangent top): 2 Z_EPS is the robust cut.
                 match best {
-                    Some((_, c)) => Ok(keep(c)),
+                    Some((area, h, c)) => {
+                        let c = keep(c);
+                        let near = zc + (h - zc).signum() * Z_OFF;
+                        let this_side = |f: &[Contour]| {
+                            let a: f64 = f.iter().map(|c| c.signed_area()).sum();
+                            areas.iter().all(|o| (a - area).abs() <= (a - o).abs())
+                        };
+                        Ok(match run(near).map(keep) {
+                            Ok(f) if same_contours(&c, &f) && this_side(&f) => f,
+                            _ => c,
+                        })
+                    }
                     None => run(zc + 2.0 * Z_EPS).map(keep),
                 }
             }
@@ -527,6 +554,34 @@ fn orient_voids(mut solid: Solid) -> Solid {
 
 /// Exact z range of one edge: conics in closed form, lines at their ends, other curves from their
 /// z samples, which hold every interior extreme refined onto the curve.
+/// Do two cuts of one solid on one side of a degenerate height, 2 Z_EPS and Z_OFF off it, have
+/// the same contours: as many, the same net area within 1 % (a torus's tangent top: a ring
+/// whose width goes with the root of the distance), and paired by area each within 1 % of the
+/// other's area and 0.1 mm of its box (a fillet tangent there moves the section by
+/// sqrt(2 r 2 Z_EPS), 63 um for r = 1 m)?
+fn same_contours(a: &[Contour], b: &[Contour]) -> bool {
+    let net = |c: &[Contour]| c.iter().map(|c| c.signed_area()).sum::<f64>();
+    let (na, nb) = (net(a), net(b));
+    if a.len() != b.len() || (na - nb).abs() > 1e-2 * na.abs().max(nb.abs()) {
+        return false;
+    }
+    let sorted = |c: &[Contour]| {
+        let mut v: Vec<(f64, crate::geom2d::BBox)> =
+            c.iter().map(|c| (c.signed_area(), c.bbox())).collect();
+        v.sort_by(|x, y| x.0.total_cmp(&y.0));
+        v
+    };
+    sorted(a).iter().zip(sorted(b).iter()).all(|(x, y)| {
+        let d = [
+            x.1.min.x - y.1.min.x,
+            x.1.min.y - y.1.min.y,
+            x.1.max.x - y.1.max.x,
+            x.1.max.y - y.1.max.y,
+        ];
+        (x.0 - y.0).abs() <= 1e-2 * x.0.abs().max(y.0.abs()) && d.iter().all(|d| d.abs() <= 0.1)
+    })
+}
+
 fn edge_z_range(e: &crate::brep::topology::Edge, prof: &ZProfile) -> (f64, f64) {
     use crate::brep::curve::Curve3;
     let (mut lo, mut hi) = (e.start.z.min(e.end.z), e.start.z.max(e.end.z));
