@@ -44,6 +44,17 @@ impl Crossing {
     pub fn in_gap(&self) -> bool {
         (self.s == 0.0 || self.s == 1.0) && self.dir.x == 0.0 && self.dir.y == 0.0
     }
+
+    /// For a crossing in a vertex gap of its edge `e`: the vertex and the curve's end there.
+    pub fn gap_ends(&self, e: &Edge) -> Option<(Point3, Point3)> {
+        self.in_gap().then(|| {
+            if self.s == 0.0 {
+                (e.vertices[0], e.start)
+            } else {
+                (e.vertices[1], e.end)
+            }
+        })
+    }
 }
 
 fn samples_for(curve: &Curve3) -> usize {

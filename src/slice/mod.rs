@@ -302,17 +302,9 @@ impl PreparedSolid {
                 // A crossing in a vertex gap moves no further than the gap is long: the faces'
                 // common point lies between the vertex and the curve's end (past them both
                 // surfaces are extrapolated; a Creo corner 5.7 um tall moved 50 um).
-                let reach = if c.in_gap() {
-                    let e = &self.solid.edges[c.edge];
-                    let (v, q) = if c.s == 0.0 {
-                        (e.vertices[0], e.start)
-                    } else {
-                        (e.vertices[1], e.end)
-                    };
-                    (v - q).magnitude()
-                } else {
-                    CORNER_GAP
-                };
+                let reach = c
+                    .gap_ends(&self.solid.edges[c.edge])
+                    .map_or(CORNER_GAP, |(v, q)| (v - q).magnitude());
                 if let Some(p) = corner(&self.solid, pa, pb, c.p, reach) {
                     c.p = p;
                 }
@@ -438,9 +430,7 @@ fn face_crossings(
                     p: c.p,
                     entering: dz < 0.0,
                     dir: c.dir,
-                    gap: c
-                        .in_gap()
-                        .then(|| solid.edges[oe.edge].vertices[usize::from(c.s == 1.0)]),
+                    gap: c.gap_ends(&solid.edges[oe.edge]).map(|(v, _)| v),
                 });
             }
         }
