@@ -146,7 +146,7 @@ fn walk(
     cx: &FaceCtx,
     start: (f64, f64),
     exits: &[FaceCrossing],
-    aims: &[Point3],
+    aims: &[Aim],
     closed_seed: bool,
     size: f64,
 ) -> Result<(Trace, End), String> {
@@ -298,7 +298,8 @@ fn walk(
         let (a, b) = (p, np);
         let ab = b - a;
         let ab2 = ab.magnitude2();
-        let mut hit: Option<(f64, usize)> = None;
+        // (lam, exit, by its aim)
+        let mut hit: Option<(f64, usize, bool)> = None;
         for (k, x) in exits.iter().enumerate() {
             // The crossing itself or its foot on the level set: a face's edges lie off its
             // surface by the writer's tolerance, which can be more than the test's slack.
@@ -311,15 +312,36 @@ fn walk(
                 (lam, (a + ab * lam - q).magnitude())
             };
             let (l0, d0) = near(x.p);
-            let (l1, d1) = aims.get(k).map_or((l0, d0), |&q| near(q));
+            let (l1, d1) = aims.get(k).map_or((l0, d0), |q| near(q.0));
             let (lam, d) = if d1 < d0 { (l1, d1) } else { (l0, d0) };
             let thr = 0.05 * ab2.sqrt() + 1e-7;
             if d <= thr && (travelled > 0.0 || lam > 1e-9) && hit.is_none_or(|hh| lam < hh.0) {
-                hit = Some((lam, k));
+                hit = Some((lam, k, d1 < d0));
             }
         }
-        if let Some((lam, k)) = hit {
+        if let Some((lam, k, by_aim)) = hit {
             let x = exits[k];
+            // Met at the boundary's foot, off the crossing by more than the tolerance (the edge
+            // off the surface by the writer's gap): the trace ends on the foot, and the stitcher
+            // bridges the gap. Ended on the crossing, the last span would run along the level
+            // set to where the crossing's own (u, v) corrects onto it (a SolidWorks fillet of
+            // voron0_rpi: 35 um past the foot and back in a line, 9 um off OCCT's section).
+            if by_aim
+                && let Some((ap, Some(auv))) = aims.get(k).copied()
+                && (ap - x.p).magnitude() > cx.tol
+            {
+                if debug_level() >= 1 {
+                    eprintln!(
+                        "face #{}: exit {} at its boundary foot, {:.2e} mm off it",
+                        cx.face.id,
+                        x.id,
+                        (ap - x.p).magnitude()
+                    );
+                }
+                tr.pts.push(ap);
+                tr.uv.push(auv);
+                return Ok((tr, End::Crossing(k)));
+            }
             // (u, v) of the crossing, started from where it lies along the step (from the step's
             // end, Newton may settle past a seam or on the extrapolated surface).
             let guess = (u + (nu - u) * lam, v + (nv - v) * lam);
@@ -667,18 +689,24 @@ fn boundary_level_foot(
 /// Where the level set z = h passes a boundary crossing `x`: [`boundary_level_foot`]; else `x`
 /// projected onto the surface and corrected onto the plane along the gradient (the edge may lie
 /// off the surface by the writer's tolerance, so the traced curve passes beside `x`, not through
-/// it); `x` itself where both fail or land further than [`EDGE_GAP`].
-fn level_foot(cx: &FaceCtx, x: &FaceCrossing, hint: Option<(f64, f64)>, size: f64) -> Point3 {
-    if let Some((f, _)) = boundary_level_foot(cx, x, hint, size) {
-        return f;
+/// it); `x` itself where both fail or land further than [`EDGE_GAP`]. With its (u, v) where
+/// it is the boundary's foot.
+fn level_foot(cx: &FaceCtx, x: &FaceCrossing, hint: Option<(f64, f64)>, size: f64) -> Aim {
+    if let Some((f, uv)) = boundary_level_foot(cx, x, hint, size) {
+        return (f, Some(uv));
     }
     let s = &cx.face.surface;
     let (u, v) = start_uv(s, x.p, hint, size);
-    correct(s, cx.h, u, v)
+    let p = correct(s, cx.h, u, v)
         .map(|r| r.2)
         .filter(|q| (q - x.p).magnitude() <= EDGE_GAP)
-        .unwrap_or(x.p)
+        .unwrap_or(x.p);
+    (p, None)
 }
+
+/// An exit's foot on the traced level set ([`level_foot`]), with its (u, v) where it is where the
+/// face's boundary meets the level set.
+type Aim = (Point3, Option<(f64, f64)>);
 
 /// The exit that closes a null piece of the face from entering crossing `c`, if any: the
 /// nearest available exit within NULL_PIECE tolerances of `c`, where either of the two is in the
@@ -798,7 +826,7 @@ pub fn traced_pieces(
         ((b.1 - b.0).powi(2) + (b.3 - b.2).powi(2)).sqrt().max(1e-3)
     };
     let exits: Vec<FaceCrossing> = crossings.iter().copied().filter(|c| !c.entering).collect();
-    let aims: Vec<Point3> = exits
+    let aims: Vec<Aim> = exits
         .iter()
         .map(|x| level_foot(cx, x, uvb.hint(x.p), size))
         .collect();
@@ -812,7 +840,7 @@ pub fn traced_pieces(
             .filter(|(_, u)| !**u)
             .map(|(x, _)| *x)
             .collect();
-        let avail_aims: Vec<Point3> = aims
+        let avail_aims: Vec<Aim> = aims
             .iter()
             .zip(&used_exit)
             .filter(|(_, u)| !**u)
@@ -1226,7 +1254,7 @@ mod tests {
         // Along the edge by 0.08 / (1 + sl^2) in x: onto x = 20 at z = h, on the surface.
         let a = 0.08 / (1.0 + sl * sl);
         let want = Point3::new(h / sl, 3.0 - a, h);
-        let got = level_foot(&cx, &x, None, 100.0);
+        let got = level_foot(&cx, &x, None, 100.0).0;
         assert!((got - want).magnitude() < 1e-9, "{got:?} != {want:?}");
         let (fu, fv) = face.surface.inverse(got, None);
         assert!((face.surface.eval(fu, fv) - got).magnitude() < 1e-12);
