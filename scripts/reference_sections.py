@@ -623,6 +623,9 @@ REGRESSION_LAYERS: dict[str, list[tuple[float, str]]] = {
     "stress_1_28": [
         (24.3500001, "0.1 mm layer 6.6 um below the top of a spline edge, between two edge samples: section lost"),
     ],
+    "voron0_rpi_btt_pico_din_mount_sw2019_asm": [
+        (2.95, "0.3 mm layer: a fillet's trace ended on a crossing 6.9 um off its surface, its last span 35 um past and back: 9 um off"),
+    ],
 }
 
 
