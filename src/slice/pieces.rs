@@ -54,6 +54,20 @@ pub struct FaceCtx<'a> {
     pub tol: f64,
 }
 
+#[cfg(test)]
+impl<'a> FaceCtx<'a> {
+    /// The context of a one-face solid's face (`Solid::of_face`) at height `h`, tolerance 1 um.
+    pub fn lone(solid: &'a Solid, pf: &'a PreparedFace, h: f64) -> FaceCtx<'a> {
+        FaceCtx {
+            solid,
+            face: solid.faces().next().expect("one face"),
+            pf,
+            h,
+            tol: 1e-3,
+        }
+    }
+}
+
 impl FaceCtx<'_> {
     /// Point-in-face test of a point on the surface at the section height.
     pub fn inside(&self, p: Point3, hint: Option<(f64, f64)>) -> Option<bool> {
@@ -787,13 +801,7 @@ mod tests {
         };
         let solid = Solid::of_face(face.clone(), Vec::new());
         let pf = PreparedFace::new(&solid, 0, &face, &[]);
-        let cx = FaceCtx {
-            solid: &solid,
-            face: &face,
-            pf: &pf,
-            h: 0.0,
-            tol: 1e-3,
-        };
+        let cx = FaceCtx::lone(&solid, &pf, 0.0);
         let up = Vector3::new(0.0, 0.0, 1.0);
         let xs = [
             FaceCrossing {

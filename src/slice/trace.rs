@@ -1231,13 +1231,7 @@ mod tests {
         let solid = Solid::of_face(face.clone(), Vec::new());
         let pf = PreparedFace::new(&solid, 0, &face, &[]);
         let h = 1.0;
-        let cx = FaceCtx {
-            solid: &solid,
-            face: &face,
-            pf: &pf,
-            h,
-            tol: 1e-3,
-        };
+        let cx = FaceCtx::lone(&solid, &pf, h);
         let p = Point3::new(h / sl - 0.08, 3.0, h);
         let dir = Vector3::new(1.0, -1.0, sl);
         let x = FaceCrossing {
@@ -1298,13 +1292,7 @@ mod tests {
         };
         let (face, solid) = lone_face_solid(Surface::Nurbs(std::sync::Arc::new(n)));
         let pf = PreparedFace::new(&solid, 0, &face, &[]);
-        let cx = FaceCtx {
-            solid: &solid,
-            face: &face,
-            pf: &pf,
-            h: 0.0,
-            tol: 1e-3,
-        };
+        let cx = FaceCtx::lone(&solid, &pf, 0.0);
         let along = Vector3::new(0.0, 1.0, 0.0);
         let xs = [
             FaceCrossing {
@@ -1343,13 +1331,7 @@ mod tests {
         }));
         let (face2, solid2) = lone_face_solid(lifted);
         let pf2 = PreparedFace::new(&solid2, 0, &face2, &[]);
-        let cx2 = FaceCtx {
-            solid: &solid2,
-            face: &face2,
-            pf: &pf2,
-            h: 0.0,
-            tol: 1e-3,
-        };
+        let cx2 = FaceCtx::lone(&solid2, &pf2, 0.0);
         assert!(!grazes(&cx2, &xs[0], None, 1.0));
     }
 
@@ -1365,13 +1347,7 @@ mod tests {
             z: Vector3::new(0.0, -1.0, 0.0),
         }));
         let pf = PreparedFace::new(&solid, 0, &face, &[]);
-        let cx = FaceCtx {
-            solid: &solid,
-            face: &face,
-            pf: &pf,
-            h: 0.0,
-            tol: 1e-3,
-        };
+        let cx = FaceCtx::lone(&solid, &pf, 0.0);
         let v = Point3::new(0.0, 0.0, -0.005);
         let up = Vector3::new(0.0, 0.0, 1.0);
         let c = FaceCrossing {
