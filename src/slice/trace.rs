@@ -228,7 +228,12 @@ fn walk(
             {
                 let turn = t0.dot(t1).clamp(-1.0, 1.0).acos();
                 let chord = (cp - p).magnitude();
+                // Ahead along the tangent: Newton from a predicted point past a domain edge can
+                // land on the level set behind the step's start, where the tangent agrees (a
+                // SolidWorks corner patch whose level set runs along its edge: the trace went
+                // back and forth 0.15 mm twelve times, 30 um off at the wall).
                 if turn <= MAX_TURN
+                    && (cp - p).dot(t0) > 0.5 * chord
                     && chord > 0.25 * l
                     && chord < 2.0 * l
                     && uv_ok(cu, cv, u, v)
@@ -555,6 +560,19 @@ fn fit_trace(
     tr: &Trace,
     out: &mut Vec<crate::geom2d::Segment>,
 ) -> Result<(), String> {
+    if debug_level() >= 3 {
+        for (q, uv) in tr.pts.iter().zip(&tr.uv) {
+            eprintln!(
+                "TRACE #{} {:.6} {:.6} {:.3e} uv {:.7} {:.7}",
+                cx.face.id,
+                q.x,
+                q.y,
+                q.z - cx.h,
+                uv.0,
+                uv.1
+            );
+        }
+    }
     let mut cum = vec![0.0];
     for w in tr.pts.windows(2) {
         let l = cum.last().unwrap() + (w[1] - w[0]).magnitude();
@@ -1333,6 +1351,68 @@ mod tests {
         let pf2 = PreparedFace::new(&solid2, 0, &face2, &[]);
         let cx2 = FaceCtx::lone(&solid2, &pf2, 0.0);
         assert!(!grazes(&cx2, &xs[0], None, 1.0));
+    }
+
+    /// A corner-like patch: a 141 degree rational arc in u (middle weight 1/3) swept 5 mm in y
+    /// over a v range 0.0052 long (SolidWorks writes such v knots: |Sv| ~ 1000 mm), shrinking,
+    /// twisting and rising as it goes. The level set z = 1.45 runs into the edge v = v1 at a
+    /// shallow angle. Predicted past the edge, Newton from the held point landed on the level set
+    /// 0.11 mm behind the step's start, where the tangent agrees, and the trace went back and
+    /// forth (a SolidWorks foot: twelve times, 30 um off at its wall). It only goes forward.
+    #[test]
+    fn a_trace_into_a_domain_edge_at_a_shallow_angle_never_steps_back() {
+        use crate::brep::nurbs::NurbsSurf;
+        let c = 70.5f64.to_radians();
+        let r = 2.0;
+        let (v0, v1) = (-0.0517, -0.0465);
+        let mut ctrl = Vec::new();
+        let rows = [
+            (-r * c.sin(), r * c.cos(), 1.0),
+            (0.0, r / c.cos(), c.cos()),
+            (r * c.sin(), r * c.cos(), 1.0),
+        ];
+        for (ui, (x, z, w)) in rows.into_iter().enumerate() {
+            for j in 0..4 {
+                let y = 5.0 * j as f64 / 3.0;
+                let sc = 1.0 - 0.1 * j as f64;
+                let xx = x * sc + y * (ui as f64 - 1.0) * 0.1;
+                let zz = z * sc + 0.02 * y;
+                ctrl.push([xx * w, y * w, zz * w, w]);
+            }
+        }
+        let n = NurbsSurf {
+            udeg: 2,
+            vdeg: 3,
+            uknots: vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0],
+            vknots: vec![v0, v0, v0, v0, v1, v1, v1, v1],
+            nu: 3,
+            nv: 4,
+            ctrl,
+            rational: true,
+            closed: [false, false],
+        };
+        let (face, solid) = lone_face_solid(Surface::Nurbs(std::sync::Arc::new(n)));
+        let pf = PreparedFace::new(&solid, 0, &face, &[]);
+        let h = 1.45;
+        let cx = FaceCtx::lone(&solid, &pf, h);
+        let (u, v, ..) = correct(&face.surface, h, 0.7, v0 + 0.7 * (v1 - v0)).unwrap();
+        let (tr, end) = walk(&cx, (u, v), &[], &[], false, 8.0).unwrap();
+        assert!(matches!(end, End::DomainEdge));
+        let last = *tr.uv.last().unwrap();
+        assert!((last.1 - v1).abs() < 1e-9, "ends at v = {}", last.1);
+        assert!(tr.pts.len() >= 5);
+        for w in tr.pts.windows(3) {
+            assert!(
+                (w[1] - w[0]).dot(w[2] - w[1]) > 0.0,
+                "a step back at {:?} -> {:?} -> {:?}",
+                w[0],
+                w[1],
+                w[2]
+            );
+        }
+        for q in &tr.pts {
+            assert!((q.z - h).abs() < 1e-9);
+        }
     }
 
     /// Two crossings of a face in the gaps of one vertex (the plane between the vertex and both
