@@ -31,6 +31,11 @@ pub const REFIT_FRACTION: f64 = 0.3;
 const MIN_PIECE: f64 = 1e-7;
 /// How far (mm) an output segment may be from its input piece's exact offset to be traced.
 const TRACE_EPS: f64 = 2e-5;
+/// An offset with an untraced segment longer than this (mm, or ten tolerances) is unsound.
+const UNTRACED_MAX: f64 = 1e-2;
+/// How far (mm) an unsound offset is moved to cut it again ([`Source::offset`]): well under the
+/// trace slack, so the result still traces to the input pieces.
+const DEGENERATE_NUDGE: f64 = 1e-5;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Origin {
@@ -187,9 +192,32 @@ impl Source {
 
     /// Closed loops of the inward offset by `d` (mm): counter-clockwise outers, clockwise holes.
     /// With `refit`, arc runs from cubics are fitted back to cubics.
+    ///
+    /// Where the region has a neck exactly 2 d wide (a gull-wing pin 0.45 mm wide under a
+    /// 0.45 mm wall), the offset collapses there to a line of zero width, and cavalier_contours
+    /// can join its pieces across the region with chords that are the offset of nothing (an
+    /// SOIC-8 body: walls cut diagonally across it). Such a result is cut again DEGENERATE_NUDGE
+    /// nearer the boundary (the neck then keeps a sliver of width 2 nudges), else as far further
+    /// in, then ten times that.
     pub fn offset(&self, d: f64, refit: bool) -> Result<Vec<Contour>, OffsetFailure> {
+        let (first, sound) = self.offset_at(d, refit)?;
+        if sound {
+            return Ok(first);
+        }
+        let s = d.signum();
+        for k in [-1.0, 1.0, -10.0, 10.0] {
+            if let Ok((c, true)) = self.offset_at(d + s * k * DEGENERATE_NUDGE, refit) {
+                return Ok(c);
+            }
+        }
+        Ok(first)
+    }
+
+    /// The offset at `d`, and whether every segment of it is the offset of an input piece or a
+    /// join (none longer than [`UNTRACED_MAX`] is not).
+    fn offset_at(&self, d: f64, refit: bool) -> Result<(Vec<Contour>, bool), OffsetFailure> {
         if self.plines.is_empty() {
-            return Ok(Vec::new());
+            return Ok((Vec::new(), true));
         }
         let shape = match run_offset(self.shape.as_ref(), &self.plines, d) {
             Ok(s) => s,
@@ -204,14 +232,19 @@ impl Source {
         let boxes: Vec<BBox> = self.pieces.iter().map(|p| p.seg.bbox()).collect();
         let grid = Grid::new(&boxes, d.abs() + 1e-3, (d.abs() * 2.0).max(0.25));
         let mut out = Vec::new();
+        let mut sound = true;
+        let untraced = UNTRACED_MAX.max(10.0 * self.tol);
         for pl in shape.ccw_plines.iter().chain(shape.cw_plines.iter()) {
             let segs = self.trace(&pl.polyline, d, &grid);
+            sound &= segs.iter().all(|(s, o)| {
+                *o != OutOrigin::Unknown || (s.end() - s.start()).hypot() <= untraced
+            });
             let segs = self.rebuild(segs, d, refit);
             if !segs.is_empty() {
                 out.push(Contour::new(segs));
             }
         }
-        Ok(out)
+        Ok((out, sound))
     }
 
     fn contour_of_pline(&self, i: usize) -> usize {
@@ -470,5 +503,104 @@ fn merge(a: &Segment, b: &Segment) -> Option<Segment> {
             )))
         }
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom2d::nest_contours;
+
+    /// A polygon with axis-aligned sides whose corners are rounded by the given radii (0: sharp).
+    fn rounded(pts: &[(f64, f64, f64)]) -> Contour {
+        let n = pts.len();
+        let pt = |i: usize| Point::new(pts[i % n].0, pts[i % n].1);
+        let mut ends = Vec::new(); // (arrive, leave, arc) per corner
+        for (i, &(_, _, r)) in pts.iter().enumerate() {
+            let p = pt(i);
+            let a = (p - pt(i + n - 1)).normalize();
+            let b = (pt(i + 1) - p).normalize();
+            if r == 0.0 {
+                ends.push((p, p, None));
+                continue;
+            }
+            let turn = cross(a, b).signum();
+            let (t0, t1) = (p - a * r, p + b * r);
+            let c = t0 + Vec2::new(-a.y, a.x) * (turn * r);
+            let start = (t0.y - c.y).atan2(t0.x - c.x);
+            ends.push((t0, t1, Some(Arc::new(c, r, start, turn * FRAC_PI_2))));
+        }
+        let mut segs = Vec::new();
+        for i in 0..n {
+            if let Some(arc) = ends[i].2 {
+                segs.push(Segment::Arc(arc));
+            }
+            segs.push(Segment::line(ends[i].1, ends[(i + 1) % n].0));
+        }
+        Contour::new(segs)
+    }
+
+    /// An SOIC-8 layer: a 5 x 5.36 mm body with four pins 0.45 mm wide on each long side, cut
+    /// by a 0.45 mm wall (offset 0.225): every pin collapses to a line of zero width. Offset at
+    /// exactly d, cavalier_contours joined the collapsed pins' pieces by chords across the body
+    /// (diagonals 6.3 mm long, 370 um off the exact offset in the G-code). Each loop of the
+    /// result is an offset of the input: every point 0.225 from the boundary, within 1e-4, and
+    /// its area is the body's inner rectangle's with the pins' joins.
+    #[test]
+    fn pins_exactly_twice_the_offset_wide_collapse_without_chords_across() {
+        let (w, d) = (0.45, 0.225);
+        // Body corners rounded 0.05, pin tips 0.025 (as the part's sections are).
+        let (rb, rt) = (0.05, 0.025);
+        let mut pts = vec![(0.0, 0.0, rb)];
+        for k in 0..4 {
+            let x = 0.37 + 1.27 * k as f64;
+            pts.extend([
+                (x, 0.0, 0.0),
+                (x, -0.71, rt),
+                (x + w, -0.71, rt),
+                (x + w, 0.0, 0.0),
+            ]);
+        }
+        pts.push((5.0, 0.0, rb));
+        pts.push((5.0, 5.36, rb));
+        for k in (0..4).rev() {
+            let x = 0.37 + 1.27 * k as f64;
+            pts.extend([
+                (x + w, 5.36, 0.0),
+                (x + w, 6.07, rt),
+                (x, 6.07, rt),
+                (x, 5.36, 0.0),
+            ]);
+        }
+        pts.push((0.0, 5.36, rb));
+        let input = rounded(&pts);
+        assert!(input.is_ccw());
+        let region = nest_contours(vec![input.clone()], 1e-3).remove(0);
+        let src = Source::new(&region, 1e-3);
+        let out = src.offset(d, true).unwrap();
+        assert!(!out.is_empty());
+        for c in &out {
+            for s in &c.segments {
+                for k in 0..=8 {
+                    let p = s.eval(k as f64 / 8.0);
+                    let dist = input
+                        .segments
+                        .iter()
+                        .map(|g| g.distance(p))
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(
+                        (dist - d).abs() < 1e-4,
+                        "{p:?} is {dist} from the boundary (segment {:?} -> {:?})",
+                        s.start(),
+                        s.end()
+                    );
+                }
+            }
+        }
+        let area: f64 = out.iter().map(|c| c.signed_area()).sum();
+        // The inner rectangle (the body's corners, rounded less than d, come out sharp) and a
+        // round join (radius d) at each of the 16 corners where a pin meets the body.
+        let inner = (5.0 - 2.0 * d) * (5.36 - 2.0 * d) + 16.0 * d * d * (1.0 - FRAC_PI_2 / 2.0);
+        assert!((area - inner).abs() < 1e-3, "area {area} vs {inner}");
     }
 }
