@@ -95,7 +95,8 @@ pub struct PreparedSolid {
 
 impl PreparedSolid {
     pub fn new(instance: usize, solid: Solid) -> PreparedSolid {
-        let (solid, mut built) = orient_seam_loops(orient_voids(solid));
+        let (solid, built) = orient_seam_loops(orient_voids(solid));
+        let (solid, mut built) = orient_face_loops(solid, built);
         let profiles: Vec<ZProfile> = solid.edges.iter().map(ZProfile::new).collect();
         let ranges: Vec<(f64, f64)> = profiles.iter().map(|p| (p.zmin, p.zmax)).collect();
         let faces: Vec<PreparedFace> = solid
@@ -483,6 +484,126 @@ fn orient_seam_loops(mut solid: Solid) -> (Solid, Vec<Option<uvtest::UvBoundary>
         }
         for l in bad {
             f.loops[l].reverse();
+        }
+    }
+    (solid, built)
+}
+
+/// Is a face on this surface checked for a turned normal or turned loops? Only on planes,
+/// cylinders and cones: their (u, v) of a boundary point is exact, and no face on them can lie
+/// outside all its loops (it would run off to infinity). Not on B-spline faces, whose boundary
+/// mapped into (u, v) can fold over a collapsed side (a SolidWorks three-sided patch of
+/// switchwire_pinion came out turned and was not), nor on spheres and tori, where a face can
+/// be the surface minus a cap.
+fn loops_checked(s: &crate::brep::surface::Surface) -> bool {
+    use crate::brep::surface::Surface;
+    matches!(
+        s,
+        Surface::Plane(_) | Surface::Cylinder { .. } | Surface::Cone { .. }
+    )
+}
+
+/// A face's loops closing in (u, v) must hold it on their left when its normal is Su x Sv (on
+/// their right otherwise): their signed areas add up to a positive area times the sign. Writers
+/// break that two ways, both seen in electronic-part exports: a face whose normal is turned
+/// (a C3D pad mirrored by its writer: planes facing into the material, their loops right), and
+/// a face whose loops are turned (an Altium gull-wing pin: each face with edges of its own, the
+/// bend cylinders' loops clockwise about their outward normal). Both left the face with no
+/// section ("open section chains"). Decided by the face's neighbours: where most of its edges
+/// are used the other way by the neighbouring face (a consistent shell), its loops are right
+/// and its normal is turned; otherwise (no shared edges, or used the same way) its loops are
+/// reversed. Only faces on planes, cylinders and cones ([`loops_checked`]) whose loops all close
+/// in (u, v) are checked.
+///
+/// `built`: per face, a parameter-space boundary already made; those of faces that change are
+/// dropped, the ones made here for faces that do not are kept for slicing to reuse.
+fn orient_face_loops(
+    mut solid: Solid,
+    mut built: Vec<Option<uvtest::UvBoundary>>,
+) -> (Solid, Vec<Option<uvtest::UvBoundary>>) {
+    use rayon::prelude::*;
+    let faces: Vec<&Face> = solid.faces().collect();
+    // Per face: (a boundary made here, is the face turned against its loops?).
+    let verdicts: Vec<(Option<uvtest::UvBoundary>, bool)> = faces
+        .par_iter()
+        .enumerate()
+        .map(|(k, f)| {
+            if !loops_checked(&f.surface) || f.loops.iter().all(|l| l.edges.is_empty()) {
+                return (None, false);
+            }
+            let made = match built[k] {
+                Some(_) => None,
+                None => Some(uvtest::UvBoundary::new(&solid, f)),
+            };
+            let uvb = built[k].as_ref().or(made.as_ref()).expect("a boundary");
+            let turned = uvb.turned_against_loops();
+            (made, turned)
+        })
+        .collect();
+    let turned: Vec<usize> = verdicts
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.1)
+        .map(|(k, _)| k)
+        .collect();
+    for (k, (made, t)) in verdicts.into_iter().enumerate() {
+        if !t && made.is_some() {
+            built[k] = made;
+        }
+    }
+    if turned.is_empty() {
+        return (solid, built);
+    }
+    // Every use of every edge: (face, forward).
+    let mut uses: std::collections::HashMap<usize, Vec<(usize, bool)>> = Default::default();
+    for (k, f) in faces.iter().enumerate() {
+        for oe in f.loops.iter().flat_map(|l| &l.edges) {
+            uses.entry(oe.edge).or_default().push((k, oe.forward));
+        }
+    }
+    let flip_normal: Vec<bool> = turned
+        .iter()
+        .map(|&k| {
+            let (mut against, mut along) = (0usize, 0usize);
+            for oe in faces[k].loops.iter().flat_map(|l| &l.edges) {
+                for &(j, fw) in &uses[&oe.edge] {
+                    if j != k {
+                        if fw != oe.forward {
+                            against += 1;
+                        } else {
+                            along += 1;
+                        }
+                    }
+                }
+            }
+            against > along
+        })
+        .collect();
+    let mut index = 0usize;
+    let mut todo = turned.iter().zip(&flip_normal).peekable();
+    for sh in solid.shells.iter_mut() {
+        for f in sh.faces.iter_mut() {
+            if let Some(&(&k, &flip)) = todo.peek()
+                && k == index
+            {
+                if debug_level() >= 1 {
+                    eprintln!(
+                        "face #{}: its loops and its normal disagree: {} turned",
+                        f.id,
+                        if flip { "normal" } else { "loops" }
+                    );
+                }
+                if flip {
+                    f.same_sense = !f.same_sense;
+                } else {
+                    for l in f.loops.iter_mut() {
+                        l.reverse();
+                    }
+                }
+                built[k] = None;
+                todo.next();
+            }
+            index += 1;
         }
     }
     (solid, built)
@@ -886,5 +1007,124 @@ pub fn material(sections: &[SolidSection], tol: f64, merge_gap: f64) -> Vec<Regi
     match crate::geom2d::union_regions_checked(all, tol) {
         (u, true) => crate::geom2d::close_thin_holes(u, &regions, merge_gap, tol),
         (_, false) => crate::geom2d::union_regions(regions, tol),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brep::frame::Frame;
+    use crate::brep::surface::Surface;
+    use crate::brep::topology::{Edge, Loop, OrientedEdge, Shell};
+    use truck_base::cgmath64::Vector3;
+
+    /// A 2 x 3 x 1 mm box of six planes, each loop counter-clockwise about its outward normal.
+    /// With `shared`, the faces share their twelve edges; else each face has edges of its own.
+    fn box_solid(shared: bool) -> Solid {
+        let v = |i: usize| {
+            Point3::new(
+                if i & 1 != 0 { 2.0 } else { 0.0 },
+                if i & 2 != 0 { 3.0 } else { 0.0 },
+                if i & 4 != 0 { 1.0 } else { 0.0 },
+            )
+        };
+        // Corners counter-clockwise seen from outside, and the outward normal.
+        let quads: [([usize; 4], [f64; 3]); 6] = [
+            ([0, 2, 3, 1], [0.0, 0.0, -1.0]),
+            ([4, 5, 7, 6], [0.0, 0.0, 1.0]),
+            ([0, 1, 5, 4], [0.0, -1.0, 0.0]),
+            ([2, 6, 7, 3], [0.0, 1.0, 0.0]),
+            ([0, 4, 6, 2], [-1.0, 0.0, 0.0]),
+            ([1, 3, 7, 5], [1.0, 0.0, 0.0]),
+        ];
+        let mut edges: Vec<Edge> = Vec::new();
+        let mut index: std::collections::HashMap<(usize, usize), usize> = Default::default();
+        let mut faces = Vec::new();
+        for (k, (q, n)) in quads.iter().enumerate() {
+            let mut oes = Vec::new();
+            for i in 0..4 {
+                let (a, b) = (q[i], q[(i + 1) % 4]);
+                let key = (a.min(b), a.max(b));
+                let e = match index.get(&key) {
+                    Some(&e) if shared => e,
+                    _ => {
+                        let (p, r) = (v(key.0), v(key.1));
+                        edges.push(Edge::line(p, r, p, r));
+                        index.insert(key, edges.len() - 1);
+                        edges.len() - 1
+                    }
+                };
+                oes.push(OrientedEdge {
+                    edge: e,
+                    forward: a == key.0,
+                });
+            }
+            let z = Vector3::new(n[0], n[1], n[2]);
+            let x = (v(q[1]) - v(q[0])).normalize();
+            faces.push(Face {
+                id: 10 + k as u64,
+                surface: Surface::Plane(Frame {
+                    o: v(q[0]),
+                    x,
+                    y: z.cross(x),
+                    z,
+                }),
+                same_sense: true,
+                loops: vec![Loop {
+                    id: 0,
+                    edges: oes,
+                    vertex: None,
+                }],
+            });
+        }
+        Solid {
+            id: 1,
+            name: String::new(),
+            shells: vec![Shell {
+                id: 1,
+                faces,
+                void: false,
+            }],
+            edges,
+        }
+    }
+
+    fn area_at_half(solid: Solid) -> Result<(usize, f64), SliceError> {
+        let s = Slicer::from_solids(vec![(0, solid)]);
+        let secs = s.section(0.5, &SliceOptions::default())?;
+        let cs: Vec<&Contour> = secs.iter().flat_map(|x| &x.contours).collect();
+        Ok((cs.len(), cs.iter().map(|c| c.signed_area()).sum()))
+    }
+
+    /// A face whose normal the writer turned while its loops stay right (a C3D pad mirrored by
+    /// its writer: its planes face into the material) has its normal turned back, by its
+    /// neighbours' use of the shared edges; one whose loops were turned, against its
+    /// neighbours' (or, with edges of its own, against its normal: an Altium pin's bend
+    /// cylinders), has its loops reversed. Each left the side with no section: an open chain.
+    #[test]
+    fn a_face_whose_normal_or_loops_the_writer_turned_is_turned_back() {
+        let (n, a) = area_at_half(box_solid(true)).unwrap();
+        assert_eq!(n, 1);
+        assert!((a - 6.0).abs() < 1e-12, "{a}");
+        // The +x side's normal turned.
+        let mut s = box_solid(true);
+        s.shells[0].faces[5].same_sense = false;
+        let (n, a) = area_at_half(s).unwrap();
+        assert_eq!(n, 1);
+        assert!((a - 6.0).abs() < 1e-12, "{a}");
+        // The +x side's loop turned, edges shared and not.
+        for shared in [true, false] {
+            let mut s = box_solid(shared);
+            s.shells[0].faces[5].loops[0].reverse();
+            let (n, a) = area_at_half(s).unwrap();
+            assert_eq!(n, 1, "shared {shared}");
+            assert!((a - 6.0).abs() < 1e-12, "shared {shared}: {a}");
+        }
+        // The loops turned and so is the normal: consistent again, nothing to do.
+        let mut s = box_solid(true);
+        s.shells[0].faces[5].loops[0].reverse();
+        s.shells[0].faces[5].same_sense = false;
+        let p = PreparedSolid::new(0, s);
+        assert!(!p.solid.shells[0].faces[5].same_sense);
     }
 }

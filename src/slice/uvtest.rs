@@ -292,6 +292,33 @@ impl UvBoundary {
         Some(base + total * self.sign as i64 == 1)
     }
 
+    /// Do the face's loops, all closing in (u, v) (none goes round a period or runs along a
+    /// seam), hold it on the wrong side: their signed areas add up to clearly less than zero
+    /// times the sign? For a face on a surface that cannot hold it outside its loops, that is
+    /// a face whose normal or loops the writer turned (see `orient_face_loops` in slice).
+    pub fn turned_against_loops(&self) -> bool {
+        if self.whole || self.loops.is_empty() || self.seam.iter().flatten().any(|&x| x) {
+            return false;
+        }
+        let mut area = 0.0;
+        for poly in &self.loops {
+            let n = poly.len();
+            let (f, l) = (poly[0], poly[n - 1]);
+            let round =
+                |a: f64, b: f64, p: Option<f64>| p.is_some_and(|p| ((a - b) / p).round() != 0.0);
+            if round(f.0, l.0, self.u_period) || round(f.1, l.1, self.v_period) {
+                return false;
+            }
+            for i in 0..n {
+                let (a, b) = (poly[i], poly[(i + 1) % n]);
+                area += a.0 * b.1 - b.0 * a.1;
+            }
+        }
+        let (u0, v0, u1, v1) = self.bbox;
+        let bx = (u1 - u0) * (v1 - v0);
+        bx.is_finite() && bx > 0.0 && 0.5 * area * self.sign < -1e-6 * bx
+    }
+
     /// The face loops (indices into `Face::loops`) that run along a seam, an edge the face uses
     /// twice, with both sides of it outside the face. The surface goes on across a seam, so a
     /// face always lies on both sides of one: such a loop is reversed. OCCT writes them (a
