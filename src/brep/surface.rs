@@ -80,6 +80,9 @@ fn swept_param(curve: &Curve3, t: f64) -> f64 {
     }
 }
 
+/// Newton starts of an inverse without a hint ([`Surface::inverse`]).
+const GRID_STARTS: usize = 16;
+
 impl Surface {
     pub fn kind(&self) -> &'static str {
         match self {
@@ -366,17 +369,28 @@ impl Surface {
                 // The profile need not be planar: refine with Newton.
                 self.newton_inverse(p, (u, v))
             }
-            _ => {
-                let start = match hint {
-                    Some(h) => h,
-                    None => self.grid_guess(p),
-                };
-                self.newton_inverse(p, start)
-            }
+            _ => match hint {
+                Some(h) => self.newton_inverse(p, h),
+                // Newton from the grid points nearest p, the best result: from the nearest alone
+                // it can settle on a local minimum (a knurled encoder shaft's helical B-spline,
+                // 68 mm per unit of u, whose grid points nearest in space lie on other turns:
+                // a face boundary's first sample 0.65 mm off, every (u, v) of the boundary after
+                // it wrong, and the face's trace could not start; 12 starts find it).
+                None => self
+                    .grid_guesses(p, GRID_STARTS)
+                    .into_iter()
+                    .map(|g| {
+                        let (u, v) = self.newton_inverse(p, g);
+                        ((u, v), (self.eval(u, v) - p).magnitude2())
+                    })
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .map_or((0.0, 0.0), |b| b.0),
+            },
         }
     }
 
-    fn grid_guess(&self, p: Point3) -> (f64, f64) {
+    /// The `k` points of a 25 x 25 grid over the domain nearest to `p`, nearest first.
+    fn grid_guesses(&self, p: Point3, k: usize) -> Vec<(f64, f64)> {
         let d = self.domain();
         let fin = |r: (f64, f64)| {
             if r.0.is_finite() && r.1.is_finite() {
@@ -388,18 +402,16 @@ impl Surface {
         let (u0, u1) = fin(d.u);
         let (v0, v1) = fin(d.v);
         let n = 24;
-        let mut best = ((u0, v0), f64::INFINITY);
+        let mut all = Vec::with_capacity((n + 1) * (n + 1));
         for i in 0..=n {
             for j in 0..=n {
                 let u = u0 + (u1 - u0) * i as f64 / n as f64;
                 let v = v0 + (v1 - v0) * j as f64 / n as f64;
-                let dd = (self.eval(u, v) - p).magnitude2();
-                if dd < best.1 {
-                    best = ((u, v), dd);
-                }
+                all.push(((u, v), (self.eval(u, v) - p).magnitude2()));
             }
         }
-        best.0
+        all.sort_by(|a, b| a.1.total_cmp(&b.1));
+        all.into_iter().take(k.max(1)).map(|g| g.0).collect()
     }
 
     /// Newton on the two orthogonality conditions, with the Gauss-Newton (first-order) Hessian,
