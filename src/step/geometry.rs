@@ -389,9 +389,12 @@ impl<'a> GeomReader<'a> {
         if b.partial_cmp(&a) != Some(std::cmp::Ordering::Greater) {
             return Err(base.err(format!("empty parameter domain [{a}, {b}]")));
         }
-        // truck validates the knot vector and control points too.
+        // truck validates the knot vector and control points too: their structure, on knots
+        // mapped onto [0, 1] (truck takes a knot range under 1e-6 for a single value; Onshape
+        // writes edges whose B-spline spans 3.9e-7 of parameter, which evaluate as any other).
+        let unit: Vec<f64> = curve.knots.iter().map(|k| (k - a) / (b - a)).collect();
         truck_geometry::prelude::BSplineCurve::try_new(
-            truck_geometry::prelude::KnotVec::from(curve.knots.clone()),
+            truck_geometry::prelude::KnotVec::from(unit),
             curve
                 .ctrl
                 .iter()
@@ -747,4 +750,37 @@ fn quasi_uniform_knots(n: usize, d: usize) -> Vec<f64> {
     }
     k.extend(std::iter::repeat_n(inner as f64, d + 1));
     k
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::step::units::Units;
+
+    /// An Onshape edge's B-spline spans 3.9e-7 of parameter, under the 1e-6 that truck's knot
+    /// check takes for a single value (the file failed to load: "invalid B-spline: This knot
+    /// vector consists single value"). Its structure is checked on knots mapped onto [0, 1], and
+    /// it evaluates on its own knots.
+    #[test]
+    fn a_b_spline_over_a_tiny_parameter_range_loads() {
+        let text = "ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\n\
+            #1=CARTESIAN_POINT('',(0.,0.,0.));\n#2=CARTESIAN_POINT('',(1.E-4,1.E-4,0.));\n\
+            #3=CARTESIAN_POINT('',(2.E-4,1.E-4,0.));\n#4=CARTESIAN_POINT('',(3.E-4,0.,0.));\n\
+            #5=B_SPLINE_CURVE_WITH_KNOTS('',3,(#1,#2,#3,#4),.UNSPECIFIED.,.F.,.F.,(4,4),\
+            (0.,3.85869217595418E-07),.UNSPECIFIED.);\n\
+            #6=B_SPLINE_CURVE_WITH_KNOTS('',3,(#1,#2,#3,#4),.UNSPECIFIED.,.F.,.F.,(4,4),\
+            (0.,0.),.UNSPECIFIED.);\nENDSEC;\nEND-ISO-10303-21;\n";
+        let file = crate::step::part21::parse(text).unwrap();
+        let g = GeomReader::new(Access { file: &file }, Units::default());
+        let c = g.curve(5, None).unwrap();
+        let (a, b) = c.domain();
+        assert_eq!((a, b), (0.0, 3.85869217595418e-7));
+        let m = c.eval(0.5 * (a + b));
+        assert!(
+            (m.x - 1.5e-4).abs() < 1e-12 && (m.y - 0.75e-4).abs() < 1e-12,
+            "{m:?}"
+        );
+        // An empty range is still an error.
+        assert!(g.curve(6, None).is_err());
+    }
 }
