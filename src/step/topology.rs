@@ -359,11 +359,36 @@ fn edge_range(curve: Curve3, vs: Point3, ve: Point3, same_sense: bool) -> (Curve
         None => {
             let (a, b) = curve.domain();
             if closed_edge && curve.is_closed(1e-7) && a.is_finite() && b.is_finite() {
-                return if same_sense {
-                    (curve, a, b)
+                // The whole closed curve, from its vertex: where that is not the curve's start
+                // (a 2015 Fusion 360 file closes a B-spline loop at a vertex 17.7 mm round it),
+                // in two pieces across the curve's own start.
+                let ts = curve.project(vs, a, b);
+                let at_end = |t: f64| (curve.eval(t) - vs).magnitude();
+                if at_end(a).min(at_end(b)) <= at_end(ts) + 1e-9 || ts <= a || ts >= b {
+                    return if same_sense {
+                        (curve, a, b)
+                    } else {
+                        (curve, b, a)
+                    };
+                }
+                let (first, second) = if same_sense {
+                    ((ts, b), (a, ts))
                 } else {
-                    (curve, b, a)
+                    ((ts, a), (b, ts))
                 };
+                let parts = vec![
+                    CompositePart {
+                        curve: curve.clone(),
+                        t0: first.0,
+                        t1: first.1,
+                    },
+                    CompositePart {
+                        curve: curve.clone(),
+                        t0: second.0,
+                        t1: second.1,
+                    },
+                ];
+                return (Curve3::Composite(Arc::new(parts)), 0.0, 2.0);
             }
             let ts = curve.project(vs, a, b);
             let te = curve.project(ve, a, b);
@@ -436,4 +461,63 @@ pub fn unmatched_edges(solid: &Solid) -> Vec<(usize, i32, i32)> {
 
 pub fn err_at(id: u64, msg: impl Into<String>) -> StepError {
     StepError::new(Some(id), None, msg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brep::nurbs::Nurbs3;
+
+    /// The unit circle as a closed rational quadratic B-spline (9 control points) from (1, 0).
+    fn nurbs_circle() -> Curve3 {
+        let w = std::f64::consts::FRAC_1_SQRT_2;
+        let pts = [
+            (1.0, 0.0, 1.0),
+            (1.0, 1.0, w),
+            (0.0, 1.0, 1.0),
+            (-1.0, 1.0, w),
+            (-1.0, 0.0, 1.0),
+            (-1.0, -1.0, w),
+            (0.0, -1.0, 1.0),
+            (1.0, -1.0, w),
+            (1.0, 0.0, 1.0),
+        ];
+        Curve3::Nurbs(Arc::new(Nurbs3 {
+            degree: 2,
+            knots: vec![0.0, 0.0, 0.0, 1.0, 1.0, 2.0, 2.0, 3.0, 3.0, 4.0, 4.0, 4.0],
+            ctrl: pts
+                .iter()
+                .map(|&(x, y, w)| [x * w, y * w, 0.0, w])
+                .collect(),
+            rational: true,
+        }))
+    }
+
+    /// A closed edge on a closed B-spline whose vertex is not the curve's start (a 2015 Fusion
+    /// 360 file closes a loop at a vertex 17.7 mm round it: the load failed, "vertices lie
+    /// 17.702 mm off its curve") is the whole curve from its vertex, in two pieces across the
+    /// curve's start; either way round. At the curve's start it is the curve as it is.
+    #[test]
+    fn a_closed_edge_runs_round_its_curve_from_its_vertex() {
+        let v = Point3::new(-1.0, 0.0, 0.0);
+        for same_sense in [true, false] {
+            let (c, t0, t1) = edge_range(nurbs_circle(), v, v, same_sense);
+            assert!(matches!(c, Curve3::Composite(_)), "{c:?}");
+            assert!((c.eval(t0) - v).magnitude() < 1e-12);
+            assert!((c.eval(t1) - v).magnitude() < 1e-12);
+            // Half way, the curve's own start; a quarter of the way, the top or the bottom.
+            let mid = c.eval(0.5 * (t0 + t1));
+            assert!(
+                (mid - Point3::new(1.0, 0.0, 0.0)).magnitude() < 1e-9,
+                "{mid:?}"
+            );
+            let q = c.eval(t0 + 0.25 * (t1 - t0));
+            let y = if same_sense { -1.0 } else { 1.0 };
+            assert!(q.y * y > 0.0, "{same_sense}: {q:?}");
+        }
+        let s = Point3::new(1.0, 0.0, 0.0);
+        let (c, t0, t1) = edge_range(nurbs_circle(), s, s, true);
+        assert!(matches!(c, Curve3::Nurbs(_)));
+        assert_eq!((t0, t1), (0.0, 4.0));
+    }
 }
