@@ -301,11 +301,45 @@ pub fn union_regions_checked(regions: Vec<Region>, tol: f64) -> (Vec<Region>, bo
             Some(u) => out.extend(u),
             None => {
                 ok = false;
-                out.extend(group)
+                out.extend(union_greedy(group, tol))
             }
         }
     }
     (out, ok)
+}
+
+/// A group whose union cannot be cut consistently as a whole, united one region at a time,
+/// largest first: a region that cannot join what is united so far stays apart. (A cabinet door
+/// of 23 touching parts, one countersunk screw head among them cut inconsistently against its
+/// countersink, came back as 23 separate regions and every wall doubled; now only the screw.)
+fn union_greedy(mut group: Vec<Region>, tol: f64) -> Vec<Region> {
+    group.sort_by(|a, b| b.outer.area().total_cmp(&a.outer.area()));
+    let mut united: Vec<Region> = Vec::new();
+    let mut apart: Vec<Region> = Vec::new();
+    for r in group {
+        let box_r = r.outer.bbox();
+        let (touch, rest): (Vec<Region>, Vec<Region>) = united
+            .into_iter()
+            .partition(|u| overlaps(&u.outer.bbox(), &box_r, JOIN_EPS));
+        united = rest;
+        if touch.is_empty() {
+            united.push(r);
+            continue;
+        }
+        let mut trial = touch.clone();
+        trial.push(r.clone());
+        let trial = cancel_shared_loops(trial, tol);
+        let rs: Vec<&Region> = trial.iter().collect();
+        match union_group(&rs, tol) {
+            Some(u) => united.extend(u),
+            None => {
+                united.extend(touch);
+                apart.push(r);
+            }
+        }
+    }
+    united.extend(apart);
+    united
 }
 
 /// Two contours of different regions within this many `tol` of each other all along (both

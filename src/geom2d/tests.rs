@@ -117,3 +117,30 @@ fn nesting_orients_and_groups() {
         assert!(big.contains(p(1.0, 1.0), 1e-4) && !big.contains(p(3.0, 3.0), 1e-4));
     }
 }
+
+/// A group of overlapping regions whose union cannot be cut as a whole (here one region's
+/// boundary does not close: its pieces cannot chain) is united one region at a time: the two
+/// squares that can be united are, and only the bad region stays apart (before, all three came
+/// back separate: a cabinet door assembly's 23 parts, for one countersunk screw among them).
+#[test]
+fn a_region_that_cannot_be_united_leaves_the_rest_of_its_group_united() {
+    let region = |outer: Contour| Region {
+        outer,
+        holes: vec![],
+    };
+    let a = region(square(0.0, 0.0, 10.0));
+    let b = region(square(5.0, 5.0, 10.0));
+    // Overlaps a only; its last side stops 0.01 mm short of its start.
+    let bad = region(Contour::new(vec![
+        Segment::line(p(-2.0, 1.0), p(2.0, 1.0)),
+        Segment::line(p(2.0, 1.0), p(2.0, 3.0)),
+        Segment::line(p(2.0, 3.0), p(-2.0, 3.0)),
+        Segment::line(p(-2.0, 3.0), p(-2.0, 1.01)),
+    ]));
+    let (u, ok) = union_regions_checked(vec![a, bad.clone(), b], 1e-3);
+    assert!(!ok);
+    assert_eq!(u.len(), 2);
+    let areas: Vec<f64> = u.iter().map(|r| r.outer.area()).collect();
+    assert!(areas.iter().any(|x| (x - 175.0).abs() < 1e-9), "{areas:?}");
+    assert!(u.iter().any(|r| r.outer == bad.outer));
+}
