@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import statistics
@@ -37,6 +38,12 @@ from reference_sections import r, z_extent  # noqa: E402
 REPO = Path(__file__).resolve().parent.parent
 NOTES_HEADING = "## Notes (hand-written; kept when the script regenerates this file)"
 LONG_RUN_S = 20.0  # a side whose first run takes longer is run once
+# The 2-thread speedup is measured on at least this much 1-thread slicing: below it thread wake-up,
+# the timer and the shared machine's noise are of the order of the work itself (a 2 ms run of 30 cheap
+# layers measured anything from 1.0x to 2.0x). Layer heights are divided by up to SPEEDUP_MAX_DIV to get it.
+SPEEDUP_MIN_S = 0.25
+SPEEDUP_MAX_DIV = 64
+SPEEDUP_RUNS = 5
 
 
 def run_ours(binary: Path, model: Path, h: float, threads: int) -> tuple[dict, list[float], float]:
@@ -92,6 +99,27 @@ def ours(binary: Path, model: Path, h: float, runs: int) -> tuple[dict, dict, li
     return out[0], out[1], pair_speedups
 
 
+def speedup_job(binary: Path, model: Path, h: float, runs: int, o1: dict, o2: dict) -> dict:
+    """The 2-thread speedup on a job of at least SPEEDUP_MIN_S of 1-thread slicing: at the bench's layer
+    height H when its run is that long already, else at H / k with k the smallest integer (at most
+    SPEEDUP_MAX_DIV) that should make it so. At least SPEEDUP_RUNS interleaved pairs (including those at H
+    when k = 1); the speedup is the fastest 1-thread run over the fastest 2-thread run (the shared machine
+    only ever adds time, and its slow spells last seconds: a pair's own ratio moved 1.2-2.3)."""
+    t1 = o1["slice_s"]
+    k = 1 if t1 >= SPEEDUP_MIN_S else min(SPEEDUP_MAX_DIV, max(2, math.ceil(SPEEDUP_MIN_S / max(t1, 1e-6))))
+    s1, s2, layers = [], [], o1["layers"]
+    if k == 1:
+        s1, s2 = list(o1["slice_runs_s"]), list(o2["slice_runs_s"])
+    more = max(0, SPEEDUP_RUNS - len(s1)) if k == 1 else max(runs, SPEEDUP_RUNS)
+    if more:
+        j1, j2, _ = ours(binary, model, h / k, more)
+        s1 += j1["slice_runs_s"]
+        s2 += j2["slice_runs_s"]
+        layers = j1["layers"]
+    return {"layer_height": h / k, "layers": layers, "slice_1t_s": min(s1), "slice_2t_s": min(s2),
+            "runs_1t_s": s1, "runs_2t_s": s2, "speedup": min(s1) / min(s2) if min(s2) > 0 else None}
+
+
 def occt(model: Path, zs: list[float], runs: int) -> dict:
     t0 = time.perf_counter()
     m = oc.load_step(model)
@@ -144,13 +172,15 @@ def row(res: dict) -> str:
     if "error" in res:
         msg = re.sub(r"\S+\.(?:step|stp|STEP|STP): ", "", res["error"])
         msg = msg.replace("RuntimeError: ", "").replace("nurbslice: error: ", "")
-        return f"| {name} | FAILED: {msg[:160].replace('|', '/')} | | | | | | |"
+        return f"| {name} | FAILED: {msg[:160].replace('|', '/')} | | | | | | | |"
     o1, o2, oc_res = res["ours_1t"], res["ours_2t"], res["occt_1t"]
     ratio, speedup = res["ratio_1t"], res["speedup_2t"]
+    job = res.get("job") or {}
+    job_txt = "-" if job.get("speedup") is None else f"{job['speedup']:.2f} ({job['layers']} x {job['layer_height']:.3g} mm)"
     return (
         f"| {name} | {o1['layers']} | {fmt(o1['ms_per_layer'])} | {fmt(o2['ms_per_layer'])} | "
         f"{fmt(oc_res['ms_per_layer'])} | {'-' if ratio is None else f'{ratio:.2g}'} | {fmt(speedup, 2)} | "
-        f"{fmt(1000 * o1['prepare_s'], 1)} |"
+        f"{job_txt} | {fmt(1000 * o1['prepare_s'], 1)} |"
     )
 
 
@@ -192,6 +222,7 @@ def run_all(args) -> tuple[list, dict]:
                 raise RuntimeError("no layers: nurbslice sections reported none (empty z range)")
             if o1["zs"] != o2["zs"]:
                 raise RuntimeError("1- and 2-thread runs report different z values")
+            job = speedup_job(args.bin, p, args.layer_height, args.runs, o1, o2)
             oc_res = occt(p, o1["zs"], args.runs)
         except Exception as ex:  # noqa: BLE001
             res["error"] = f"{type(ex).__name__}: {ex}"
@@ -204,6 +235,7 @@ def run_all(args) -> tuple[list, dict]:
         res["ratio_1t"] = o1["ms_per_layer"] / oc_res["ms_per_layer"] if oc_res["ms_per_layer"] else None
         res["speedup_pairs"] = pairs
         res["speedup_2t"] = statistics.median(pairs) if pairs else None
+        res["job"] = job
         results.append(res)
         print(row(res), file=sys.stderr, flush=True)
     meta["load_end"] = os.getloadavg()[0]
@@ -220,9 +252,11 @@ def write(results: list, meta: dict, args) -> None:
     toto = sum(x["occt_1t"]["median_s"] for x in ok)
     met_ratio = [Path(x["model"]).stem for x in ok if x["ratio_1t"] is not None and x["ratio_1t"] <= 0.5]
     miss_ratio = [f"{Path(x['model']).stem} {x['ratio_1t']:.2f}" for x in ok if x["ratio_1t"] is not None and x["ratio_1t"] > 0.5]
-    met_speed = [Path(x["model"]).stem for x in ok if x["speedup_2t"] is not None and x["speedup_2t"] >= 1.8]
-    # Speedup where the work is big enough to split: at least 1 ms per layer on one thread.
-    big = [x for x in ok if x["ours_1t"]["ms_per_layer"] and x["ours_1t"]["ms_per_layer"] >= 1.0]
+    job_speed = lambda x: (x.get("job") or {}).get("speedup")  # noqa: E731
+    met_speed = [Path(x["model"]).stem for x in ok if job_speed(x) is not None and job_speed(x) >= 1.8]
+    miss_speed = [f"{Path(x['model']).stem} {job_speed(x):.2f}" for x in ok if job_speed(x) is not None and job_speed(x) < 1.8]
+    jobs_1t = [x["job"]["slice_1t_s"] for x in ok if x.get("job")]
+    jobs_2t = [x["job"]["slice_2t_s"] for x in ok if x.get("job")]
     head = [
         "# Section time per layer: nurbslice vs OCCT BRepAlgoAPI_Section",
         "",
@@ -236,11 +270,15 @@ def write(results: list, meta: dict, args) -> None:
         "excluded; prepare is a one-off per model, in the last column). OCCT: BRepAlgoAPI_Section per placed "
         "solid (SetRunParallel(False), Approximation on, no pcurves; scripts/bench_occt_sections.py's `section`) "
         "on exactly the z values our JSON reports, in the same run; load excluded. 2t speedup: median over the "
-        "run pairs (1 thread, then 2, back to back) of 1-thread time / 2-thread time.",
+        "run pairs (1 thread, then 2, back to back) of 1-thread time / 2-thread time, at H; and on a job of at "
+        f"least {SPEEDUP_MIN_S} s of 1-thread slicing (H divided by an integer up to {SPEEDUP_MAX_DIV} where the "
+        f"run at H is shorter; layer count and height given), fastest of {SPEEDUP_RUNS} interleaved 1-thread runs "
+        "over fastest 2-thread run. The target is judged on the job.",
         "Targets: ours(1t) <= 0.5 x OCCT per layer; 2 threads >= 1.8x faster than 1.",
         "",
-        "| model | layers | ours 1t ms/layer | ours 2t ms/layer | OCCT 1t ms/layer | ours/OCCT | 2t speedup | prepare ms |",
-        "|---|---|---|---|---|---|---|---|",
+        "| model | layers | ours 1t ms/layer | ours 2t ms/layer | OCCT 1t ms/layer | ours/OCCT | 2t speedup at H "
+        "| 2t speedup, job | prepare ms |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     foot = [
         "",
@@ -249,9 +287,10 @@ def write(results: list, meta: dict, args) -> None:
         f"total 2t speedup {fmt(tot1 / tot2 if tot2 else None, 2)}; geometric mean ratio "
         f"{fmt(geo([x['ratio_1t'] for x in ok if x['ratio_1t']]), 3)}.",
         f"Ratio target (<= 0.5) met on {len(met_ratio)} of {len(ok)}; missed on: {', '.join(miss_ratio) or 'none'}.",
-        f"Speedup target (>= 1.8) met on {len(met_speed)} of {len(ok)} ({', '.join(met_speed) or 'none'}); on the "
-        f"{len(big)} models with at least 1 ms per layer the speedups are "
-        f"{', '.join(Path(x['model']).stem + ' ' + fmt(x['speedup_2t'], 2) for x in big) or '-'}.",
+        f"Speedup target (>= 1.8, on the job) met on {len(met_speed)} of {len(ok)}; missed on: "
+        f"{', '.join(miss_speed) or 'none'}. Over all the jobs: 1 thread {sum(jobs_1t):.2f} s, 2 threads "
+        f"{sum(jobs_2t):.2f} s, total speedup {fmt(sum(jobs_1t) / sum(jobs_2t) if jobs_2t else None, 2)}; geometric "
+        f"mean speedup {fmt(geo([job_speed(x) for x in ok if job_speed(x)]), 2)}.",
     ]
     text = "\n".join(head + [row(x) for x in results] + foot) + "\n"
     keep = ""
