@@ -589,7 +589,19 @@ fn fit_trace(
         cum,
     };
     // Budget: 32 span fits per trace point (the trace's steps follow its turning).
+    let n0 = out.len();
     let worst = fit_cubics_within(&src, cx.tol, 32 * tr.pts.len(), out);
+    if debug_level() >= 3 {
+        for g in &out[n0..] {
+            eprintln!(
+                "FIT #{} {:?} -> {:?} len {:.3e}",
+                cx.face.id,
+                g.start(),
+                g.end(),
+                g.length()
+            );
+        }
+    }
     if worst > cx.tol {
         if debug_level() >= 1 {
             for (k, w) in tr.pts.windows(2).enumerate() {
