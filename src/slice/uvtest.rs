@@ -244,18 +244,9 @@ impl UvBoundary {
         if self.loops.is_empty() {
             return None;
         }
-        let (mut total, mut area) = (0i64, 0.0);
+        let area = self.closed_loops_area()?;
+        let mut total = 0i64;
         for poly in &self.loops {
-            let n = poly.len();
-            let (f, l) = (poly[0], poly[n - 1]);
-            // The closing step must come back to the start (no period in between).
-            let gap = |a: f64, b: f64, p: Option<f64>| match p {
-                Some(p) => ((a - b) / p).round() != 0.0,
-                None => false,
-            };
-            if gap(f.0, l.0, self.u_period) || gap(f.1, l.1, self.v_period) {
-                return None;
-            }
             let (mut u0, mut u1, mut v0, mut v1) = (
                 f64::INFINITY,
                 f64::NEG_INFINITY,
@@ -283,10 +274,6 @@ impl UvBoundary {
                     total += winding(poly, uu, vv);
                 }
             }
-            for i in 0..n {
-                let (a, b) = (poly[i], poly[(i + 1) % n]);
-                area += a.0 * b.1 - b.0 * a.1;
-            }
         }
         let base = if area * self.sign < 0.0 { 1 } else { 0 };
         Some(base + total * self.sign as i64 == 1)
@@ -300,6 +287,17 @@ impl UvBoundary {
         if self.whole || self.loops.is_empty() || self.seam.iter().flatten().any(|&x| x) {
             return false;
         }
+        let Some(area) = self.closed_loops_area() else {
+            return false;
+        };
+        let (u0, v0, u1, v1) = self.bbox;
+        let bx = (u1 - u0) * (v1 - v0);
+        bx.is_finite() && bx > 0.0 && 0.5 * area * self.sign < -1e-6 * bx
+    }
+
+    /// Twice the loops' summed signed area in (u, v), or None when a loop does not come back to
+    /// its start (it goes round a period).
+    fn closed_loops_area(&self) -> Option<f64> {
         let mut area = 0.0;
         for poly in &self.loops {
             let n = poly.len();
@@ -307,16 +305,14 @@ impl UvBoundary {
             let round =
                 |a: f64, b: f64, p: Option<f64>| p.is_some_and(|p| ((a - b) / p).round() != 0.0);
             if round(f.0, l.0, self.u_period) || round(f.1, l.1, self.v_period) {
-                return false;
+                return None;
             }
             for i in 0..n {
                 let (a, b) = (poly[i], poly[(i + 1) % n]);
                 area += a.0 * b.1 - b.0 * a.1;
             }
         }
-        let (u0, v0, u1, v1) = self.bbox;
-        let bx = (u1 - u0) * (v1 - v0);
-        bx.is_finite() && bx > 0.0 && 0.5 * area * self.sign < -1e-6 * bx
+        Some(area)
     }
 
     /// The face loops (indices into `Face::loops`) that run along a seam, an edge the face uses
