@@ -5,8 +5,11 @@
 //! fitted by one cubic with the source's end points and end tangents and least-squares handle
 //! lengths (Schneider's method with Newton reparametrisation); the deviation is measured both ways
 //! on samples refined by nearest-point search, and a span that misses the tolerance is halved.
+//! A source that is a circular arc to within a thousandth of the tolerance (a torus cut through
+//! its axis, a B-spline that is a rational circle) is one arc, as a straight span is one line.
 
-use crate::geom2d::{Cubic, Point, Segment, Vec2};
+use crate::geom2d::{Arc, Cubic, Point, Segment, Vec2};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// An exactly evaluable curve: point and derivative at t in [0, 1].
 pub trait Source {
@@ -29,6 +32,10 @@ pub fn fit_cubics(src: &dyn Source, tol: f64, out: &mut Vec<Segment>) -> f64 {
 /// across many C1 knot lines of its surface (each a curvature jump the fit halves down to)
 /// needs more than a short one.
 pub fn fit_cubics_within(src: &dyn Source, tol: f64, budget: usize, out: &mut Vec<Segment>) -> f64 {
+    if let Some(a) = as_arc(src, tol * 1e-3) {
+        out.push(Segment::Arc(a));
+        return 0.0;
+    }
     let mut budget = budget.max(MAX_FITS);
     let mut worst = 0.0;
     fit_span(src, 0.0, 1.0, tol, MAX_DEPTH, &mut budget, &mut worst, out);
@@ -81,6 +88,92 @@ fn fit_span(
     let tm = 0.5 * (t0 + t1);
     fit_span(src, t0, tm, tol, depth - 1, budget, worst, out);
     fit_span(src, tm, t1, tol, depth - 1, budget, worst, out);
+}
+
+/// Largest radius (mm) of an arc recognised in a fitted source.
+const MAX_ARC_RADIUS: f64 = 1e4;
+
+/// Samples of the source the arc test checks (both ends included).
+const ARC_SAMPLES: usize = 2 * SAMPLES;
+
+/// The whole source as one circular arc, when it is one within `eps`: the circle through its
+/// ends and middle (its thirds when it closes), every sample within `eps` of it, turning about
+/// the centre one way by less than a right angle per step, bulging from its chord by more than
+/// 10 eps, on a radius up to [`MAX_ARC_RADIUS`] (else it is a line or a cubic). The arc starts at the source's start
+/// and ends at its end's angle (a closed source gives the whole circle).
+fn as_arc(src: &dyn Source, eps: f64) -> Option<Arc> {
+    let p0 = src.eval(0.0).0;
+    let p1 = src.eval(1.0).0;
+    let pm = src.eval(0.5).0;
+    let size = (pm - p0).hypot().max((p1 - p0).hypot());
+    if size <= 0.0 {
+        return None;
+    }
+    let closed = (p1 - p0).hypot() <= eps;
+    let (b, c) = if closed {
+        (src.eval(1.0 / 3.0).0, src.eval(2.0 / 3.0).0)
+    } else {
+        (pm, p1)
+    };
+    let center = circumcenter(p0, b, c)?;
+    let r = (p0 - center).hypot();
+    if !r.is_finite() || r <= eps {
+        return None;
+    }
+    let mut prev = (p0 - center).atan2();
+    let a0 = prev;
+    let mut sweep = 0.0;
+    for i in 1..=ARC_SAMPLES {
+        let p = if i == ARC_SAMPLES {
+            p1
+        } else {
+            src.eval(i as f64 / ARC_SAMPLES as f64).0
+        };
+        if ((p - center).hypot() - r).abs() > eps {
+            return None;
+        }
+        let a = (p - center).atan2();
+        let mut d = a - prev;
+        if d > PI {
+            d -= TAU;
+        } else if d <= -PI {
+            d += TAU;
+        }
+        if d.abs() >= FRAC_PI_2 || d * sweep < 0.0 || d == 0.0 {
+            return None;
+        }
+        sweep += d;
+        prev = a;
+    }
+    if closed {
+        if (sweep.abs() - TAU).abs() > 0.1 {
+            return None;
+        }
+        sweep = TAU.copysign(sweep);
+    }
+    // A straight source passes the test on a huge circle (a line 1 mm long on a radius of
+    // 5.5e8 mm; a B-spline edge 477 mm long bowed by 13 nm, on 2.2e9 mm): an arc must bulge
+    // from its chord by clearly more than eps, on a radius a printer can draw (and whose
+    // centre does not swamp the area sums).
+    let sagitta = r * (1.0 - (0.5 * sweep.abs().min(PI)).cos());
+    if sagitta <= 10.0 * eps || r > MAX_ARC_RADIUS {
+        return None;
+    }
+    Some(Arc::new(center, r, a0, sweep))
+}
+
+/// Centre of the circle through three points; None when they are (nearly) on one line.
+fn circumcenter(a: Point, b: Point, c: Point) -> Option<Point> {
+    let (ab, ac) = (b - a, c - a);
+    let det = 2.0 * (ab.x * ac.y - ab.y * ac.x);
+    let scale = ab.dot(ab).max(ac.dot(ac));
+    if det.abs() <= 1e-12 * scale {
+        return None;
+    }
+    let (l1, l2) = (ab.dot(ab), ac.dot(ac));
+    let ux = (ac.y * l1 - ab.y * l2) / det;
+    let uy = (ab.x * l2 - ac.x * l1) / det;
+    Some(Point::new(a.x + ux, a.y + uy))
 }
 
 fn unit(v: Vec2) -> Vec2 {
@@ -275,6 +368,70 @@ mod tests {
                 Vec2::new(-self.a * th.sin() * k, self.b * th.cos() * k),
             )
         }
+    }
+
+    /// A circle travelled at an uneven speed (the meridian a torus's axial plane cuts, traced
+    /// and projected back): one arc on the exact circle, open or closed, in its direction.
+    /// An ellipse 1.00001 : 1 (0.1 um off the circle at r = 10) is not one.
+    #[test]
+    fn a_source_on_a_circle_is_one_arc() {
+        struct Circle {
+            c: Point,
+            r: f64,
+            th0: f64,
+            k: f64,
+        }
+        impl Source for Circle {
+            fn eval(&self, t: f64) -> (Point, Vec2) {
+                // Uneven speed: th = th0 + k (t + 0.3 t^2) / 1.3.
+                let th = self.th0 + self.k * (t + 0.3 * t * t) / 1.3;
+                let dth = self.k * (1.0 + 0.6 * t) / 1.3;
+                (
+                    Point::new(self.c.x + self.r * th.cos(), self.c.y + self.r * th.sin()),
+                    Vec2::new(-self.r * th.sin() * dth, self.r * th.cos() * dth),
+                )
+            }
+        }
+        for (k, th0) in [(2.5, 0.4), (-1.2, 3.0), (TAU, 1.0), (-TAU, -2.0)] {
+            let src = Circle {
+                c: Point::new(4.2, -4.67),
+                r: 0.03,
+                th0,
+                k,
+            };
+            let mut segs = Vec::new();
+            assert_eq!(fit_cubics(&src, 1e-3, &mut segs), 0.0);
+            let [Segment::Arc(a)] = segs[..] else {
+                panic!("sweep {k}: {segs:?}");
+            };
+            assert!((a.center - src.c).hypot() < 1e-12, "{a:?}");
+            assert!((a.radius - 0.03).abs() < 1e-12, "{a:?}");
+            assert!((a.sweep - k).abs() < 1e-9, "sweep {} for {k}", a.sweep);
+            assert!((a.from() - src.eval(0.0).0).hypot() < 1e-12);
+            assert!((a.to() - src.eval(1.0).0).hypot() < 1e-12);
+        }
+        let e = Ellipse {
+            a: 10.0001,
+            b: 10.0,
+            t0: 0.2,
+            t1: 2.0,
+        };
+        let mut segs = Vec::new();
+        fit_cubics(&e, 1e-3, &mut segs);
+        assert!(
+            segs.iter().all(|s| matches!(s, Segment::Cubic(_))),
+            "{segs:?}"
+        );
+        // A straight source is a line, not an arc on a huge circle through its samples.
+        let flat = Ellipse {
+            a: 6.0,
+            b: 1e-9,
+            t0: 0.5,
+            t1: 2.5,
+        };
+        let mut segs = Vec::new();
+        fit_cubics(&flat, 1e-3, &mut segs);
+        assert!(matches!(segs[..], [Segment::Line(_)]), "{segs:?}");
     }
 
     #[test]
