@@ -1284,6 +1284,95 @@ mod tests {
         assert!((face.surface.eval(fu, fv) - got).magnitude() < 1e-12);
     }
 
+    /// A bent lead: a torus band (major 0.2, minor 0.06, axis horizontal) between the
+    /// meridian circles u = -0.3 and u = 0.9, across the torus's seam, as a Wurth choke's
+    /// winding leads are written. The plane z = 0.1 cuts the whole torus in two ovals, one at u
+    /// in [0.40, 0.80] inside the band and its mirror at u in [2.35, 2.75] outside it; no
+    /// boundary edge crosses the plane. The band's loops are unwrapped each from its own start
+    /// (u = 2 pi - 0.3 and u = 0.9), and the box the seeding grid covers was u in [0.9,
+    /// 2 pi - 0.3], the band's complement: the lead's section was lost.
+    #[test]
+    fn a_closed_section_of_a_torus_band_between_two_meridians_is_found() {
+        use crate::brep::curve::Curve3;
+        use crate::brep::topology::{Edge, Loop, OrientedEdge};
+        use std::f64::consts::TAU;
+        let (major, minor) = (0.2, 0.06);
+        let f = Frame {
+            o: Point3::new(0.0, 0.0, 0.0),
+            x: Vector3::new(1.0, 0.0, 0.0),
+            y: Vector3::new(0.0, 0.0, 1.0),
+            z: Vector3::new(0.0, -1.0, 0.0),
+        };
+        let meridian = |u: f64| {
+            let radial = f.x * u.cos() + f.y * u.sin();
+            let c = f.o + radial * major;
+            let cf = Frame {
+                o: c,
+                x: radial,
+                y: f.z,
+                z: radial.cross(f.z),
+            };
+            let p = c + radial * minor;
+            Edge {
+                id: 0,
+                curve: Curve3::Circle { f: cf, r: minor },
+                t0: 0.0,
+                t1: TAU,
+                start: p,
+                end: p,
+                vertices: [p, p],
+            }
+        };
+        let edges = vec![meridian(-0.3), meridian(0.9)];
+        let ranges: Vec<(f64, f64)> = edges
+            .iter()
+            .map(|e| (e.start.z - minor, e.start.z + minor))
+            .collect();
+        let face = Face {
+            id: 7,
+            surface: Surface::Torus { f, major, minor },
+            same_sense: true,
+            loops: vec![
+                Loop {
+                    id: 1,
+                    edges: vec![OrientedEdge {
+                        edge: 0,
+                        forward: false,
+                    }],
+                    vertex: None,
+                },
+                Loop {
+                    id: 2,
+                    edges: vec![OrientedEdge {
+                        edge: 1,
+                        forward: true,
+                    }],
+                    vertex: None,
+                },
+            ],
+        };
+        let solid = Solid::of_face(face.clone(), edges);
+        let pf = PreparedFace::new(&solid, 0, &face, &ranges);
+        let cx = FaceCtx::lone(&solid, &pf, 0.1);
+        let mut out = Vec::new();
+        traced_pieces(&cx, &[], &mut out).unwrap();
+        assert_eq!(out.len(), 1, "{out:?}");
+        assert_eq!((out[0].start, out[0].end), (None, None));
+        let segs = &out[0].segs;
+        assert!((segs[0].start() - segs[segs.len() - 1].end()).hypot() < 1e-9);
+        // On the torus, inside the band.
+        for g in segs {
+            for i in 0..=8 {
+                let q = g.eval(i as f64 / 8.0);
+                let p = Point3::new(q.x, q.y, 0.1);
+                let (u, v) = face.surface.inverse(p, None);
+                let d = (face.surface.eval(u, v) - p).magnitude();
+                assert!(d < 1e-3, "{q:?} {d}");
+                assert!((0.39..0.81).contains(&u.rem_euclid(TAU)), "u {u} at {q:?}");
+            }
+        }
+    }
+
     fn lone_face_solid(surface: Surface) -> (Face, Solid) {
         let face = Face {
             id: 7,

@@ -141,6 +141,8 @@ impl UvBoundary {
             src,
         };
 
+        uvb.narrow_periodic_box();
+
         let singular: Vec<f64> = match s {
             Surface::Cone { r, tan, .. } => vec![-r / tan],
             Surface::Sphere { .. } => {
@@ -163,6 +165,78 @@ impl UvBoundary {
             }
         }
         uvb
+    }
+
+    /// In a periodic direction, the box is the period less the widest stretch outside the face
+    /// with no boundary sample in it. Loops that each go round the other period (the two end
+    /// circles of a bent tube: a torus band between two meridians) are unwrapped each from its
+    /// own start, and the box between their extremes can be the band's complement (a
+    /// choke's lead: the box held the 296 degrees the face leaves out and the grid that seeds
+    /// its closed sections never saw the face).
+    fn narrow_periodic_box(&mut self) {
+        if self.whole || self.loops.is_empty() {
+            return;
+        }
+        for k in 0..2 {
+            let Some(p) = (if k == 0 { self.u_period } else { self.v_period }) else {
+                continue;
+            };
+            let (lo, hi) = if k == 0 {
+                (self.bbox.0, self.bbox.2)
+            } else {
+                (self.bbox.1, self.bbox.3)
+            };
+            if !(lo.is_finite() && hi.is_finite()) {
+                continue;
+            }
+            let mut xs: Vec<f64> = self
+                .loops
+                .iter()
+                .flatten()
+                .map(|q| (if k == 0 { q.0 } else { q.1 } - lo).rem_euclid(p))
+                .collect();
+            xs.sort_by(f64::total_cmp);
+            // Gaps between consecutive samples round the period: (start, length).
+            let mut gaps: Vec<(f64, f64)> = xs
+                .windows(2)
+                .map(|w| (w[0], w[1] - w[0]))
+                .chain(std::iter::once((
+                    xs[xs.len() - 1],
+                    xs[0] + p - xs[xs.len() - 1],
+                )))
+                .filter(|g| g.1 > 1e-6 * p)
+                .collect();
+            gaps.sort_by(|a, b| b.1.total_cmp(&a.1));
+            let other = if k == 0 {
+                0.5 * (self.bbox.1 + self.bbox.3)
+            } else {
+                0.5 * (self.bbox.0 + self.bbox.2)
+            };
+            for &(g0, len) in gaps.iter().take(3) {
+                let mid = lo + g0 + 0.5 * len;
+                let probe = if k == 0 {
+                    self.contains(mid, other)
+                } else {
+                    self.contains(other, mid)
+                };
+                if probe != Some(false) {
+                    continue;
+                }
+                // The face runs from the gap's end round to its start.
+                let width = p - len;
+                if width < (hi - lo) - 1e-9 * p {
+                    let a = lo + (g0 + len).rem_euclid(p);
+                    if k == 0 {
+                        self.bbox.0 = a;
+                        self.bbox.2 = a + width;
+                    } else {
+                        self.bbox.1 = a;
+                        self.bbox.3 = a + width;
+                    }
+                }
+                break;
+            }
+        }
     }
 
     /// (u, v) of the boundary sample nearest to `p`: a starting point for Newton.
