@@ -830,11 +830,9 @@ fn interior_z_extremes(
                     u0 + (u1 - u0) * i as f64 / n as f64,
                     v0 + (v1 - v0) * j as f64 / n as f64,
                 );
-                if inside(u, v) {
-                    let val = sign * z(u, v);
-                    if best.is_none_or(|b| val > b.2) {
-                        best = Some((u, v, val));
-                    }
+                let val = sign * z(u, v);
+                if best.is_none_or(|b| val > b.2) && inside(u, v) {
+                    best = Some((u, v, val));
                 }
             }
         }
@@ -852,11 +850,12 @@ fn interior_z_extremes(
                 };
                 let uu = wrap(u + a, u0, u1, dom.u_period);
                 let vv = wrap(v + b, v0, v1, dom.v_period);
-                if uu < u0 || uu > u1 || vv < v0 || vv > v1 || !inside(uu, vv) {
+                if uu < u0 || uu > u1 || vv < v0 || vv > v1 {
                     continue;
                 }
+                // The inside test (a scan of the boundary) only for a step that gains.
                 let w = sign * z(uu, vv);
-                if w > val {
+                if w > val && inside(uu, vv) {
                     (u, v, val, moved) = (uu, vv, w, true);
                 }
             }

@@ -32,6 +32,10 @@ pub struct UvBoundary {
     pub bbox: (f64, f64, f64, f64),
     /// Per loop, its index in `Face::loops` (VERTEX_LOOPs have no polyline).
     src: Vec<usize>,
+    /// Per loop, its (u0, u1, v0, v1) box.
+    loop_boxes: Vec<(f64, f64, f64, f64)>,
+    /// [`Self::closed_loops_area`], computed once (the winding test asks it at every point).
+    closed_area: Option<f64>,
 }
 
 /// Samples per edge for the boundary polyline (the polyline only classifies points that lie
@@ -139,7 +143,25 @@ impl UvBoundary {
             sign: if face.same_sense { 1.0 } else { -1.0 },
             bbox,
             src,
+            loop_boxes: Vec::new(),
+            closed_area: None,
         };
+        uvb.loop_boxes = uvb
+            .loops
+            .iter()
+            .map(|poly| {
+                poly.iter().fold(
+                    (
+                        f64::INFINITY,
+                        f64::NEG_INFINITY,
+                        f64::INFINITY,
+                        f64::NEG_INFINITY,
+                    ),
+                    |b, q| (b.0.min(q.0), b.1.max(q.0), b.2.min(q.1), b.3.max(q.1)),
+                )
+            })
+            .collect();
+        uvb.closed_area = uvb.closed_loops_area();
 
         uvb.narrow_periodic_box();
 
@@ -318,34 +340,23 @@ impl UvBoundary {
         if self.loops.is_empty() {
             return None;
         }
-        let area = self.closed_loops_area()?;
+        let area = self.closed_area?;
         let mut total = 0i64;
-        for poly in &self.loops {
-            let (mut u0, mut u1, mut v0, mut v1) = (
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-            );
-            for q in poly {
-                u0 = u0.min(q.0);
-                u1 = u1.max(q.0);
-                v0 = v0.min(q.1);
-                v1 = v1.max(q.1);
-            }
-            let shifts = |x: f64, lo: f64, hi: f64, p: Option<f64>| -> Vec<f64> {
-                match p {
-                    Some(p) => {
-                        let k0 = ((lo - x) / p).floor() as i64;
-                        let k1 = ((hi - x) / p).ceil() as i64;
-                        (k0..=k1.min(k0 + 4)).map(|k| x + k as f64 * p).collect()
-                    }
-                    None => vec![x],
+        for (poly, &(u0, u1, v0, v1)) in self.loops.iter().zip(&self.loop_boxes) {
+            // The copies of the point, a period apart, that can lie in the loop's box.
+            let shifts = |x: f64, lo: f64, hi: f64, p: Option<f64>| match p {
+                Some(p) => {
+                    let k0 = ((lo - x) / p).floor() as i64;
+                    let k1 = ((hi - x) / p).ceil() as i64;
+                    (k0, k1.min(k0 + 4), p)
                 }
+                None => (0, 0, 0.0),
             };
-            for &uu in &shifts(u, u0, u1, self.u_period) {
-                for &vv in &shifts(v, v0, v1, self.v_period) {
-                    total += winding(poly, uu, vv);
+            let (ku0, ku1, pu) = shifts(u, u0, u1, self.u_period);
+            let (kv0, kv1, pv) = shifts(v, v0, v1, self.v_period);
+            for ku in ku0..=ku1 {
+                for kv in kv0..=kv1 {
+                    total += winding(poly, u + ku as f64 * pu, v + kv as f64 * pv);
                 }
             }
         }
@@ -361,7 +372,7 @@ impl UvBoundary {
         if self.whole || self.loops.is_empty() || self.seam.iter().flatten().any(|&x| x) {
             return false;
         }
-        let Some(area) = self.closed_loops_area() else {
+        let Some(area) = self.closed_area else {
             return false;
         };
         let (u0, v0, u1, v1) = self.bbox;
@@ -479,18 +490,24 @@ impl UvBoundary {
                 }
                 // Shift the query across by whole periods into the segment's span.
                 let (lo, hi) = (a0.min(a1), a0.max(a1));
-                let shifts: Vec<f64> = match pa.filter(|_| wrap) {
+                // (No Vec: this runs per boundary step and ray, at every inside test.)
+                let (k0, k1, step) = match pa.filter(|_| wrap) {
                     Some(p) => {
                         let k0 = ((lo - qa) / p).ceil() as i64;
                         let k1 = ((hi - qa) / p).floor() as i64;
                         if k1 - k0 > 4 {
                             continue;
                         }
-                        (k0..=k1).map(|k| qa + k as f64 * p).collect()
+                        (k0, k1, p)
                     }
-                    None => vec![qa],
+                    None => (0, 0, 0.0),
                 };
-                for qa2 in shifts {
+                for k in k0..=k1 {
+                    let qa2 = if step == 0.0 {
+                        qa
+                    } else {
+                        qa + k as f64 * step
+                    };
                     // half-open rule to count a vertex once
                     if !((a0 <= qa2 && qa2 < a1) || (a1 <= qa2 && qa2 < a0)) {
                         continue;
