@@ -22,6 +22,9 @@ use std::collections::{BTreeMap, HashMap};
 pub struct SolidItem {
     pub id: u64,
     pub rep: u64,
+    /// For a SHELL_BASED_SURFACE_MODEL (`id`): the OPEN_SHELLs of the representation's surface
+    /// models, to be sewn into solids; empty for a solid.
+    pub open_shells: Vec<u64>,
 }
 
 #[derive(Clone, Debug)]
@@ -46,8 +49,6 @@ pub struct Structure {
     pub links: Vec<Link>,
     pub units: HashMap<u64, Units>,
     pub warnings: Vec<String>,
-    /// OPEN_SHELL surface models skipped (not solids).
-    pub open_shells: Vec<u64>,
 }
 
 const SOLID_ITEMS: [&str; 5] = [
@@ -302,6 +303,8 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
     let mut solid_items: Vec<(usize, SolidItem)> = Vec::new();
     for (k, items) in items_of.iter().enumerate() {
         let rid = reps[k];
+        // The representation's surface models, sewn together (FreeCAD writes one per face).
+        let mut surface: Option<usize> = None;
         for &it in items {
             let Ok(inst) = acc.inst(it, None) else {
                 st.warnings.push(format!(
@@ -320,13 +323,38 @@ pub fn read_structure(file: &StepFile) -> Result<Structure> {
                         let si = acc.inst(sh, Some(&e))?;
                         let sname = si.records[0].name.as_str();
                         if sname == "CLOSED_SHELL" || sname == "ORIENTED_CLOSED_SHELL" {
-                            solid_items.push((k, SolidItem { id: sh, rep: rid }));
+                            solid_items.push((
+                                k,
+                                SolidItem {
+                                    id: sh,
+                                    rep: rid,
+                                    open_shells: Vec::new(),
+                                },
+                            ));
                         } else {
-                            st.open_shells.push(sh);
+                            let i = *surface.get_or_insert_with(|| {
+                                solid_items.push((
+                                    k,
+                                    SolidItem {
+                                        id: it,
+                                        rep: rid,
+                                        open_shells: Vec::new(),
+                                    },
+                                ));
+                                solid_items.len() - 1
+                            });
+                            solid_items[i].1.open_shells.push(sh);
                         }
                     }
                 } else {
-                    solid_items.push((k, SolidItem { id: it, rep: rid }));
+                    solid_items.push((
+                        k,
+                        SolidItem {
+                            id: it,
+                            rep: rid,
+                            open_shells: Vec::new(),
+                        },
+                    ));
                 }
             } else if name == "MAPPED_ITEM" {
                 let e = Ent {

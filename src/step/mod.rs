@@ -10,6 +10,7 @@ pub mod assembly;
 pub mod error;
 pub mod geometry;
 pub mod part21;
+pub mod sew;
 pub mod topology;
 pub mod units;
 
@@ -84,12 +85,9 @@ fn build(file: &part21::StepFile, name: &str) -> Result<Model, StepError> {
         ..Default::default()
     };
     model.warnings.extend(st.warnings.iter().cloned());
-    for sh in &st.open_shells {
-        model.warnings.push(format!(
-            "entity #{sh}: OPEN_SHELL of a surface model is not a solid; ignored"
-        ));
-    }
     let mut part_of_group = vec![None; st.groups.len()];
+    // Per group, the faces of its surface models that did not close there.
+    let mut sheets: Vec<Vec<crate::brep::topology::Solid>> = vec![Vec::new(); st.groups.len()];
     let mut loaded_face_ids: HashSet<u64> = HashSet::new();
     let mut unit_set = false;
     for (g, group) in st.groups.iter().enumerate() {
@@ -111,6 +109,17 @@ fn build(file: &part21::StepFile, name: &str) -> Result<Model, StepError> {
                 ));
             }
             let reader = GeomReader::new(Access { file }, units);
+            if !item.open_shells.is_empty() {
+                let (closed, open) = surface_model(&reader, item, &mut model.warnings);
+                for s in closed {
+                    for f in s.faces() {
+                        loaded_face_ids.insert(f.id);
+                    }
+                    solids.push(s);
+                }
+                sheets[g].extend(open);
+                continue;
+            }
             let (solid, warnings) = topology::TopoReader::new(&reader).solid(item.id)?;
             model.warnings.extend(warnings);
             let bad = topology::unmatched_edges(&solid);
@@ -133,6 +142,9 @@ fn build(file: &part21::StepFile, name: &str) -> Result<Model, StepError> {
             }
             solids.push(solid);
         }
+        if solids.is_empty() {
+            continue;
+        }
         let pname = if group.name.trim().is_empty() {
             solids
                 .first()
@@ -149,11 +161,9 @@ fn build(file: &part21::StepFile, name: &str) -> Result<Model, StepError> {
             solids,
         });
     }
-    if model.parts.is_empty() {
-        return Err(no_solid(file, &st));
-    }
+    let placements = assembly::instances(&st)?;
     let mut seen = vec![false; model.parts.len()];
-    for (g, t, path) in assembly::instances(&st)? {
+    for (g, t, path) in placements.iter().cloned() {
         if let Some(p) = part_of_group[g] {
             seen[p] = true;
             model.instances.push(Instance {
@@ -174,6 +184,10 @@ fn build(file: &part21::StepFile, name: &str) -> Result<Model, StepError> {
                 ),
             ));
         }
+    }
+    sew_across_parts(&mut model, &sheets, &placements, &mut loaded_face_ids);
+    if model.parts.is_empty() {
+        return Err(no_solid(file, &st));
     }
     // Nothing vanishes silently: faces in the file that no solid uses.
     let mut unused = Vec::new();
@@ -198,6 +212,110 @@ fn build(file: &part21::StepFile, name: &str) -> Result<Model, StepError> {
         ));
     }
     Ok(model)
+}
+
+/// The faces that the groups' surface models left open, placed by every instance of their group
+/// and sewn together: the solids they close into are one more part, placed as they are (FreeCAD
+/// and OCCT write a shell model as one part per face). What still does not close is named in a
+/// warning.
+fn sew_across_parts(
+    model: &mut Model,
+    sheets: &[Vec<crate::brep::topology::Solid>],
+    placements: &[(usize, crate::brep::frame::Transform, String)],
+    loaded: &mut HashSet<u64>,
+) {
+    let mut placed = Vec::new();
+    let mut paths: Vec<&str> = Vec::new();
+    for (g, t, path) in placements {
+        for s in &sheets[*g] {
+            placed.push(s.transformed(t));
+            paths.push(path);
+        }
+    }
+    if placed.is_empty() {
+        return;
+    }
+    let faces: usize = placed.iter().map(|s| s.faces().count()).sum();
+    let first = placed[0].id;
+    // Named after the assembly that holds the sheets: the paths' common parent.
+    let name = paths
+        .iter()
+        .map(|p| p.rsplit_once('/').map_or("", |x| x.0))
+        .reduce(|a, b| if a == b { a } else { "" })
+        .filter(|n| !n.is_empty())
+        .unwrap_or("surface model")
+        .to_string();
+    let sewn = sew::sew_sheets(&name, placed);
+    if !sewn.solids.is_empty() {
+        for s in &sewn.solids {
+            for f in s.faces() {
+                loaded.insert(f.id);
+            }
+        }
+        model.warnings.push(format!(
+            "{faces} faces of surface models that close in no single part (from OPEN_SHELL #{first}) sewn across parts into {} solid{} ({} edge pairs joined), sliced as part '{name}'",
+            sewn.solids.len(),
+            if sewn.solids.len() == 1 { "" } else { "s" },
+            sewn.joined
+        ));
+        model.parts.push(Part {
+            name: name.clone(),
+            rep_id: first,
+            solids: sewn.solids,
+        });
+        model
+            .instances
+            .push(Model::identity_instance(model.parts.len() - 1, name));
+    }
+    if sewn.open_faces > 0 {
+        model.warnings.push(format!(
+            "{} face{} of surface models (from OPEN_SHELL #{first}) {} not close into a solid; ignored",
+            sewn.open_faces,
+            if sewn.open_faces == 1 { "" } else { "s" },
+            if sewn.open_faces == 1 { "does" } else { "do" },
+        ));
+    }
+}
+
+/// The solids sewn from a surface model's OPEN_SHELLs, and the faces that did not close (a
+/// sheet). A surface model is not a solid by declaration: where it cannot be read, the load
+/// goes on without it, with a warning that says so.
+fn surface_model(
+    reader: &GeomReader,
+    item: &assembly::SolidItem,
+    warnings: &mut Vec<String>,
+) -> (
+    Vec<crate::brep::topology::Solid>,
+    Option<crate::brep::topology::Solid>,
+) {
+    let shells = &item.open_shells;
+    let what = format!(
+        "entity #{}: surface model ({} OPEN_SHELL{} from #{})",
+        item.id,
+        shells.len(),
+        if shells.len() == 1 { "" } else { "s" },
+        shells[0]
+    );
+    match topology::TopoReader::new(reader).surface_model(item.id, shells) {
+        Err(e) => {
+            warnings.push(format!("{what} cannot be read ({e}); ignored"));
+            (Vec::new(), None)
+        }
+        Ok((sewn, w)) => {
+            warnings.extend(w);
+            let n = sewn.solids.len();
+            if n > 0 {
+                warnings.push(format!(
+                    "{what} sewn into {n} solid{} ({} edge pair{} joined by position within {} mm)",
+                    if n == 1 { "" } else { "s" },
+                    sewn.joined,
+                    if sewn.joined == 1 { "" } else { "s" },
+                    sew::SEW_TOL
+                ));
+            }
+            (sewn.solids, sewn.open)
+        }
+    }
 }
 
 /// The error for a file without a solid, naming where one was expected: the first shape

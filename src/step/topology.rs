@@ -86,6 +86,24 @@ impl<'g, 'a> TopoReader<'g, 'a> {
         Ok((solid, self.warnings))
     }
 
+    /// The OPEN_SHELLs `shells` of the surface model `id` (KiCad, FreeCAD), read with their
+    /// edges shared as in a solid and sewn (see [`super::sew`]) into one solid per closed
+    /// component.
+    pub fn surface_model(
+        mut self,
+        id: u64,
+        shells: &[u64],
+    ) -> Result<(super::sew::Sewn, Vec<String>)> {
+        let name = self.g.acc.ent(id, None)?.string(0);
+        let mut faces = Vec::new();
+        for &sh in shells {
+            let s = self.shell(sh, None, false, false, 0)?;
+            faces.extend(s.faces.into_iter().map(|f| (sh, f)));
+        }
+        let sewn = super::sew::sew(&name, faces, self.edges);
+        Ok((sewn, self.warnings))
+    }
+
     fn shell(
         &mut self,
         id: u64,
