@@ -84,9 +84,6 @@ fn split_at_junctions(faces: &mut [(u64, Face)], edges: &mut Vec<Edge>) -> usize
         .iter()
         .flat_map(|&e| [(e, edges[e].start), (e, edges[e].end)])
         .collect();
-    let near = |p: Point3, q: Point3| {
-        (p.x - q.x).abs() <= SEW_TOL && (p.y - q.y).abs() <= SEW_TOL && (p.z - q.z).abs() <= SEW_TOL
-    };
     // Per edge to split, its pieces (new edge indices, in its own direction).
     let mut pieces_of: std::collections::HashMap<usize, Vec<usize>> = Default::default();
     for &e in &free {
@@ -348,9 +345,6 @@ fn coincident_pairs(edges: &[Edge], free: &[usize]) -> Vec<(usize, usize, bool)>
     order.sort_by(|&a, &b| lo(&edges[a]).total_cmp(&lo(&edges[b])));
     let mut used = vec![false; order.len()];
     let mut out = Vec::new();
-    let close = |p: truck_base::cgmath64::Point3, q: truck_base::cgmath64::Point3| {
-        (p.x - q.x).abs() <= SEW_TOL && (p.y - q.y).abs() <= SEW_TOL && (p.z - q.z).abs() <= SEW_TOL
-    };
     for i in 0..order.len() {
         if used[i] {
             continue;
@@ -364,8 +358,8 @@ fn coincident_pairs(edges: &[Edge], free: &[usize]) -> Vec<(usize, usize, bool)>
             if used[j] {
                 continue;
             }
-            let same = close(a.start, b.start) && close(a.end, b.end);
-            let against = close(a.start, b.end) && close(a.end, b.start);
+            let same = near(a.start, b.start) && near(a.end, b.end);
+            let against = near(a.start, b.end) && near(a.end, b.start);
             if !(same || against) {
                 continue;
             }
@@ -393,6 +387,11 @@ fn coincident_pairs(edges: &[Edge], free: &[usize]) -> Vec<(usize, usize, bool)>
         }
     }
     out
+}
+
+/// Are two points within SEW_TOL in every coordinate?
+fn near(p: truck_base::cgmath64::Point3, q: truck_base::cgmath64::Point3) -> bool {
+    (p.x - q.x).abs() <= SEW_TOL && (p.y - q.y).abs() <= SEW_TOL && (p.z - q.z).abs() <= SEW_TOL
 }
 
 /// Distance from `p` to the edge.
