@@ -559,6 +559,25 @@ mod tests {
         assert_eq!(solid.edges.len(), 13);
     }
 
+    /// The cube written as two parts of three faces each (FreeCAD and OCCT write a part per
+    /// face): each part alone is an open sheet with its own edges, the two sheets together one
+    /// solid.
+    #[test]
+    fn two_open_sheets_are_sewn_into_one_solid() {
+        let (faces, edges) = cube_faces();
+        let (a, b): (Vec<_>, Vec<_>) = faces.into_iter().partition(|f| f.1.id < 103);
+        let sa = sew("a", a, edges.clone());
+        let sb = sew("b", b, edges);
+        assert!(sa.solids.is_empty() && sb.solids.is_empty());
+        // Each half joins the 2 edges its own faces share.
+        assert_eq!((sa.joined, sb.joined), (2, 2));
+        let sheets = vec![sa.open.unwrap(), sb.open.unwrap()];
+        assert_eq!(sheets[0].edges.len() + sheets[1].edges.len(), 20);
+        let s = sew_sheets("cube", sheets);
+        assert_eq!((s.solids.len(), s.open_faces, s.joined), (1, 0, 8));
+        assert!(super::super::topology::unmatched_edges(&s.solids[0]).is_empty());
+    }
+
     /// Without its top, the cube is an open sheet: no solid, its five faces counted open.
     #[test]
     fn an_open_box_is_no_solid() {
