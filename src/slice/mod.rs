@@ -85,6 +85,9 @@ pub struct PreparedSolid {
     /// non-manifold one.
     edge_faces: Vec<Option<[usize; 2]>>,
     critical: Vec<f64>,
+    /// The heights of the solid's vertices, horizontal faces and surface tops
+    /// ([`critical_heights`]; `critical` adds the edges' own extremes), sorted.
+    levels: Vec<f64>,
     /// Per face, the exact z range of its boundary (edges and VERTEX_LOOPs).
     face_edge_z: Vec<(f64, f64)>,
     /// Per face, its exact z range (boundary and interior extremes), made when first needed.
@@ -115,7 +118,8 @@ impl PreparedSolid {
             .iter()
             .map(|f| f.zmax)
             .fold(f64::NEG_INFINITY, f64::max);
-        let mut critical = critical_heights(&solid);
+        let levels = critical_heights(&solid);
+        let mut critical = levels.clone();
         // An edge's own z extremes (the top of a tilted circle or of a curved trimming edge): a
         // plane there touches the edge at a point and the section of the faces beside it is
         // decided off it, like at a vertex.
@@ -169,6 +173,7 @@ impl PreparedSolid {
             profiles,
             edge_faces,
             critical,
+            levels,
             face_edge_z,
             face_z,
             zmin: zlo,
@@ -191,6 +196,17 @@ impl PreparedSolid {
             (a.min(c), b.max(d))
         });
         h < lo || h > hi
+    }
+
+    /// The level (a vertex's or a horizontal face's height) nearest to `h` within `band`.
+    fn level_within(&self, h: f64, band: f64) -> Option<f64> {
+        let i = self.levels.partition_point(|z| *z < h);
+        [i.checked_sub(1), Some(i)]
+            .into_iter()
+            .flatten()
+            .filter_map(|k| self.levels.get(k).copied())
+            .filter(|z| (z - h).abs() <= band)
+            .min_by(|a, b| (a - h).abs().total_cmp(&(b - h).abs()))
     }
 
     fn near_critical(&self, h: f64) -> Option<f64> {
@@ -226,9 +242,8 @@ impl PreparedSolid {
                 }
             }
         };
-        match self.near_critical(z) {
-            None => run(z),
-            Some(zc) => {
+        let at_critical = |zc: f64| -> Result<Vec<Contour>, SliceError> {
+            {
                 // Both sides; keep the one with more material (the closure of the solid there).
                 let mut best: Option<(f64, f64, Vec<Contour>)> = None;
                 let mut areas = Vec::new();
@@ -283,6 +298,22 @@ impl PreparedSolid {
                     None => run(zc + 2.0 * Z_EPS).map(keep),
                 }
             }
+        };
+        match self.near_critical(z) {
+            Some(zc) => at_critical(zc),
+            // A layer that fails within FACE_BAND of a vertex's or horizontal face's height is
+            // cut as at that height: there the file's own fitting can leave a sliver (a
+            // B-spline edge fitted to 0.3 um pokes above the top face it bounds) that no face
+            // closes.
+            None => run(z).or_else(|e| match self.level_within(z, FACE_BAND) {
+                Some(zc) => {
+                    if debug_level() >= 1 {
+                        eprintln!("z = {z}: {}; cut as at z = {zc}", e.message);
+                    }
+                    at_critical(zc).map_err(|_| e)
+                }
+                None => Err(e),
+            }),
         }
     }
 
@@ -1012,6 +1043,7 @@ pub fn material(sections: &[SolidSection], tol: f64, merge_gap: f64) -> Vec<Regi
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::brep::curve::Curve3;
     use crate::brep::frame::Frame;
     use crate::brep::surface::Surface;
     use crate::brep::topology::{Edge, Loop, OrientedEdge, Shell};
@@ -1093,6 +1125,46 @@ mod tests {
         let secs = s.section(0.5, &SliceOptions::default())?;
         let cs: Vec<&Contour> = secs.iter().flat_map(|x| &x.contours).collect();
         Ok((cs.len(), cs.iter().map(|c| c.signed_area()).sum()))
+    }
+
+    /// The box's top edge along y = 0 written as a curve that rises 0.3 um above the top face
+    /// for 0.2 mm (a B-spline edge that its writer fitted to 0.3 um: Onshape's gear teeth at
+    /// z = 3.9). A plane 0.1 um above the top cuts that edge twice and no other face: an open
+    /// chain, the whole layer an error. Within FACE_BAND of a degenerate height, a layer that
+    /// fails is cut as at that height: the box's square.
+    #[test]
+    fn a_layer_a_hair_above_a_top_face_whose_edge_bulges_is_the_top() {
+        let mut s = box_solid(true);
+        let k = s
+            .edges
+            .iter()
+            .position(|e| e.start.y == 0.0 && e.end.y == 0.0 && e.start.z == 1.0 && e.end.z == 1.0)
+            .unwrap();
+        let (a, b) = (s.edges[k].start, s.edges[k].end);
+        let p = |x: f64, dz: f64| Point3::new(x, 0.0, 1.0 + dz);
+        let pts = vec![a, p(0.9, 0.0), p(1.0, 3e-4), p(1.1, 0.0), b];
+        s.edges[k] = Edge {
+            id: 0,
+            curve: Curve3::Polyline(std::sync::Arc::new(pts)),
+            t0: 0.0,
+            t1: 4.0,
+            start: a,
+            end: b,
+            vertices: [a, b],
+        };
+        let sl = Slicer::from_solids(vec![(0, s)]);
+        let secs = sl.section(1.0 + 1e-4, &SliceOptions::default()).unwrap();
+        let cs: Vec<&Contour> = secs.iter().flat_map(|x| &x.contours).collect();
+        assert_eq!(cs.len(), 1);
+        let area: f64 = cs.iter().map(|c| c.signed_area()).sum();
+        assert!((area - 6.0).abs() < 1e-6, "{area}");
+        // Farther above than the band, nothing.
+        assert!(
+            sl.section(1.0 + 2e-3, &SliceOptions::default())
+                .unwrap()
+                .iter()
+                .all(|x| x.contours.is_empty())
+        );
     }
 
     /// A face whose normal the writer turned while its loops stay right (a C3D pad mirrored by
