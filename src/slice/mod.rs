@@ -299,8 +299,36 @@ impl PreparedSolid {
                 }
             }
         };
+        // Where that fails too (a nearly flat B-spline face within a micrometre of the plane
+        // over millimetres, whose level set there is the file's noise: nist_ctc_02 at its
+        // z = -330), the plane is moved off the level by up to FACE_BAND, each distance on both
+        // sides, keeping the side with more material.
+        let off_level = |zc: f64, e: SliceError| -> Result<Vec<Contour>, SliceError> {
+            for k in [0.25, 0.5, 1.0] {
+                let mut best: Option<(f64, Vec<Contour>)> = None;
+                for h in [zc - k * FACE_BAND, zc + k * FACE_BAND] {
+                    if let Ok(c) = run(h) {
+                        let a: f64 = c.iter().map(|c| c.signed_area()).sum();
+                        if best.as_ref().is_none_or(|b| a > b.0) {
+                            best = Some((a, c));
+                        }
+                    }
+                }
+                if let Some((_, c)) = best {
+                    if debug_level() >= 1 {
+                        eprintln!(
+                            "z = {z}: {}; cut {} mm off z = {zc}",
+                            e.message,
+                            k * FACE_BAND
+                        );
+                    }
+                    return Ok(c);
+                }
+            }
+            Err(e)
+        };
         match self.near_critical(z) {
-            Some(zc) => at_critical(zc),
+            Some(zc) => at_critical(zc).or_else(|e| off_level(zc, e)),
             // A layer that fails within FACE_BAND of a vertex's or horizontal face's height is
             // cut as at that height: there the file's own fitting can leave a sliver (a
             // B-spline edge fitted to 0.3 um pokes above the top face it bounds) that no face
@@ -310,7 +338,7 @@ impl PreparedSolid {
                     if debug_level() >= 1 {
                         eprintln!("z = {z}: {}; cut as at z = {zc}", e.message);
                     }
-                    at_critical(zc).map_err(|_| e)
+                    at_critical(zc).or_else(|_| off_level(zc, e))
                 }
                 None => Err(e),
             }),
@@ -1127,44 +1155,63 @@ mod tests {
         Ok((cs.len(), cs.iter().map(|c| c.signed_area()).sum()))
     }
 
-    /// The box's top edge along y = 0 written as a curve that rises 0.3 um above the top face
-    /// for 0.2 mm (a B-spline edge that its writer fitted to 0.3 um: Onshape's gear teeth at
+    /// The box, its top edges along y = `y` (0 or 3) written as curves that rise by `dz` over
+    /// the top face for 0.2 mm in their middle (a B-spline edge its writer fitted to 0.3 um).
+    fn box_with_wavy_top(waves: &[(f64, f64)]) -> Slicer {
+        let mut s = box_solid(true);
+        for &(y, dz) in waves {
+            let k = s
+                .edges
+                .iter()
+                .position(|e| e.start.y == y && e.end.y == y && e.start.z == 1.0 && e.end.z == 1.0)
+                .unwrap();
+            let (a, b) = (s.edges[k].start, s.edges[k].end);
+            let p = |x: f64, dz: f64| Point3::new(x, y, 1.0 + dz);
+            let pts = vec![a, p(0.9, 0.0), p(1.0, dz), p(1.1, 0.0), b];
+            s.edges[k] = Edge {
+                id: 0,
+                curve: Curve3::Polyline(std::sync::Arc::new(pts)),
+                t0: 0.0,
+                t1: 4.0,
+                start: a,
+                end: b,
+                vertices: [a, b],
+            };
+        }
+        Slicer::from_solids(vec![(0, s)])
+    }
+
+    /// (contours, net area) of the slicer's section at `z`.
+    fn count_area(sl: &Slicer, z: f64) -> (usize, f64) {
+        let secs = sl.section(z, &SliceOptions::default()).unwrap();
+        let cs: Vec<&Contour> = secs.iter().flat_map(|x| &x.contours).collect();
+        (cs.len(), cs.iter().map(|c| c.signed_area()).sum())
+    }
+
+    /// The box's top edge along y = 0 rises 0.3 um above the top (Onshape's gear teeth at
     /// z = 3.9). A plane 0.1 um above the top cuts that edge twice and no other face: an open
     /// chain, the whole layer an error. Within FACE_BAND of a degenerate height, a layer that
-    /// fails is cut as at that height: the box's square.
+    /// fails is cut as at that height: the box's square. 2 um above, nothing.
     #[test]
     fn a_layer_a_hair_above_a_top_face_whose_edge_bulges_is_the_top() {
-        let mut s = box_solid(true);
-        let k = s
-            .edges
-            .iter()
-            .position(|e| e.start.y == 0.0 && e.end.y == 0.0 && e.start.z == 1.0 && e.end.z == 1.0)
-            .unwrap();
-        let (a, b) = (s.edges[k].start, s.edges[k].end);
-        let p = |x: f64, dz: f64| Point3::new(x, 0.0, 1.0 + dz);
-        let pts = vec![a, p(0.9, 0.0), p(1.0, 3e-4), p(1.1, 0.0), b];
-        s.edges[k] = Edge {
-            id: 0,
-            curve: Curve3::Polyline(std::sync::Arc::new(pts)),
-            t0: 0.0,
-            t1: 4.0,
-            start: a,
-            end: b,
-            vertices: [a, b],
-        };
-        let sl = Slicer::from_solids(vec![(0, s)]);
-        let secs = sl.section(1.0 + 1e-4, &SliceOptions::default()).unwrap();
-        let cs: Vec<&Contour> = secs.iter().flat_map(|x| &x.contours).collect();
-        assert_eq!(cs.len(), 1);
-        let area: f64 = cs.iter().map(|c| c.signed_area()).sum();
+        let sl = box_with_wavy_top(&[(0.0, 3e-4)]);
+        let (n, area) = count_area(&sl, 1.0 + 1e-4);
+        assert_eq!(n, 1);
         assert!((area - 6.0).abs() < 1e-6, "{area}");
-        // Farther above than the band, nothing.
-        assert!(
-            sl.section(1.0 + 2e-3, &SliceOptions::default())
-                .unwrap()
-                .iter()
-                .all(|x| x.contours.is_empty())
-        );
+        assert_eq!(count_area(&sl, 1.0 + 2e-3).0, 0);
+    }
+
+    /// The top edge along y = 3 dipping 0.3 um below the top as well: the top's height fails
+    /// on both sides (an open chain either way), and the layer is cut FACE_BAND / 2 below it,
+    /// under the dip: the square.
+    #[test]
+    fn a_layer_whose_level_fails_both_ways_is_cut_off_it() {
+        let sl = box_with_wavy_top(&[(0.0, 3e-4), (3.0, -3e-4)]);
+        for z in [1.0, 1.0 + 1e-4] {
+            let (n, area) = count_area(&sl, z);
+            assert_eq!(n, 1, "z = {z}");
+            assert!((area - 6.0).abs() < 1e-6, "z = {z}: {area}");
+        }
     }
 
     /// A face whose normal the writer turned while its loops stay right (a C3D pad mirrored by
