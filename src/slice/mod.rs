@@ -242,20 +242,26 @@ impl PreparedSolid {
                 }
             }
         };
+        // The cut with more material of those at `hs` that succeed (area, height, contours),
+        // and the net areas of all that succeed.
+        let fuller = |hs: [f64; 2]| {
+            let mut best: Option<(f64, f64, Vec<Contour>)> = None;
+            let mut areas = Vec::new();
+            for h in hs {
+                if let Ok(c) = run(h) {
+                    let area: f64 = c.iter().map(|c| c.signed_area()).sum();
+                    areas.push(area);
+                    if best.as_ref().is_none_or(|b| area > b.0 + 1e-12) {
+                        best = Some((area, h, c));
+                    }
+                }
+            }
+            (best, areas)
+        };
         let at_critical = |zc: f64| -> Result<Vec<Contour>, SliceError> {
             {
                 // Both sides; keep the one with more material (the closure of the solid there).
-                let mut best: Option<(f64, f64, Vec<Contour>)> = None;
-                let mut areas = Vec::new();
-                for h in [zc - 2.0 * Z_EPS, zc + 2.0 * Z_EPS] {
-                    if let Ok(c) = run(h) {
-                        let area: f64 = c.iter().map(|c| c.signed_area()).sum();
-                        areas.push(area);
-                        if best.as_ref().is_none_or(|b| area > b.0 + 1e-12) {
-                            best = Some((area, h, c));
-                        }
-                    }
-                }
+                let (best, areas) = fuller([zc - 2.0 * Z_EPS, zc + 2.0 * Z_EPS]);
                 // A dome's top (a sphere's pole, a cone's tip) at this vertex height is a point; moved
                 // off it by 2 Z_EPS the plane cuts a cap of radius sqrt(2 R 2 Z_EPS), 7 um for
                 // R = 12 mm, 63 um for R = 1 m. Such specks exist only because of the move: drop
@@ -305,16 +311,7 @@ impl PreparedSolid {
         // sides, keeping the side with more material.
         let off_level = |zc: f64, e: SliceError| -> Result<Vec<Contour>, SliceError> {
             for k in [0.25, 0.5, 1.0] {
-                let mut best: Option<(f64, Vec<Contour>)> = None;
-                for h in [zc - k * FACE_BAND, zc + k * FACE_BAND] {
-                    if let Ok(c) = run(h) {
-                        let a: f64 = c.iter().map(|c| c.signed_area()).sum();
-                        if best.as_ref().is_none_or(|b| a > b.0) {
-                            best = Some((a, c));
-                        }
-                    }
-                }
-                if let Some((_, c)) = best {
+                if let (Some((_, _, c)), _) = fuller([zc - k * FACE_BAND, zc + k * FACE_BAND]) {
                     if debug_level() >= 1 {
                         eprintln!(
                             "z = {z}: {}; cut {} mm off z = {zc}",
