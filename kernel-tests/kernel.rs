@@ -494,8 +494,18 @@ struct ModelRow {
 fn check_model(path: &Path) -> ModelRow {
     let t0 = Instant::now();
     let r = reference::load(path);
+    let model = nurbslice::step::load(&root().join(&r.model));
+    check_loaded(r, model, t0)
+}
+
+/// One model, loaded (from the reference's file or otherwise), against its reference.
+fn check_loaded(
+    r: Reference,
+    model: Result<nurbslice::brep::model::Model, nurbslice::step::LoadError>,
+    t0: Instant,
+) -> ModelRow {
     let mut st = Stats::default();
-    let model = match nurbslice::step::load(&root().join(&r.model)) {
+    let model = match model {
         Ok(m) => m,
         Err(e) => {
             st.failures.push(format!("{}: load failed: {e}", r.stem));
@@ -921,6 +931,78 @@ fn real_files_every_layer() {
 /// The sweep fixture's one face is a B-spline closed in u (not flagged periodic): sections near
 /// the top cross its seam, where the tracer must go on from the other side. Every layer there is
 /// one closed contour, and the area changes smoothly between neighbours.
+/// The tilted ogive (models/fixtures/ogive_tilted.step, a SURFACE_OF_REVOLUTION of a circular
+/// arc whose centre lies 4 mm across its axis, radius 10) written as the spindle torus it is, a
+/// DEGENERATE_TOROIDAL_SURFACE with select_outer .F. as Onshape writes such a nose, must cut like
+/// the revolution: OCCT's sections of that are the reference. The lemon's parametrization turns
+/// the face (its Su x Sv points inward), so an unturned face comes out as a hole; tilted, its
+/// sections are traced, and the dome rises 0.06 mm above its tip, where the tip's pole bounds the
+/// face in (u, v). (OCCT itself reads the tilted degenerate torus with nothing above the tip.)
+#[test]
+fn a_tilted_lemon_torus_cuts_like_the_revolution_it_is() {
+    let t0 = Instant::now();
+    let r = reference::load(&root().join("kernel-tests/reference/ogive_tilted.json"));
+    let text = std::fs::read_to_string(root().join("models/fixtures/ogive_tilted.step")).unwrap();
+    // `#S = SURFACE_OF_REVOLUTION('',#C,#A);` with `#A = AXIS1_PLACEMENT('',#P,#D);`
+    let line = |pat: &str| {
+        text.lines()
+            .find(|l| l.contains(pat))
+            .unwrap_or_else(|| panic!("no {pat}"))
+            .to_string()
+    };
+    let rev = line("SURFACE_OF_REVOLUTION(");
+    let refs = |l: &str| -> Vec<String> {
+        l.split(['(', ',', ')'])
+            .skip(1)
+            .filter(|t| t.starts_with('#'))
+            .map(str::to_string)
+            .collect()
+    };
+    let (s, a) = (
+        rev.split(' ').next().unwrap().to_string(),
+        refs(&rev)[1].clone(),
+    );
+    let ax = refs(&line(&format!("{a} = AXIS1_PLACEMENT(")));
+    let lemon = text
+        .replace(
+            &rev,
+            &format!("{s} = DEGENERATE_TOROIDAL_SURFACE('',#900001,4.,10.,.F.);"),
+        )
+        .replace(
+            "ENDSEC;\nEND-ISO",
+            &format!(
+                "#900001 = AXIS2_PLACEMENT_3D('',{},{},#900002);\n#900002 = DIRECTION('',(1.,0.,0.));\nENDSEC;\nEND-ISO",
+                ax[0], ax[1]
+            ),
+        );
+    assert!(lemon.contains("DEGENERATE_TOROIDAL_SURFACE") && lemon.contains("#900002 ="));
+    let model = nurbslice::step::load_str(&lemon, "ogive_tilted (lemon)");
+    if let Ok(m) = &model {
+        let faces: Vec<&str> = m
+            .parts
+            .iter()
+            .flat_map(|p| &p.solids)
+            .flat_map(|s| s.faces())
+            .map(|f| f.surface.kind())
+            .collect();
+        assert_eq!(
+            faces.iter().filter(|k| **k == "torus").count(),
+            1,
+            "{faces:?}"
+        );
+    }
+    let row = check_loaded(r, model, t0);
+    for f in &row.stats.failures {
+        println!("FAIL {f}");
+    }
+    assert!(
+        row.stats.failures.is_empty(),
+        "{} mismatches",
+        row.stats.failures.len()
+    );
+    assert!(row.stats.loops >= 8, "{} loops compared", row.stats.loops);
+}
+
 #[test]
 fn sweep_sections_cross_the_seam_of_a_closed_b_spline() {
     let model = nurbslice::step::load(&root().join("models/fixtures/sweep.step")).unwrap();

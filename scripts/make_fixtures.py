@@ -465,6 +465,65 @@ def twist():
     return cq.Workplane("XY").rect(12, 6).twistExtrude(15, 90).val(), p
 
 
+def _half_lemon(R: float, r: float) -> cq.Shape:
+    """The upper half of the inner (lemon) sheet of a spindle torus (major R < minor r) about z through the
+    origin, closed by the disc of radius r - R at z = 0: an ogive nose with its tip at z = sqrt(r^2 - R^2)."""
+    from OCP.gp import gp_Torus, gp_Ax2, gp_Ax3, gp_Circ, gp_Pln, gp_Pnt, gp_Dir
+    from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeWire,
+                                    BRepBuilderAPI_Sewing)
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepLib import BRepLib
+    from OCP.TopAbs import TopAbs_SHELL
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS, TopoDS_Solid
+
+    c = gp_Pnt(0, 0, 0)
+    tip = math.acos(-R / r)  # where R + r cos v = 0: the lemon is v in (tip, 2 pi - tip)
+    side = BRepBuilderAPI_MakeFace(gp_Torus(gp_Ax3(c, gp_Dir(0, 0, 1)), R, r), 0, 2 * math.pi, tip, math.pi).Face()
+    rim = BRepBuilderAPI_MakeEdge(gp_Circ(gp_Ax2(c, gp_Dir(0, 0, 1)), r - R)).Edge()
+    base = BRepBuilderAPI_MakeFace(gp_Pln(c, gp_Dir(0, 0, -1)), BRepBuilderAPI_MakeWire(rim).Wire()).Face()
+    sew = BRepBuilderAPI_Sewing(1e-7)
+    sew.Add(side)
+    sew.Add(base)
+    sew.Perform()
+    shell = TopoDS.Shell_s(TopExp_Explorer(sew.SewedShape(), TopAbs_SHELL).Current())
+    solid = TopoDS_Solid()
+    BRep_Builder().MakeSolid(solid)
+    BRep_Builder().Add(solid, shell)
+    BRepLib.OrientClosedSolid_s(solid)
+    return cq.Shape.cast(solid)
+
+
+def ogive():
+    p = dict(major_radius=4.0, minor_radius=10.0, axis="z through the origin", base_z=0.0,
+             note="half the lemon sheet of a spindle torus on a disc: OCCT writes its surface as a "
+                  "SURFACE_OF_REVOLUTION, rewritten to DEGENERATE_TOROIDAL_SURFACE(..,4.,10.,.F.) as Onshape writes it")
+    return _half_lemon(p["major_radius"], p["minor_radius"]), p
+
+
+def ogive_tilted():
+    p = dict(major_radius=4.0, minor_radius=10.0, tilt_deg_about_x=30.0, raised=5.0,
+             note="the ogive's shape tilted, as OCCT writes it: a SURFACE_OF_REVOLUTION whose profile ends on its "
+                  "axis (a pole); the tilted tip sits below the dome's top")
+    s = _half_lemon(p["major_radius"], p["minor_radius"]).rotate((0, 0, 0), (1, 0, 0), 30).translate((0, 0, 5))
+    return s, p
+
+
+def degenerate_torus_text(path: Path, R: float, r: float) -> None:
+    """Rewrite the one SURFACE_OF_REVOLUTION of `path` (OCCT's form of a spindle torus) as the
+    DEGENERATE_TOROIDAL_SURFACE with select_outer .F. of the same parametrization: axis from its AXIS1_PLACEMENT,
+    u = 0 along x (the revolved profile's half plane, at u = 0 the torus point lies across the axis)."""
+
+    t = path.read_text()
+    m = re.search(r"#(\d+) = SURFACE_OF_REVOLUTION\('',#\d+,#(\d+)\);", t)
+    a = re.search(rf"#{m.group(2)} = AXIS1_PLACEMENT\('',#(\d+),#(\d+)\);", t)
+    top = max(int(n) for n in re.findall(r"^#(\d+) =", t, re.M))
+    t = t.replace(m.group(0), f"#{m.group(1)} = DEGENERATE_TOROIDAL_SURFACE('',#{top + 1},{R:.1f},{r:.1f},.F.);")
+    t = t.replace("ENDSEC;\nEND-ISO", f"#{top + 1} = AXIS2_PLACEMENT_3D('',#{a.group(1)},#{a.group(2)},#{top + 2});\n"
+                  f"#{top + 2} = DIRECTION('',(1.,0.,0.));\nENDSEC;\nEND-ISO")
+    path.write_text(t)
+
+
 FIXTURES = {
     "box": (box, "part"),
     "box_holes": (box_holes, "part"),
@@ -490,6 +549,8 @@ FIXTURES = {
     "loft_ellipse": (loft_ellipse, "part"),
     "sphere_box": (sphere_box, "part"),
     "twist": (twist, "part"),
+    "ogive": (ogive, "lemon"),
+    "ogive_tilted": (ogive_tilted, "part"),
 }
 
 
@@ -507,6 +568,8 @@ def main(argv: list[str]) -> int:
             if not obj.isValid():
                 raise RuntimeError(f"{name}: built shape is not valid")
             write_part(obj, path, name, desc, unit="INCH" if kind == "inch" else "MM")
+            if kind == "lemon":
+                degenerate_torus_text(path, params["major_radius"], params["minor_radius"])
         manifest[name] = dict(file=path.name, kind=kind, unit_in_file="INCH" if kind == "inch" else "MM", params=params)
         print(f"wrote {path}")
     (out / "MANIFEST.json").write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")

@@ -109,6 +109,23 @@ def main(argv: list[str]) -> int:
         circle_loop(m, lay, ls[1], R - h)
         true(f"{m} z={lay['z']}: inner circle is a hole", ls[1]["depth"] == 1 and ls[0]["depth"] == 0)
 
+    m = "ogive"
+    p = man[m]["params"]
+    R, rr = p["major_radius"], p["minor_radius"]
+    h = math.sqrt(rr * rr - R * R)
+    near(f"{m} volume", ref[m]["solids"][0]["volume"],
+         pi * ((rr * rr + R * R) * h - h ** 3 / 3 - R * (h * R + rr * rr * math.asin(h / rr))), rel=1e-8)
+    near(f"{m} top", ref[m]["zmax"], h, abs_=1e-8)
+    for lay in grid(ref[m]):
+        ls = loops(lay)
+        true(f"{m} z={lay['z']}: 1 loop", len(ls) == 1)
+        if ls:
+            # OCCT cuts its spindle torus into B-spline edges, not one circle: area and length of
+            # the circle of radius sqrt(r^2 - z^2) - R within 1e-7 relative (they are ~1e-8 off).
+            c = math.sqrt(rr * rr - lay["z"] ** 2) - R
+            near(f"{m} z={lay['z']} area", ls[0]["area"], math.pi * c * c, rel=1e-7)
+            near(f"{m} z={lay['z']} length", ls[0]["length"], 2 * math.pi * c, rel=1e-7)
+
     m = "box_holes"
     p = man[m]["params"]
     hh = p["horizontal_hole"]

@@ -32,7 +32,9 @@ pub enum Surface {
         f: Frame,
         r: f64,
     },
-    /// S = o + (major + minor cos v)(cos u x + sin u y) + minor sin v z.
+    /// S = o + (major + minor cos v)(cos u x + sin u y) + minor sin v z, the points where
+    /// major + minor cos v >= 0. A negative major radius is the inner, lemon-shaped sheet of a
+    /// spindle torus (a DEGENERATE_TOROIDAL_SURFACE with select_outer .F.).
     Torus {
         f: Frame,
         major: f64,
@@ -206,6 +208,17 @@ impl Surface {
     }
 
     /// Unit normal Su x Sv (zero at a singular point).
+    /// The inner sheet of a spindle torus as the loader holds it (a negative major radius), or
+    /// an offset of one: its Su x Sv is the reverse of the file's, whose parameters are u - pi
+    /// and pi - v.
+    pub fn is_lemon(&self) -> bool {
+        match self {
+            Surface::Torus { major, .. } => *major < 0.0,
+            Surface::Offset { base, .. } => base.is_lemon(),
+            _ => false,
+        }
+    }
+
     pub fn unit_normal(&self, u: f64, v: f64) -> Vector3 {
         let (_, su, sv) = self.ders(u, v);
         let n = su.cross(sv);

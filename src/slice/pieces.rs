@@ -159,9 +159,9 @@ fn revolution_radii(s: &Surface, h: f64) -> Vec<f64> {
             }
             let cv = (1.0 - sv * sv).sqrt();
             let mut v = vec![];
-            // A radius below zero is a point across the axis: on a spindle torus (major <
-            // minor, a DEGENERATE_TOROIDAL_SURFACE), the inner, lemon-shaped sheet, which is not
-            // the surface (the loader takes the outer sheet only).
+            // A radius below zero is a point across the axis, on the other sheet of a spindle
+            // torus (major < minor): the lemon of an apple (major > 0) or the apple of a lemon
+            // (major < 0), which is not the surface.
             for rr in [major + minor * cv, major - minor * cv] {
                 if rr > 1e-12 {
                     v.push(rr);

@@ -170,6 +170,11 @@ impl UvBoundary {
             Surface::Sphere { .. } => {
                 vec![std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2]
             }
+            // The axis points of a spindle torus, where major + minor cos v = 0 (v in [0, 2 pi)).
+            Surface::Torus { major, minor, .. } if major.abs() < *minor => {
+                let vp = (-major / minor).acos();
+                vec![vp, std::f64::consts::TAU - vp]
+            }
             _ => vec![],
         };
         for vs in singular {
@@ -568,6 +573,17 @@ fn is_pole(s: &Surface, p: truck_base::cgmath64::Point3) -> bool {
         Surface::Cone { f, r, tan } => {
             let apex = f.o + f.z * (-r / tan);
             (p - apex).magnitude() < 1e-9
+        }
+        // A spindle torus meets its axis at two points, the tips of the lemon and the dimples
+        // of the apple.
+        Surface::Torus { f, major, minor } if major.abs() < *minor => {
+            let l = f.local(p);
+            (l.x * l.x + l.y * l.y).sqrt() < 1e-9 * minor.max(1.0)
+        }
+        // A profile that ends on the axis (the tip of an ogive, the top of a dome).
+        Surface::Revolution { axis, .. } => {
+            let l = axis.local(p);
+            (l.x * l.x + l.y * l.y).sqrt() < 1e-9 * (1.0 + l.z.abs())
         }
         _ => false,
     }

@@ -467,11 +467,25 @@ impl<'a> GeomReader<'a> {
                         )));
                     }
                     if e.name() == "DEGENERATE_TOROIDAL_SURFACE" && !e.boolean(4, "select_outer")? {
-                        return Err(e.err(
-                            "select_outer .F. (the inner, lemon-shaped sheet of a spindle torus) is not supported",
-                        ));
+                        // The inner, lemon-shaped sheet of a spindle torus (an ogive nose): the
+                        // points whose radius major + minor cos v is negative, across the axis.
+                        // With u + pi and pi - v they are the torus of major radius -major where
+                        // that radius is positive. That turns the parametrization: Su x Sv is
+                        // the file's reversed, which the face's sense (and an offset's distance)
+                        // takes back, see [`Surface::is_lemon`].
+                        if major >= minor {
+                            return Err(e.err(format!(
+                                "select_outer .F. on a torus that does not cross its axis (major radius {major} mm >= minor radius {minor} mm): it has no inner sheet"
+                            )));
+                        }
+                        Surface::Torus {
+                            f,
+                            major: -major,
+                            minor,
+                        }
+                    } else {
+                        Surface::Torus { f, major, minor }
                     }
-                    Surface::Torus { f, major, minor }
                 }
                 "SURFACE_OF_LINEAR_EXTRUSION" => {
                     let c = self.curve(e.refr(1, "swept curve")?, Some(&e))?;
@@ -511,8 +525,8 @@ impl<'a> GeomReader<'a> {
                         return Err(e.err(format!("offset distance {d} mm is not a finite length within {MAX_LENGTH_MM:e} mm")));
                     }
                     Surface::Offset {
+                        distance: if base.is_lemon() { -d } else { d },
                         base: Arc::new(base),
-                        distance: d,
                     }
                 }
                 "RECTANGULAR_TRIMMED_SURFACE" | "CURVE_BOUNDED_SURFACE" => {
@@ -782,5 +796,39 @@ mod tests {
         );
         // An empty range is still an error.
         assert!(g.curve(6, None).is_err());
+    }
+
+    /// The lemon of a spindle torus (select_outer .F.) is held as the torus of major radius
+    /// -major: its points and normals are the file's at (u - pi, pi - v), turned. A torus that
+    /// does not cross its axis has no lemon: an error naming the entity, not a surface that
+    /// cuts nothing.
+    #[test]
+    fn a_degenerate_torus_selects_its_lemon_as_a_negative_major_radius() {
+        let text = "ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\n\
+            #1=CARTESIAN_POINT('',(1.,2.,3.));\n#2=DIRECTION('',(0.,0.,1.));\n\
+            #3=DIRECTION('',(1.,0.,0.));\n#4=AXIS2_PLACEMENT_3D('',#1,#2,#3);\n\
+            #5=DEGENERATE_TOROIDAL_SURFACE('',#4,4.,10.,.F.);\n\
+            #6=DEGENERATE_TOROIDAL_SURFACE('',#4,4.,10.,.T.);\n\
+            #7=DEGENERATE_TOROIDAL_SURFACE('',#4,12.,10.,.F.);\nENDSEC;\nEND-ISO-10303-21;\n";
+        let file = crate::step::part21::parse(text).unwrap();
+        let g = GeomReader::new(Access { file: &file }, Units::default());
+        let lemon = g.surface(5, None).unwrap();
+        assert!(lemon.is_lemon());
+        let apple = g.surface(6, None).unwrap();
+        assert!(!apple.is_lemon());
+        for (u, v) in [(0.3, 2.5), (2.0, 3.1), (5.0, 3.6)] {
+            // The file's point: (4 + 10 cos v) < 0 there, across the axis.
+            let (p, su, sv) = apple.ders(u, v);
+            let (lu, lv) = (u + std::f64::consts::PI, std::f64::consts::PI - v);
+            let (q, qu, qv) = lemon.ders(lu, lv);
+            assert!((p - q).magnitude() < 1e-12, "{p:?} {q:?}");
+            let (n, m) = (su.cross(sv).normalize(), qu.cross(qv).normalize());
+            assert!((n + m).magnitude() < 1e-12, "{n:?} {m:?}");
+            // Inverted back onto the lemon.
+            let (iu, iv) = lemon.inverse(p, None);
+            assert!((lemon.eval(iu, iv) - p).magnitude() < 1e-12);
+        }
+        let e = g.surface(7, None).unwrap_err().to_string();
+        assert!(e.contains("#7") && e.contains("no inner sheet"), "{e}");
     }
 }

@@ -160,7 +160,7 @@ impl<'g, 'a> TopoReader<'g, 'a> {
             other => return Err(e.err(format!("{other} is not a face"))),
         }
         let surface = self.g.surface(e.refr(2, "face geometry")?, Some(&e))?;
-        let same_sense = e.boolean(3, "same sense")?;
+        let same_sense = e.boolean(3, "same sense")? ^ surface.is_lemon();
         let mut loops = Vec::new();
         for b in e.refs(1, "bounds")? {
             let be = self.g.acc.ent(b, Some(&e))?;
