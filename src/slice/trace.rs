@@ -495,11 +495,77 @@ fn walk(
     Err("trace exceeded its step budget".into())
 }
 
+/// How far along a trace from its ends (in tolerances) a hairpin is cut off, see
+/// [`trim_hairpins`].
+const HAIRPIN_REACH_TOLS: f64 = 50.0;
+
+/// A trace between two crossings that leaves one of them the wrong way and turns back past it
+/// (a hairpin of the level set just outside a face whose boundary edge lies microns off its
+/// surface: a SolidWorks corner blend went 9 um away from its crossing and came back 3.7 um
+/// beside it) would put a spike into the section, which the wall offsets cannot take. Within
+/// `reach` of travel from either end, where a later step passes the end closer than half the
+/// travel to it, the trace goes from the end straight to that step's nearest point instead.
+fn trim_hairpins(tr: &mut Trace, reach: f64) {
+    fn trim_start(tr: &mut Trace, reach: f64) {
+        let n = tr.pts.len();
+        if n < 3 {
+            return;
+        }
+        let p0 = tr.pts[0];
+        let mut travelled = 0.0;
+        let mut cut: Option<(usize, f64, f64)> = None; // (step k: pts[k] -> pts[k + 1], lam, distance)
+        for k in 1..n - 1 {
+            travelled += (tr.pts[k] - tr.pts[k - 1]).magnitude();
+            if travelled > reach {
+                break;
+            }
+            let (a, b) = (tr.pts[k], tr.pts[k + 1]);
+            let ab = b - a;
+            let l2 = ab.magnitude2();
+            if l2 <= 0.0 {
+                continue;
+            }
+            let lam = ((p0 - a).dot(ab) / l2).clamp(0.0, 1.0);
+            let d = (a + ab * lam - p0).magnitude();
+            if lam < 1.0 && d < 0.5 * travelled && cut.is_none_or(|c| d < c.2) {
+                cut = Some((k, lam, d));
+            }
+        }
+        if let Some((k, lam, _)) = cut {
+            let q = tr.pts[k] + (tr.pts[k + 1] - tr.pts[k]) * lam;
+            let (u0, v0) = tr.uv[k];
+            let (u1, v1) = tr.uv[k + 1];
+            let quv = (u0 + (u1 - u0) * lam, v0 + (v1 - v0) * lam);
+            let mut pts = vec![tr.pts[0]];
+            let mut uv = vec![tr.uv[0]];
+            if lam > 0.0 {
+                pts.push(q);
+                uv.push(quv);
+            } else {
+                pts.push(tr.pts[k]);
+                uv.push(tr.uv[k]);
+            }
+            pts.extend_from_slice(&tr.pts[k + 1..]);
+            uv.extend_from_slice(&tr.uv[k + 1..]);
+            tr.pts = pts;
+            tr.uv = uv;
+        }
+    }
+    trim_start(tr, reach);
+    tr.pts.reverse();
+    tr.uv.reverse();
+    trim_start(tr, reach);
+    tr.pts.reverse();
+    tr.uv.reverse();
+}
+
 /// The traced curve as an exact fitting source: interpolated (u, v) projected onto z = h.
 struct TraceSource<'a> {
     s: &'a Surface,
     h: f64,
     sign: f64,
+    /// The fitting tolerance (mm).
+    tol: f64,
     tr: &'a Trace,
     cum: Vec<f64>,
 }
@@ -533,12 +599,20 @@ impl Source for TraceSource<'_> {
                 nearest_turn(u1, u0, d.u_period),
                 nearest_turn(v1, v0, d.v_period),
             );
+            let (a, b) = (self.tr.pts[i], self.tr.pts[i + 1]);
+            let on_chord = a + (b - a) * lam;
             match correct(self.s, self.h, u0 + (u1 - u0) * lam, v0 + (v1 - v0) * lam) {
-                Some((_, _, p, su, sv)) => (p, direction(su, sv, self.sign).map(|d| d.0)),
-                None => (
-                    self.tr.pts[i] + (self.tr.pts[i + 1] - self.tr.pts[i]) * lam,
-                    None,
-                ),
+                // The curve between two trace points stays near their chord (the walk bounds
+                // its turn): a projection that lands farther from it than the chord is long
+                // went off along a fold of the surface (a SolidWorks corner blend just past
+                // its boundary: a 9 um step's source reached 0.17 mm back along the wall,
+                // and the fitted section doubled back over it, 41 um off at the wall).
+                Some((_, _, p, su, sv))
+                    if (p - on_chord).magnitude() <= (b - a).magnitude().max(self.tol) =>
+                {
+                    (p, direction(su, sv, self.sign).map(|d| d.0))
+                }
+                _ => (on_chord, Some((b - a) / (b - a).magnitude().max(1e-300))),
             }
         };
         let tan = tan.unwrap_or_else(|| {
@@ -593,6 +667,7 @@ fn fit_trace(
         s: &cx.face.surface,
         h: cx.h,
         sign: cx.pf.sign,
+        tol: cx.tol,
         tr,
         cum,
     };
@@ -950,6 +1025,7 @@ pub fn traced_pieces(
                 None
             }
         };
+        trim_hairpins(&mut tr, HAIRPIN_REACH_TOLS * cx.tol);
         let mut segs = Vec::new();
         fit_trace(cx, &tr, &mut segs)?;
         if !segs.is_empty() {
@@ -1567,6 +1643,46 @@ mod tests {
     /// a trace stores them, wrapped into the domain): the fitting source between them runs
     /// across the seam, not round the cylinder (a Ploopy button's closed B-spline: a span 4.5 mm
     /// off, "cannot be fitted").
+    /// The trace points of a SolidWorks corner blend at z = 9.975, leaving its crossing 9 um the
+    /// wrong way and coming back 3.7 um beside it: the trace goes from the crossing straight
+    /// to the nearest point of the step back, and on from there; the far end, with no hairpin,
+    /// is left alone.
+    #[test]
+    fn a_trace_that_leaves_its_crossing_the_wrong_way_is_cut_at_the_turn() {
+        let pts = [
+            (-235.890726, 85.802124),
+            (-235.882062, 85.798436),
+            (-236.126445, 85.798480),
+            (-236.494171, 85.809976),
+            (-237.048113, 85.850375),
+            (-237.145633, 85.860007),
+        ];
+        let mut tr = Trace {
+            pts: pts.iter().map(|&(x, y)| Point3::new(x, y, 9.975)).collect(),
+            uv: (0..pts.len()).map(|k| (k as f64, 0.0)).collect(),
+        };
+        trim_hairpins(&mut tr, 0.05);
+        assert_eq!(tr.pts.len(), pts.len());
+        assert_eq!((tr.pts[0].x, tr.pts[0].y), pts[0]);
+        // The foot of the crossing on the step back, 3.7 um below it.
+        assert!((tr.pts[1].x - pts[0].0).abs() < 1e-6, "{:?}", tr.pts[1]);
+        assert!((tr.pts[1].y - 85.798437).abs() < 1e-6, "{:?}", tr.pts[1]);
+        assert!(tr.uv[1].0 > 1.0 && tr.uv[1].0 < 2.0);
+        // Every later point ahead, to the left of the crossing.
+        assert!(tr.pts[2..].iter().all(|p| p.x < pts[0].0));
+        assert_eq!((tr.pts[5].x, tr.pts[5].y), pts[5]);
+        // A trace with no hairpin stays as it is.
+        let straight: Vec<Point3> = (0..6)
+            .map(|k| Point3::new(0.01 * k as f64, 0.0, 0.0))
+            .collect();
+        let mut tr = Trace {
+            pts: straight.clone(),
+            uv: vec![(0.0, 0.0); 6],
+        };
+        trim_hairpins(&mut tr, 0.05);
+        assert_eq!(tr.pts, straight);
+    }
+
     #[test]
     fn the_fitting_source_of_a_step_across_a_seam_stays_between_its_ends() {
         use std::f64::consts::TAU;
@@ -1586,12 +1702,15 @@ mod tests {
             s: &s,
             h,
             sign: 1.0,
+            tol: 0.001,
             tr: &tr,
             cum,
         };
         for k in 1..8 {
             let (p, _) = src.eval(k as f64 / 8.0);
             assert!(p.x > 4.99 && p.y.abs() < 0.26, "{p:?}");
+            // On the circle, not on the chord (6 um inside it at the middle).
+            assert!((p.x.hypot(p.y) - 5.0).abs() < 1e-9, "{p:?}");
         }
     }
 }
