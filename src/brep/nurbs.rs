@@ -465,6 +465,40 @@ impl NurbsSurf {
     }
 }
 
+/// A rational B-spline band along a helix about z (a thread's flank or crest): degree 1
+/// across, from radius `rows[0].0` at rise `rows[0].1` to `rows[1]`; degree 2 along `quarters`
+/// quarter-turn arcs of pitch `pitch` (2 quarters + 1 control points per row).
+#[cfg(test)]
+pub(crate) fn helix_band(rows: [(f64, f64); 2], pitch: f64, quarters: usize) -> NurbsSurf {
+    let nv = 2 * quarters + 1;
+    let w = std::f64::consts::FRAC_1_SQRT_2;
+    let mut ctrl = Vec::new();
+    for (r, dz) in rows {
+        for j in 0..nv {
+            let a = std::f64::consts::FRAC_PI_4 * j as f64;
+            let (rr, wt) = if j % 2 == 1 { (r / w, w) } else { (r, 1.0) };
+            let z = dz + pitch * a / std::f64::consts::TAU;
+            ctrl.push([rr * a.cos() * wt, rr * a.sin() * wt, z * wt, wt]);
+        }
+    }
+    let mut vknots = vec![0.0; 3];
+    for k in 1..quarters {
+        vknots.extend([k as f64, k as f64]);
+    }
+    vknots.extend([quarters as f64; 3]);
+    NurbsSurf {
+        udeg: 1,
+        vdeg: 2,
+        uknots: vec![0.0, 0.0, 1.0, 1.0],
+        vknots,
+        nu: 2,
+        nv,
+        ctrl,
+        rational: true,
+        closed: [false; 2],
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

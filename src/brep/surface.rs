@@ -626,36 +626,8 @@ mod tests {
         // the flank (radius 2 to 2.7, 0.3 mm of rise), degree 2 along 4.5 turns of pitch 1 mm
         // in 18 quarter-turn arcs (37 control points). A 25 x 25 grid had 5 points per turn,
         // and from none of the 16 nearest did Newton reach the point's turn.
-        let quarters = 18;
-        let nv = 2 * quarters + 1;
-        let w = std::f64::consts::FRAC_1_SQRT_2;
-        let mut ctrl = Vec::new();
-        for (r, dz) in [(2.0, 0.0), (2.7, 0.3)] {
-            for j in 0..nv {
-                let a = std::f64::consts::FRAC_PI_4 * j as f64;
-                let (rr, wt) = if j % 2 == 1 { (r / w, w) } else { (r, 1.0) };
-                let z = dz + a / std::f64::consts::TAU;
-                ctrl.push([rr * a.cos() * wt, rr * a.sin() * wt, z * wt, wt]);
-            }
-        }
-        let mut vknots = vec![0.0; 3];
-        for k in 1..quarters {
-            vknots.extend([k as f64, k as f64]);
-        }
-        vknots.extend([quarters as f64; 3]);
         let surf = Surface::Nurbs(Arc::new(
-            crate::brep::nurbs::NurbsSurf {
-                udeg: 1,
-                vdeg: 2,
-                uknots: vec![0.0, 0.0, 1.0, 1.0],
-                vknots,
-                nu: 2,
-                nv,
-                ctrl,
-                rational: true,
-                closed: [false; 2],
-            }
-            .detect_closed(),
+            crate::brep::nurbs::helix_band([(2.0, 0.0), (2.7, 0.3)], 1.0, 18).detect_closed(),
         ));
         for k in 0..40 {
             let (u, v) = (1.0, 0.37 + 0.43 * k as f64);

@@ -116,6 +116,37 @@ fn ruled_vertical(n: &crate::brep::nurbs::NurbsSurf) -> Option<(Curve3, bool)> {
     None
 }
 
+/// Is a vertical extrusion's profile level (its z range within 1e-6 mm)? The section of a face
+/// swept up from a level profile is the profile's plan between the crossings, found by projecting
+/// them onto it in x, y. A profile that climbs (a thread's crest: a B-spline band on a cylinder,
+/// its rows a helix of 9 turns) overlaps itself in plan, the projection lands on any turn, and
+/// the piece ran the wrong way round (build123d M6 screw: "open section chains"). Such a face
+/// is traced instead.
+fn level_profile(c: &Curve3) -> bool {
+    const LEVEL: f64 = 1e-6;
+    let (a, b) = c.domain();
+    if !(a.is_finite() && b.is_finite()) {
+        return match c {
+            Curve3::Line { d, .. } => d.z.abs() <= 1e-12 * d.magnitude(),
+            _ => true,
+        };
+    }
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut add = |z: f64| {
+        lo = lo.min(z);
+        hi = hi.max(z);
+    };
+    if let Curve3::Nurbs(n) = c {
+        for q in &n.ctrl {
+            add(q[2] / q[3]);
+        }
+    }
+    for i in 0..=64 {
+        add(c.eval(a + (b - a) * i as f64 / 64.0).z);
+    }
+    hi - lo <= LEVEL
+}
+
 /// `sign`: +1 when the face's outward normal is Su x Sv.
 pub fn classify(s: &Surface, sign: f64) -> FaceKind {
     let z = Vector3::new(0.0, 0.0, 1.0);
@@ -173,7 +204,7 @@ pub fn classify(s: &Surface, sign: f64) -> FaceKind {
         }
         Surface::Extrusion { curve, d } => {
             let dn = d.normalize();
-            if dn.z.abs() > VERTICAL {
+            if dn.z.abs() > VERTICAL && level_profile(curve) {
                 let (a, b) = curve.domain();
                 let um = if a.is_finite() && b.is_finite() {
                     0.5 * (a + b)
@@ -191,7 +222,7 @@ pub fn classify(s: &Surface, sign: f64) -> FaceKind {
             }
         }
         Surface::Nurbs(n) => match ruled_vertical(n) {
-            Some((profile, along_u)) => {
+            Some((profile, along_u)) if level_profile(&profile) => {
                 let (u0, u1) = n.udomain();
                 let (v0, v1) = n.vdomain();
                 let (u, v) = if along_u {
@@ -204,7 +235,7 @@ pub fn classify(s: &Surface, sign: f64) -> FaceKind {
                 let forward = t.dot(if along_u { su } else { sv }) > 0.0;
                 FaceKind::VerticalExtrusion { profile, forward }
             }
-            None => FaceKind::Generic,
+            _ => FaceKind::Generic,
         },
         Surface::Offset { .. } => FaceKind::Generic,
     }
@@ -420,5 +451,26 @@ mod tests {
         let pf = PreparedFace::new(&solid, 0, &face, &ranges);
         assert!(pf.zmin <= -0.0057, "{}", pf.zmin);
         assert!(pf.zmax >= 1.0, "{}", pf.zmax);
+    }
+
+    /// A thread's crest as one rational B-spline band on a cylinder of radius 3: degree 1
+    /// across (0.3 mm straight up), 4.5 turns of pitch 1 mm along. It is ruled vertically, but
+    /// its profile climbs and overlaps itself in plan (a build123d M6 screw: the crest's section
+    /// ran the wrong way round, "open section chains"): it is traced. The same band on a level
+    /// circle is still a vertical extrusion.
+    #[test]
+    fn a_band_swept_up_from_a_climbing_profile_is_traced() {
+        let band = |pitch: f64| {
+            Surface::Nurbs(std::sync::Arc::new(crate::brep::nurbs::helix_band(
+                [(3.0, 0.0), (3.0, 0.3)],
+                pitch,
+                18,
+            )))
+        };
+        assert!(matches!(classify(&band(1.0), 1.0), FaceKind::Generic));
+        assert!(matches!(
+            classify(&band(0.0), 1.0),
+            FaceKind::VerticalExtrusion { .. }
+        ));
     }
 }
