@@ -48,6 +48,58 @@ impl Contour {
         c.reverse();
         c
     }
+    /// The contour with every spike cut out: a run of segments each shorter than `short` that
+    /// turns back (by more than 135 degrees) within itself or against the segments before and
+    /// after it becomes one line from its start to its end (nothing, where it ends where it
+    /// starts). Where a face's boundary vertex lies microns off the surfaces that meet there,
+    /// each face's section runs out to the vertex and back: the contour gets a spike a few
+    /// microns long whose sides cross (an Onshape trackball's base: 3 um at a fillet's end),
+    /// and no wall offset of it is sound (cavalier_contours put a wall 3.7 mm off). The cut
+    /// stays within the run's extent, under `short` times its segment count.
+    pub fn despiked(&self, short: f64) -> Contour {
+        let v = &self.segments;
+        let n = v.len();
+        let is_short = |s: &Segment| s.length() < short;
+        // Start at a segment that is not short, so that no run wraps around.
+        let Some(first) = (0..n).find(|&i| !is_short(&v[i])) else {
+            return self.clone();
+        };
+        if n < 3 {
+            return self.clone();
+        }
+        let v: Vec<Segment> = v[first..].iter().chain(&v[..first]).copied().collect();
+        let turns_back = |a: &Segment, b: &Segment| {
+            let (ta, tb) = (a.tangent(1.0), b.tangent(0.0));
+            ta.dot(tb) < -0.7 * ta.hypot() * tb.hypot()
+        };
+        let mut out: Vec<Segment> = Vec::with_capacity(n);
+        let mut i = 0;
+        while i < n {
+            if !is_short(&v[i]) {
+                out.push(v[i]);
+                i += 1;
+                continue;
+            }
+            let mut j = i;
+            while j < n && is_short(&v[j]) {
+                j += 1;
+            }
+            // v[i..j]: short segments between v[i - 1] and v[j % n], both long.
+            let back = turns_back(&v[i - 1], &v[i])
+                || turns_back(&v[j - 1], &v[j % n])
+                || (i + 1..j).any(|k| turns_back(&v[k - 1], &v[k]));
+            if back {
+                let (a, b) = (v[i].start(), v[j - 1].end());
+                if (b - a).hypot() > 0.0 {
+                    out.push(Segment::line(a, b));
+                }
+            } else {
+                out.extend_from_slice(&v[i..j]);
+            }
+            i = j;
+        }
+        Contour::new(out)
+    }
     /// Make the segment at index `k` the first one.
     pub fn rotate_start(&mut self, k: usize) {
         if !self.segments.is_empty() {

@@ -20,6 +20,31 @@ macro_rules! dispatch {
 }
 
 impl Segment {
+    /// The segment from `a` to `b` with a bulge polyline vertex's `bulge` (the tangent of a
+    /// quarter of the arc's sweep, counter-clockwise positive; 0: a line); None for a chord
+    /// shorter than 1e-12 mm.
+    pub fn from_bulge(a: Point, b: Point, bulge: f64) -> Option<Segment> {
+        let chord = b - a;
+        let c = chord.hypot();
+        if c.is_nan() || c <= 1e-12 {
+            return None;
+        }
+        if bulge.abs() < 1e-12 {
+            return Some(Segment::line(a, b));
+        }
+        let sweep = 4.0 * bulge.atan();
+        let half = 0.5 * sweep;
+        let r = c / (2.0 * half.sin().abs());
+        let n = Vec2::new(-chord.y, chord.x) / c;
+        let mid = a.midpoint(b);
+        let center = mid + n * (r * half.cos() * sweep.signum());
+        Some(Segment::Arc(Arc::new(
+            center,
+            r,
+            (a - center).atan2(),
+            sweep,
+        )))
+    }
     pub fn line(from: Point, to: Point) -> Segment {
         Segment::Line(Line::new(from, to))
     }

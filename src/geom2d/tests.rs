@@ -144,3 +144,48 @@ fn a_region_that_cannot_be_united_leaves_the_rest_of_its_group_united() {
     assert!(areas.iter().any(|x| (x - 175.0).abs() < 1e-9), "{areas:?}");
     assert!(u.iter().any(|r| r.outer == bad.outer));
 }
+
+/// A 10 mm square whose bottom edge runs 3 um past the corner's vertex and back in short
+/// steps that cross it (two faces' sections out to a vertex off both surfaces): the spike is
+/// cut to one line and the contour is the square again within the spike's size; a notch
+/// 10 um wide and deep (turns of 90 degrees) and a fillet in short steps stay.
+#[test]
+fn spikes_of_short_segments_are_cut_and_notches_stay() {
+    let short = 0.02;
+    let mut segs = vec![Segment::line(p(0.0, 0.0), p(10.0, 0.0))];
+    // Out past the corner and back, crossing the way out, then up the right side.
+    segs.push(Segment::line(p(10.0, 0.0), p(10.003, 0.0007)));
+    segs.push(Segment::line(p(10.003, 0.0007), p(9.9999, 0.0001)));
+    segs.push(Segment::line(p(9.9999, 0.0001), p(10.0, -0.0004)));
+    segs.push(Segment::line(p(10.0, -0.0004), p(10.0, 0.0)));
+    segs.push(Segment::line(p(10.0, 0.0), p(10.0, 10.0)));
+    segs.push(Segment::line(p(10.0, 10.0), p(0.0, 10.0)));
+    segs.push(Segment::line(p(0.0, 10.0), p(0.0, 0.0)));
+    let c = Contour::new(segs).despiked(short);
+    assert!(c.is_closed());
+    assert_eq!(c.segments.len(), 4, "{:?}", c.segments);
+    assert!((c.signed_area() - 100.0).abs() < 1e-9);
+    // A notch 10 um wide and deep in the top edge stays.
+    let notch = Contour::new(vec![
+        Segment::line(p(0.0, 0.0), p(10.0, 0.0)),
+        Segment::line(p(10.0, 0.0), p(10.0, 10.0)),
+        Segment::line(p(10.0, 10.0), p(5.01, 10.0)),
+        Segment::line(p(5.01, 10.0), p(5.01, 9.99)),
+        Segment::line(p(5.01, 9.99), p(5.0, 9.99)),
+        Segment::line(p(5.0, 9.99), p(5.0, 10.0)),
+        Segment::line(p(5.0, 10.0), p(0.0, 10.0)),
+        Segment::line(p(0.0, 10.0), p(0.0, 0.0)),
+    ]);
+    assert_eq!(notch.despiked(short).segments, notch.segments);
+    // A quarter-circle fillet of radius 0.01 in 8 arcs: no turn, it stays.
+    let mut f = vec![Segment::line(p(0.0, 0.0), p(9.99, 0.0))];
+    for k in 0..8 {
+        let a = -PI / 2.0 + PI / 2.0 * k as f64 / 8.0;
+        f.push(Segment::Arc(Arc::new(p(9.99, 0.01), 0.01, a, PI / 16.0)));
+    }
+    f.push(Segment::line(p(10.0, 0.01), p(10.0, 10.0)));
+    f.push(Segment::line(p(10.0, 10.0), p(0.0, 10.0)));
+    f.push(Segment::line(p(0.0, 10.0), p(0.0, 0.0)));
+    let fc = Contour::new(f);
+    assert_eq!(fc.despiked(short).segments, fc.segments);
+}

@@ -39,6 +39,11 @@ pub const Z_OFF: f64 = 2e-9;
 /// `PreparedSolid::misses_face`); farther out, the face's bounding range and the inside test
 /// decide.
 const FACE_BAND: f64 = 1e-3;
+/// How far from a vertex's or horizontal face's height (mm) a layer whose cut fails is cut as
+/// at that height: a writer's edges can stand microns off the faces they bound (an NX module's
+/// pad: its top face at z = 0.5, two of its edges at 0.505, and every plane between them left
+/// open section chains).
+const RESCUE_BAND: f64 = 1e-2;
 /// At a vertex height (sliced `2 Z_EPS` off it), contours whose extent is below this (mm) are
 /// specks made by the move (see [`PreparedSolid::section`]), not material.
 pub const SPECK_AT_VERTEX: f64 = 0.1;
@@ -307,10 +312,10 @@ impl PreparedSolid {
         };
         // Where that fails too (a nearly flat B-spline face within a micrometre of the plane
         // over millimetres, whose level set there is the file's noise: nist_ctc_02 at its
-        // z = -330), the plane is moved off the level by up to FACE_BAND, each distance on both
-        // sides, keeping the side with more material.
+        // z = -330; edges 5 um off their face), the plane is moved off the level by up to
+        // RESCUE_BAND, each distance on both sides, keeping the side with more material.
         let off_level = |zc: f64, e: SliceError| -> Result<Vec<Contour>, SliceError> {
-            for k in [0.25, 0.5, 1.0] {
+            for k in [0.25, 0.5, 1.0, 2.5, 5.0, 10.0] {
                 if let (Some((_, _, c)), _) = fuller([zc - k * FACE_BAND, zc + k * FACE_BAND]) {
                     if debug_level() >= 1 {
                         eprintln!(
@@ -326,11 +331,11 @@ impl PreparedSolid {
         };
         match self.near_critical(z) {
             Some(zc) => at_critical(zc).or_else(|e| off_level(zc, e)),
-            // A layer that fails within FACE_BAND of a vertex's or horizontal face's height is
-            // cut as at that height: there the file's own fitting can leave a sliver (a
+            // A layer that fails within RESCUE_BAND of a vertex's or horizontal face's height
+            // is cut as at that height: there the file's own fitting can leave a sliver (a
             // B-spline edge fitted to 0.3 um pokes above the top face it bounds) that no face
             // closes.
-            None => run(z).or_else(|e| match self.level_within(z, FACE_BAND) {
+            None => run(z).or_else(|e| match self.level_within(z, RESCUE_BAND) {
                 Some(zc) => {
                     if debug_level() >= 1 {
                         eprintln!("z = {z}: {}; cut as at z = {zc}", e.message);
@@ -1030,6 +1035,20 @@ impl Slicer {
     }
 }
 
+/// Spikes shorter than this many tolerances are cut out of the material's contours
+/// ([`Contour::despiked`]).
+const SPIKE_TOLS: f64 = 20.0;
+
+/// A contour no wider than the tolerance on average (twice its area over its length): a plane
+/// a hair off tangent to a horizontal hole cuts it in a loop 3.3 mm long and 6 nm wide (a
+/// SolidWorks extruder body 1e-11 mm below its layer's middle). It carries no material to
+/// print or leave out, and the wall offsets cannot take it (cavalier_contours stitched a wall
+/// 4 mm across the part).
+fn is_sliver(c: &Contour, tol: f64) -> bool {
+    let l = c.length();
+    l > 0.0 && 2.0 * c.area() <= tol * l
+}
+
 /// The material of one layer: each solid's contours nested into regions (outer CCW, holes CW),
 /// and regions of different solids that overlap (interpenetrating or touching parts of an
 /// assembly) merged into their exact union, so every point is printed once.
@@ -1039,12 +1058,20 @@ impl Slicer {
 /// material too ([`crate::geom2d::gap_fills`]), so parts that touch up to modelling slop print
 /// as one region with one set of walls. The fill is bounded by exact pieces of the two
 /// boundaries and straight connectors shorter than the gap; elsewhere nothing changes. If the
-/// union with the fills cannot be cut consistently, the plain union is returned.
+/// union with the fills cannot be cut consistently, the plain union is returned. First, spikes
+/// are cut out of the contours ([`Contour::despiked`]) and contours no wider than `tol` on
+/// average ([`is_sliver`]) are left out.
 pub fn material(sections: &[SolidSection], tol: f64, merge_gap: f64) -> Vec<Region> {
     let mut regions: Vec<Region> = Vec::new();
     let mut solid_of: Vec<usize> = Vec::new();
     for (i, s) in sections.iter().enumerate() {
-        for r in nest_contours(s.contours.clone(), tol.max(1e-4)) {
+        let kept: Vec<Contour> = s
+            .contours
+            .iter()
+            .map(|c| c.despiked(SPIKE_TOLS * tol))
+            .filter(|c| !is_sliver(c, tol))
+            .collect();
+        for r in nest_contours(kept, tol.max(1e-4)) {
             regions.push(r);
             solid_of.push(i);
         }
@@ -1198,6 +1225,21 @@ mod tests {
         assert_eq!(count_area(&sl, 1.0 + 2e-3).0, 0);
     }
 
+    /// The box's top edge along y = 0 rising 5 um above the top (an NX module's pad: two of its
+    /// top face's edges 5 um above it): planes 1.5 to 2.5 um above the top cut the edge twice
+    /// and leave an open chain. Within RESCUE_BAND of the top, such a layer is cut as at the
+    /// top: the square (it was an error). 20 um above, nothing.
+    #[test]
+    fn a_layer_microns_above_a_top_face_whose_edges_stand_off_it_is_the_top() {
+        let sl = box_with_wavy_top(&[(0.0, 5e-3)]);
+        for z in [1.0015, 1.002, 1.0025] {
+            let (n, area) = count_area(&sl, z);
+            assert_eq!(n, 1, "z = {z}");
+            assert!((area - 6.0).abs() < 1e-6, "z = {z}: {area}");
+        }
+        assert_eq!(count_area(&sl, 1.0 + 2e-2).0, 0);
+    }
+
     /// The top edge along y = 3 dipping 0.3 um below the top as well: the top's height fails
     /// on both sides (an open chain either way), and the layer is cut FACE_BAND / 2 below it,
     /// under the dip: the square.
@@ -1241,5 +1283,55 @@ mod tests {
         s.shells[0].faces[5].same_sense = false;
         let p = PreparedSolid::new(0, s);
         assert!(!p.solid.shells[0].faces[5].same_sense);
+    }
+
+    /// A 10 x 10 mm square (counter-clockwise) or, with `hole`, the rectangle x0..x1, y0..y1
+    /// clockwise.
+    fn rect(x0: f64, y0: f64, x1: f64, y1: f64, hole: bool) -> Contour {
+        use crate::geom2d::Point;
+        let mut p = [
+            Point::new(x0, y0),
+            Point::new(x1, y0),
+            Point::new(x1, y1),
+            Point::new(x0, y1),
+        ];
+        if hole {
+            p.reverse();
+        }
+        Contour::new(
+            (0..4)
+                .map(|i| crate::geom2d::Segment::line(p[i], p[(i + 1) % 4]))
+                .collect(),
+        )
+    }
+
+    /// A plane 1e-11 mm off tangent to a horizontal hole cuts it in a loop 3.3 mm long and a
+    /// few nanometres wide: the material has no such hole (the walls' offset stitched a wall
+    /// 4 mm across the part around one). A hole 2 um wide, twice the tolerance, stays; so does
+    /// a part's own thin outline only where it is wider than the tolerance.
+    #[test]
+    fn holes_and_parts_thinner_than_the_tolerance_are_no_material_boundary() {
+        let tol = 0.001;
+        let section = |contours: Vec<Contour>| SolidSection {
+            instance: 0,
+            solid: 1,
+            contours,
+        };
+        let outer = rect(0.0, 0.0, 10.0, 10.0, false);
+        let sliver = rect(2.0, 5.0, 5.3, 5.0 + 6e-6, true);
+        let r = material(&[section(vec![outer.clone(), sliver])], tol, 0.0);
+        assert_eq!(r.len(), 1);
+        assert!(r[0].holes.is_empty(), "{} holes", r[0].holes.len());
+        let slot = rect(2.0, 5.0, 5.3, 5.002, true);
+        let r = material(&[section(vec![outer.clone(), slot])], tol, 0.0);
+        assert_eq!(r.len(), 1);
+        assert_eq!(r[0].holes.len(), 1);
+        assert!((r[0].holes[0].area() - 3.3 * 0.002).abs() < 1e-12);
+        // A part 0.5 um thin next to the square is no material; 1.5 um thin it is.
+        let thin = |w: f64| rect(20.0, 0.0, 25.0, w, false);
+        let r = material(&[section(vec![outer.clone(), thin(0.0005)])], tol, 0.0);
+        assert_eq!(r.len(), 1);
+        let r = material(&[section(vec![outer, thin(0.0015)])], tol, 0.0);
+        assert_eq!(r.len(), 2);
     }
 }
