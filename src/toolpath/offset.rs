@@ -15,7 +15,7 @@
 
 use super::grid::Grid;
 use super::refit::refit_run;
-use crate::geom2d::{Arc, BBox, Contour, Point, Region, Segment, Vec2, cross, cubic_to_arcs};
+use crate::geom2d::{Arc, BBox, Contour, Point, Region, Segment, cross, cubic_to_arcs};
 use cavalier_contours::polyline::{PlineCreation, PlineSource, PlineSourceMut, Polyline};
 use cavalier_contours::shape_algorithms::{Shape, ShapeOffsetOptions};
 use std::f64::consts::{FRAC_PI_2, TAU};
@@ -38,6 +38,15 @@ const UNTRACED_MAX: f64 = 1e-2;
 const DEGENERATE_NUDGE: f64 = 1e-5;
 /// Position comparison (mm) for cutting an unsound offset again ([`Source::offset`]).
 const FINE_POS_EPS: f64 = 1e-8;
+/// An offset that stays unsound is cut again with the corners of short line pieces that lie
+/// within this many tolerances of the line past them dropped ([`merge_short_lines`]).
+const MERGE_DEV: f64 = 0.25;
+/// Line pieces shorter than this many tolerances may lose a corner ([`merge_short_lines`]).
+const MERGE_SHORT_TOLS: f64 = 20.0;
+/// Input arcs whose sagitta is under this fraction of the tolerance are offset as lines
+/// ([`straightened`]); the biarcs of cubics are fitted within BIARC_FRACTION less this, so
+/// their pieces stay within BIARC_FRACTION of the cubic.
+const STRAIGHT_SAGITTA: f64 = 1e-3;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Origin {
@@ -92,6 +101,13 @@ impl Source {
     /// Prepare `region` (orientation is normalised: outer counter-clockwise, holes clockwise).
     /// `tol` is the geometric tolerance (mm).
     pub fn new(region: &Region, tol: f64) -> Source {
+        Source::build(region, tol, 0.0)
+    }
+
+    /// [`Source::new`], with corners of line pieces that lie within `merge_dev` (mm) of the line
+    /// past them dropped where a piece at them is shorter than [`MERGE_SHORT_TOLS`] tolerances
+    /// (0: none dropped).
+    fn build(region: &Region, tol: f64, merge_dev: f64) -> Source {
         let mut contours: Vec<Contour> = region.contours().cloned().collect();
         for (i, c) in contours.iter_mut().enumerate() {
             let want_ccw = i == 0;
@@ -126,7 +142,7 @@ impl Source {
                         for k in 0..n {
                             let sub = a.subsegment(k as f64 / n as f64, (k + 1) as f64 / n as f64);
                             pieces.push(Piece {
-                                seg: Segment::Arc(sub),
+                                seg: straightened(Segment::Arc(sub), tol),
                                 origin: Origin::Exact {
                                     contour: ci,
                                     seg: si,
@@ -136,11 +152,11 @@ impl Source {
                     }
                     Segment::Cubic(q) => {
                         tmp.clear();
-                        cubic_to_arcs(q, tol * BIARC_FRACTION, &mut tmp);
+                        cubic_to_arcs(q, tol * (BIARC_FRACTION - STRAIGHT_SAGITTA), &mut tmp);
                         for g in tmp.drain(..) {
                             if g.length() > MIN_PIECE {
                                 pieces.push(Piece {
-                                    seg: g,
+                                    seg: straightened(g, tol),
                                     origin: Origin::Cubic {
                                         contour: ci,
                                         seg: si,
@@ -154,6 +170,11 @@ impl Source {
             if pieces.len() - p0 < 1 {
                 pieces.truncate(p0);
                 continue;
+            }
+            if merge_dev > 0.0 {
+                let merged =
+                    merge_short_lines(pieces.split_off(p0), MERGE_SHORT_TOLS * tol, merge_dev);
+                pieces.extend(merged);
             }
             let mut pl = Polyline::with_capacity(pieces.len() - p0, true);
             for pc in &pieces[p0..] {
@@ -232,7 +253,25 @@ impl Source {
         {
             return Ok(c);
         }
+        // Short line pieces at a slight turn (a traced curve's last steps into a corner, 4 um
+        // long) can make cavalier_contours drop a stretch of the offset: an Onshape trackball
+        // base's wall cut a corner 1.5 mm deep, every nudge alike. Without the corners that lie
+        // within MERGE_DEV tolerances of the line past them, the input is the same within that.
+        let merged = Source::build(&self.region(), self.tol, MERGE_DEV * self.tol);
+        if merged.pieces.len() < self.pieces.len()
+            && let Ok((c, true)) = merged.offset_at(d, refit, None)
+        {
+            return Ok(c);
+        }
         Ok(first)
+    }
+
+    /// The normalised input as a region again.
+    fn region(&self) -> Region {
+        Region {
+            outer: self.contours[0].clone(),
+            holes: self.contours[1..].to_vec(),
+        }
     }
 
     /// The offset at `d` (positions compared to `pos_eps`, cavalier's default if None), and
@@ -295,7 +334,7 @@ impl Source {
             let w = pl.at((i + 1) % n);
             let a = Point::new(v.x, v.y);
             let b = Point::new(w.x, w.y);
-            let seg = match bulge_segment(a, b, v.bulge) {
+            let seg = match Segment::from_bulge(a, b, v.bulge) {
                 Some(s) => s,
                 None => continue,
             };
@@ -465,6 +504,56 @@ impl Source {
     }
 }
 
+/// The pieces of one contour with the corners between two line pieces dropped where one of
+/// the two is shorter than `short` and the corner lies within `dev` of the line joining their
+/// far ends (one line from the first's start to the second's end, the first's origin).
+fn merge_short_lines(v: Vec<Piece>, short: f64, dev: f64) -> Vec<Piece> {
+    let mut out: Vec<Piece> = Vec::with_capacity(v.len());
+    for p in v {
+        if let Some(q) = out.last_mut()
+            && let (Segment::Line(a), Segment::Line(b)) = (q.seg, p.seg)
+            && (a.length() < short || b.length() < short)
+        {
+            let (s, e) = (a.from, b.to);
+            let l = (e - s).hypot();
+            if l > MIN_PIECE && cross((e - s) / l, a.to - s).abs() <= dev {
+                q.seg = Segment::line(s, e);
+                continue;
+            }
+        }
+        out.push(p);
+    }
+    // The last and the first (the contour is closed).
+    if out.len() > 2
+        && let (Segment::Line(a), Segment::Line(b)) = (out[out.len() - 1].seg, out[0].seg)
+        && (a.length() < short || b.length() < short)
+    {
+        let (s, e) = (a.from, b.to);
+        let l = (e - s).hypot();
+        if l > MIN_PIECE && cross((e - s) / l, a.to - s).abs() <= dev {
+            out[0].seg = Segment::line(s, e);
+            out[0].origin = out[out.len() - 1].origin;
+            out.pop();
+        }
+    }
+    out
+}
+
+/// An arc whose sagitta is under [`STRAIGHT_SAGITTA`] of the tolerance, as the line between its
+/// ends. The biarcs of a nearly straight cubic have radii of a kilometre (sagitta 0.3 nm), and
+/// cavalier_contours cannot intersect their offsets reliably: a SolidWorks extruder body's wall
+/// lost 100 mm2 where two of them met a 0.09 mm step, and a wall arc ran 4 mm across the part.
+fn straightened(g: Segment, tol: f64) -> Segment {
+    match g {
+        Segment::Arc(a)
+            if 2.0 * a.radius * (0.25 * a.sweep).sin().powi(2) < STRAIGHT_SAGITTA * tol =>
+        {
+            Segment::line(a.from(), a.to())
+        }
+        g => g,
+    }
+}
+
 /// Run cavalier_contours' shape offset, turning a panic into an error.
 fn run_offset(
     shape: Option<&Shape<f64>>,
@@ -482,30 +571,6 @@ fn run_offset(
             .or_else(|| e.downcast_ref::<String>().cloned())
             .unwrap_or_else(|| "offset panicked".into())
     })
-}
-
-/// Segment from `a` to `b` with bulge `bulge` (None when degenerate).
-fn bulge_segment(a: Point, b: Point, bulge: f64) -> Option<Segment> {
-    let chord = b - a;
-    let c = chord.hypot();
-    if c.is_nan() || c <= 1e-12 {
-        return None;
-    }
-    if bulge.abs() < 1e-12 {
-        return Some(Segment::line(a, b));
-    }
-    let sweep = 4.0 * bulge.atan();
-    let half = 0.5 * sweep;
-    let r = c / (2.0 * half.sin().abs());
-    let n = Vec2::new(-chord.y, chord.x) / c;
-    let mid = a.midpoint(b);
-    let center = mid + n * (r * half.cos() * sweep.signum());
-    Some(Segment::Arc(Arc::new(
-        center,
-        r,
-        (a - center).atan2(),
-        sweep,
-    )))
 }
 
 /// The arc `a` rebuilt around the exact `center` with the exact `radius`, same end angles.
@@ -558,7 +623,7 @@ mod tests {
             }
             let turn = cross(a, b).signum();
             let (t0, t1) = (p - a * r, p + b * r);
-            let c = t0 + Vec2::new(-a.y, a.x) * (turn * r);
+            let c = t0 + crate::geom2d::Vec2::new(-a.y, a.x) * (turn * r);
             let start = (t0.y - c.y).atan2(t0.x - c.x);
             ends.push((t0, t1, Some(Arc::new(c, r, start, turn * FRAC_PI_2))));
         }
@@ -572,14 +637,36 @@ mod tests {
         Contour::new(segs)
     }
 
-    /// An SOIC-8 layer: a 5 x 5.36 mm body with four pins 0.45 mm wide on each long side, cut
-    /// by a 0.45 mm wall (offset 0.225): every pin collapses to a line of zero width. Offset at
-    /// exactly d, cavalier_contours joined the collapsed pins' pieces by chords across the body
-    /// (diagonals 6.3 mm long, 370 um off the exact offset in the G-code). Each loop of the
-    /// result is an offset of the input: every point 0.225 from the boundary, within 1e-4, and
-    /// its area is the body's inner rectangle's with the pins' joins.
+    /// The closed contour through the bulge polyline `v` ((x, y, bulge) per vertex).
+    fn bulge_contour(v: &[(f64, f64, f64)]) -> Contour {
+        let n = v.len();
+        Contour::new(
+            (0..n)
+                .filter_map(|i| {
+                    let (a, b) = (v[i], v[(i + 1) % n]);
+                    Segment::from_bulge(Point::new(a.0, a.1), Point::new(b.0, b.1), a.2)
+                })
+                .collect(),
+        )
+    }
+
+    /// The bulge polyline `v` (counter-clockwise) as a contour, and the offset of the region it
+    /// bounds by `d`, as walls cut it (tolerance 1 um, refitted).
+    fn wall_of(v: &[(f64, f64, f64)], d: f64) -> (Contour, Vec<Contour>) {
+        let input = bulge_contour(v);
+        assert!(input.is_ccw());
+        let region = nest_contours(vec![input.clone()], 1e-3).remove(0);
+        let out = Source::new(&region, 1e-3).offset(d, true).unwrap();
+        (input, out)
+    }
+
     /// `out` is not empty and every sample of it is `d` (within 0.1 um) from `input`.
     fn assert_offset_of(out: &[Contour], input: &Contour, d: f64) {
+        assert_offset_within(out, input, d, 1e-4);
+    }
+
+    /// `out` is not empty and every sample of it is `d` (within `eps`) from `input`.
+    fn assert_offset_within(out: &[Contour], input: &Contour, d: f64, eps: f64) {
         assert!(!out.is_empty());
         for c in out {
             for s in &c.segments {
@@ -591,7 +678,7 @@ mod tests {
                         .map(|g| g.distance(p))
                         .fold(f64::INFINITY, f64::min);
                     assert!(
-                        (dist - d).abs() < 1e-4,
+                        (dist - d).abs() < eps,
                         "{p:?} is {dist} from the boundary (segment {:?} -> {:?})",
                         s.start(),
                         s.end()
@@ -601,6 +688,12 @@ mod tests {
         }
     }
 
+    /// An SOIC-8 layer: a 5 x 5.36 mm body with four pins 0.45 mm wide on each long side, cut
+    /// by a 0.45 mm wall (offset 0.225): every pin collapses to a line of zero width. Offset at
+    /// exactly d, cavalier_contours joined the collapsed pins' pieces by chords across the body
+    /// (diagonals 6.3 mm long, 370 um off the exact offset in the G-code). Each loop of the
+    /// result is an offset of the input: every point 0.225 from the boundary, within 1e-4, and
+    /// its area is the body's inner rectangle's with the pins' joins.
     #[test]
     fn pins_exactly_twice_the_offset_wide_collapse_without_chords_across() {
         let (w, d) = (0.45, 0.225);
@@ -641,6 +734,60 @@ mod tests {
         assert!((area - inner).abs() < 1e-3, "area {area} vs {inner}");
     }
 
+    /// Five vertices (x, y, bulge) left of a SolidWorks extruder body's section at z = 8.925
+    /// after dropping every vertex the defect does not need: two arcs of radius 1e6 mm (0.3 nm
+    /// and 2 nm sagitta, the biarcs of nearly straight cubics) meet a 0.09 mm step. Their
+    /// offsets cut at a grazing angle and cavalier_contours' offset by 0.225 came out empty (in
+    /// the part: a wall of 286 mm2 where 389 mm2 is right, one arc 4 mm across the part). Offset
+    /// as lines (sagittas under 1e-3 tolerances), it is the offset: 1.425534 mm2 (GEOS's buffer of
+    /// the outline in 64 chords per arc: 1.425534).
+    #[test]
+    fn arcs_of_a_kilometre_radius_are_offset_as_lines() {
+        const V: [(f64, f64, f64); 5] = [
+            (-220.9938002199, 162.49999999998997, 0.0),
+            (
+                -222.49380024658967,
+                165.95181557966862,
+                -3.726706809804566e-7,
+            ),
+            (-223.9938002199, 165.98936064859123, 0.0),
+            (-223.993800219901, 165.90175877915317, -7.029992294451711e-6),
+            (-224.49380184487882, 166.00187646102495, 0.0),
+        ];
+        let d = 0.225;
+        let (input, out) = wall_of(&V, d);
+        assert_offset_of(&out, &input, d);
+        let area: f64 = out.iter().map(|c| c.signed_area()).sum();
+        assert!((area - 1.425534).abs() < 2e-6, "{area}");
+    }
+
+    /// Ten vertices (x, y, bulge) of an Onshape trackball base's section at z = 17.475 after
+    /// dropping every vertex the defect does not need: a convex corner traced in steps that
+    /// shrink to 6 um. cavalier_contours' offset by 0.225 drops a stretch of the corner (5.8798
+    /// mm2 for GEOS's 5.932554), at every nudge; without the short steps' corners (within 0.25
+    /// um of the lines past them) it is the offset: every point 0.225 from the outline within
+    /// 0.3 um, the area GEOS's within 1e-5.
+    #[test]
+    fn a_corner_cut_by_short_steps_is_offset_without_them() {
+        const V: [(f64, f64, f64); 10] = [
+            (-21.769100059898676, 46.09326577648331, 0.0),
+            (-21.718829193239003, 43.29181918856949, 0.044262273982786884),
+            (-21.681821032485697, 43.23914578129656, 0.0),
+            (-21.552946154499416, 43.145465857794406, 0.0),
+            (-21.506812809869373, 43.13129957875759, 0.0),
+            (-21.483168156250265, 43.12700671369694, 0.0),
+            (-21.471470026019055, 43.12559121351386, 0.0),
+            (-21.46574852229734, 43.125067621332185, 0.0),
+            (-21.453187455582977, 43.12413898169461, 0.0),
+            (-15.592696711810753, 43.476293035621104, 0.0),
+        ];
+        let d = 0.225;
+        let (input, out) = wall_of(&V, d);
+        let area: f64 = out.iter().map(|c| c.signed_area()).sum();
+        assert!((area - 5.932554).abs() < 1e-5, "{area}");
+        assert_offset_within(&out, &input, d, 3e-4);
+    }
+
     #[test]
     fn an_offset_stitched_across_the_part_is_cut_again_with_finer_comparisons() {
         // Thirteen vertices (x, y, bulge) left of the section of an Onshape trackball shell at
@@ -671,17 +818,8 @@ mod tests {
             (45.15, 33.25, 0.41421356237309503),
             (43.3, -32.8445836266641, -0.07522730475649397),
         ];
-        let segs: Vec<Segment> = (0..V.len())
-            .filter_map(|i| {
-                let (a, b) = (V[i], V[(i + 1) % V.len()]);
-                bulge_segment(Point::new(a.0, a.1), Point::new(b.0, b.1), a.2)
-            })
-            .collect();
-        let input = Contour::new(segs);
-        assert!(input.is_ccw());
-        let region = nest_contours(vec![input.clone()], 1e-3).remove(0);
         let d = 0.225;
-        let out = Source::new(&region, 1e-3).offset(d, true).unwrap();
+        let (input, out) = wall_of(&V, d);
         assert_offset_of(&out, &input, d);
         let area: f64 = out.iter().map(|c| c.signed_area()).sum();
         assert!(area > 0.0 && area < input.signed_area(), "{area}");
