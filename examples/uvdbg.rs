@@ -30,6 +30,12 @@ fn main() {
                 uvb.bbox,
                 uvb.contains(u, v)
             );
+            let sign = if f.same_sense { 1.0 } else { -1.0 };
+            println!(
+                "outward normal {:?} at {:?}",
+                f.surface.unit_normal(u, v) * sign,
+                f.surface.eval(u, v)
+            );
         }
     }
 }

@@ -48,6 +48,25 @@ fn main() {
             }
         }
         let walls = nurbslice::toolpath::walls(r, &s).unwrap();
+        if std::env::var("COUNTS").is_ok() {
+            let n: Vec<usize> = walls.iter().map(|w| w.len()).collect();
+            let a: Vec<f64> = walls
+                .iter()
+                .map(|w| w.iter().map(|c| c.signed_area()).sum())
+                .collect();
+            println!("region {ri}: wall contours {n:?}, net areas {a:?}");
+        }
+        // DUMP=k: the section segments of region k and its outer wall.
+        if std::env::var("DUMP").is_ok_and(|d| d == ri.to_string()) {
+            for g in &src {
+                println!("  src {g:?}");
+            }
+            for c in &walls[0] {
+                for g in &c.segments {
+                    println!("  wall {g:?}");
+                }
+            }
+        }
         let mut worst: f64 = 0.0;
         let mut worst_all: f64 = 0.0;
         let mut at = None;
