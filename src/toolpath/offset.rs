@@ -360,10 +360,15 @@ impl Source {
                         && (cross(up, m - p.from).abs() - ad).abs() < TRACE_EPS
                         && (-1e-6..=1.0 + 1e-6).contains(&along)
                 }
+                // Its ends and middle `d` from the piece's circle (the output's own centre and
+                // radius are ill-conditioned where the sagitta is small: 1e-4 mm off for an arc
+                // of radius 205 turning 0.15 degrees).
                 (Segment::Arc(o), Segment::Arc(p)) => {
-                    (o.center - p.center).hypot() < TRACE_EPS
-                        && ((o.radius - p.radius).abs() - ad).abs() < TRACE_EPS
-                        && o.sweep.signum() == p.sweep.signum()
+                    let off = |q: Point| (((q - p.center).hypot() - p.radius).abs() - ad).abs();
+                    o.sweep.signum() == p.sweep.signum()
+                        && off(m) < TRACE_EPS
+                        && off(o.from()) < TRACE_EPS
+                        && off(o.to()) < TRACE_EPS
                 }
                 _ => false,
             };
