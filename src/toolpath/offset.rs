@@ -360,12 +360,15 @@ impl Source {
                         && (cross(up, m - p.from).abs() - ad).abs() < TRACE_EPS
                         && (-1e-6..=1.0 + 1e-6).contains(&along)
                 }
-                // Its ends and middle `d` from the piece's circle (the output's own centre and
-                // radius are ill-conditioned where the sagitta is small: 1e-4 mm off for an arc
-                // of radius 205 turning 0.15 degrees).
+                // Its ends and middle `d` from the piece's circle, and its radius the piece's
+                // less or more `d`: within TRACE_EPS, or 1e-5 of the radius for the radius (the
+                // output's own centre and radius are ill-conditioned where the sagitta is
+                // small: 2.4e-4 mm off for an arc of radius 205 turning 0.15 degrees, its points
+                // 2e-10 off).
                 (Segment::Arc(o), Segment::Arc(p)) => {
                     let off = |q: Point| (((q - p.center).hypot() - p.radius).abs() - ad).abs();
                     o.sweep.signum() == p.sweep.signum()
+                        && ((o.radius - p.radius).abs() - ad).abs() < TRACE_EPS.max(1e-5 * p.radius)
                         && off(m) < TRACE_EPS
                         && off(o.from()) < TRACE_EPS
                         && off(o.to()) < TRACE_EPS
