@@ -284,60 +284,37 @@ fn bad_input_is_a_clear_error_and_no_file() {
     assert_eq!(r.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&r.stderr).contains("/nonexistent/x.step"));
     let cyl = root().join("models/fixtures/cylinder.step");
-    let r = bin()
-        .arg("slice")
-        .arg(&cyl)
-        .arg("-o")
-        .arg(&out)
-        .args(["--set", "layer_heigth=0.2"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(1));
+    // `slice` of the cylinder with `args`: exit 1, no output file; its stderr.
+    let refused = |args: &[&str]| {
+        let r = bin()
+            .arg("slice")
+            .arg(&cyl)
+            .arg("-o")
+            .arg(&out)
+            .args(args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr).to_string();
+        assert_eq!(r.status.code(), Some(1), "{err}");
+        assert!(!out.exists(), "{err}");
+        err
+    };
+    let err = refused(&["--set", "layer_heigth=0.2"]);
     assert!(err.contains("did you mean `layer_height`"), "{err}");
-    let r = bin()
-        .arg("slice")
-        .arg(&cyl)
-        .arg("-o")
-        .arg(&out)
-        .args(["--part", "nothing"])
-        .output()
-        .unwrap();
-    assert_eq!(r.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("no part named `nothing`"));
-    assert!(!out.exists());
+    let err = refused(&["--part", "nothing"]);
+    assert!(err.contains("no part named `nothing`"), "{err}");
     // Too large for the bed: says by how much.
-    let r = bin()
-        .arg("slice")
-        .arg(&cyl)
-        .arg("-o")
-        .arg(&out)
-        .args(["--set", "bed_shape=0x0,10x0,10x10,0x10"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(1), "{err}");
+    let err = refused(&["--set", "bed_shape=0x0,10x0,10x10,0x10"]);
     assert!(
         err.contains("does not fit the bed") && err.contains("mm in x"),
         "{err}"
     );
-    assert!(!out.exists());
     // Too tall: said before slicing, with by how much.
-    let r = bin()
-        .arg("slice")
-        .arg(&cyl)
-        .arg("-o")
-        .arg(&out)
-        .args(["--set", "max_print_height=1"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(1), "{err}");
+    let err = refused(&["--set", "max_print_height=1"]);
     assert!(
         err.contains("does not fit the bed") && err.contains("mm in z (part"),
         "{err}"
     );
-    assert!(!out.exists());
     // Usage error.
     assert_eq!(
         bin().args(["slice"]).output().unwrap().status.code(),

@@ -279,8 +279,7 @@ impl PreparedSolid {
                     c.into_iter()
                         .filter(|c| {
                             let b = c.bbox();
-                            b.width().max(b.height()) >= SPECK_AT_VERTEX
-                                && 2.0 * c.area() >= tol * c.length()
+                            b.width().max(b.height()) >= SPECK_AT_VERTEX && !is_sliver(c, tol)
                         })
                         .collect()
                 };
@@ -1045,8 +1044,7 @@ const SPIKE_TOLS: f64 = 20.0;
 /// print or leave out, and the wall offsets cannot take it (cavalier_contours stitched a wall
 /// 4 mm across the part).
 fn is_sliver(c: &Contour, tol: f64) -> bool {
-    let l = c.length();
-    l > 0.0 && 2.0 * c.area() <= tol * l
+    2.0 * c.area() < tol * c.length()
 }
 
 /// The material of one layer: each solid's contours nested into regions (outer CCW, holes CW),

@@ -516,33 +516,33 @@ impl Source {
 /// the two is shorter than `short` and the corner lies within `dev` of the line joining their
 /// far ends (one line from the first's start to the second's end, the first's origin).
 fn merge_short_lines(v: Vec<Piece>, short: f64, dev: f64) -> Vec<Piece> {
+    // The one line for two consecutive pieces, where they may be merged.
+    let merged = |x: Segment, y: Segment| match (x, y) {
+        (Segment::Line(a), Segment::Line(b)) if a.length() < short || b.length() < short => {
+            let (s, e) = (a.from, b.to);
+            let l = (e - s).hypot();
+            (l > MIN_PIECE && cross((e - s) / l, a.to - s).abs() <= dev)
+                .then(|| Segment::line(s, e))
+        }
+        _ => None,
+    };
     let mut out: Vec<Piece> = Vec::with_capacity(v.len());
     for p in v {
         if let Some(q) = out.last_mut()
-            && let (Segment::Line(a), Segment::Line(b)) = (q.seg, p.seg)
-            && (a.length() < short || b.length() < short)
+            && let Some(m) = merged(q.seg, p.seg)
         {
-            let (s, e) = (a.from, b.to);
-            let l = (e - s).hypot();
-            if l > MIN_PIECE && cross((e - s) / l, a.to - s).abs() <= dev {
-                q.seg = Segment::line(s, e);
-                continue;
-            }
+            q.seg = m;
+            continue;
         }
         out.push(p);
     }
     // The last and the first (the contour is closed).
     if out.len() > 2
-        && let (Segment::Line(a), Segment::Line(b)) = (out[out.len() - 1].seg, out[0].seg)
-        && (a.length() < short || b.length() < short)
+        && let Some(m) = merged(out[out.len() - 1].seg, out[0].seg)
     {
-        let (s, e) = (a.from, b.to);
-        let l = (e - s).hypot();
-        if l > MIN_PIECE && cross((e - s) / l, a.to - s).abs() <= dev {
-            out[0].seg = Segment::line(s, e);
-            out[0].origin = out[out.len() - 1].origin;
-            out.pop();
-        }
+        out[0].seg = m;
+        out[0].origin = out[out.len() - 1].origin;
+        out.pop();
     }
     out
 }
