@@ -60,6 +60,8 @@ fn our_output_holds_every_limit() {
                 r.g5_ratio_max.map_or("-".into(), |x| format!("{x:.4}"))
             );
             assert!(r.ok(), "{} {d:?}:\n{r}", f.name);
+            // Every wall is there.
+            assert_eq!(r.uncovered_mm, 0.0, "{} {d:?}", f.name);
             // Deviation in the G-code itself: 1 um for marlin and arcs, the tolerance for lines.
             assert!(wall <= 1.0, "{} {d:?}: {wall}", f.name);
             // Every layer and every outer wall was looked at.
@@ -220,6 +222,46 @@ fn each_limit_catches_its_defect() {
             .any(|v| v.what.contains("G5 parameter speed")),
         "{r}"
     );
+    // The hole's outer wall printed as an inner wall: at the right distance wherever a wall is
+    // printed, and only the coverage check sees that the hole has none.
+    let (text, _) = write(&f, Dialect::Marlin);
+    let mut t = String::new();
+    let (mut layer1, mut in_outer, mut state) = (false, false, 0);
+    for l in text.lines() {
+        layer1 |= l.starts_with(";LAYER:1");
+        if l.starts_with(";TYPE:") {
+            in_outer = l == ";TYPE:WALL-OUTER";
+        }
+        let arc = l.starts_with("G2 ") || l.starts_with("G3 ");
+        if layer1 && in_outer && arc && state == 0 {
+            t.push_str(";TYPE:WALL-INNER\n");
+            state = 1;
+        } else if state == 1 && !arc {
+            t.push_str(";TYPE:WALL-OUTER\n");
+            state = 2;
+        }
+        t.push_str(l);
+        t.push('\n');
+    }
+    assert_eq!(state, 2, "no arc wall to relabel");
+    let r = check(&f, &t, false);
+    assert!(
+        !r.violations
+            .iter()
+            .any(|v| v.what.contains("from the exact contour offset")),
+        "{r}"
+    );
+    // All of the hole (r = 5, 5 mm from the sides) and nothing else.
+    let l1 = r.layers.iter().find(|l| l.index == 1).unwrap();
+    let hole = std::f64::consts::TAU * 5.0;
+    assert!((l1.uncovered_mm - hole).abs() < 1e-6, "{r}");
+    assert!(r.layers.iter().filter(|l| l.uncovered_mm > 0.0).count() == 1);
+    assert!(
+        r.violations
+            .iter()
+            .any(|v| v.what.contains("has no outer wall")),
+        "{r}"
+    );
     // Walls where the model has no section.
     let p = gcode::parse(&write(&f, Dialect::Marlin).0).unwrap();
     let r = gcode::verify(&p, &|_| Vec::new(), &VerifyOptions::default());
@@ -293,4 +335,6 @@ fn peer_gcode_is_read_and_measured() {
     // sides, w from its ;WIDTH:). Curved faces are where a mesh slicer loses.
     let w = r.wall_deviation_um.unwrap();
     assert!(w < 1.0, "{w}");
+    // Its external perimeters are all there.
+    assert_eq!(r.uncovered_mm, 0.0, "{r}");
 }

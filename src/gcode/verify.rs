@@ -13,6 +13,12 @@
 //!   filament_area` ([`super::flow`]) as a ratio; inside a G5 the local ratio E / |B'(t)|, since
 //!   Marlin feeds E linearly in t;
 //! - **G5 parameter-speed ratio** max |B'| / min |B'|;
+//! - **wall coverage**: the section is sampled (at most [`VerifyOptions::cover_step`] apart);
+//!   where a disk of radius w/2 + w/8 fits in the material touching the section at p, the outer
+//!   wall's centre line must pass within w/4 of p + n w/2 (n the inward normal), the point the
+//!   exact wall runs through. The length of section without it is the layer's `uncovered_mm`;
+//!   more than w of it is a broken limit (a wall lost whole: a hole printed without its wall
+//!   is at the right distance wherever it is printed, and only this finds it);
 //! - with a [`Firmware`], the **executed deviation**: the same score on the chords Marlin
 //!   actually runs (arc segmentation, G5 flattening, [`super::marlin`]).
 //!
@@ -61,6 +67,8 @@ pub struct VerifyOptions {
     pub sample_step: f64,
     /// Moves shorter than this (mm) are not scored for flow.
     pub flow_min_length: f64,
+    /// Largest distance between section samples of the coverage check, mm.
+    pub cover_step: f64,
 }
 
 impl Default for VerifyOptions {
@@ -78,6 +86,7 @@ impl Default for VerifyOptions {
             layer_height: None,
             sample_step: 0.02,
             flow_min_length: 0.01,
+            cover_step: 0.1,
         }
     }
 }
@@ -120,6 +129,8 @@ pub struct LayerReport {
     pub g5: usize,
     pub g5_ratio_max: Option<f64>,
     pub firmware_deviation_um: Option<f64>,
+    /// Length of section (mm) where the exact outer wall exists and none was printed.
+    pub uncovered_mm: f64,
 }
 
 /// A broken limit.
@@ -143,6 +154,8 @@ pub struct VerifyReport {
     pub flow_min: Option<f64>,
     pub flow_max: Option<f64>,
     pub g5_ratio_max: Option<f64>,
+    /// Largest `uncovered_mm` of a layer.
+    pub uncovered_mm: f64,
     /// Things the verifier could not check (no width, no placement, ...).
     pub notes: Vec<String>,
 }
@@ -176,7 +189,7 @@ impl std::fmt::Display for VerifyReport {
         };
         writeln!(
             f,
-            "{:>6} {:>9} {:>9} {:>5} {:>8} {:>10} {:>8} {:>8} {:>6} {:>8}",
+            "{:>6} {:>9} {:>9} {:>5} {:>8} {:>10} {:>8} {:>8} {:>6} {:>8} {:>8}",
             "layer",
             "z",
             "slice_z",
@@ -186,12 +199,13 @@ impl std::fmt::Display for VerifyReport {
             "flow_min",
             "flow_max",
             "g5",
-            "fw_um"
+            "fw_um",
+            "uncov_mm"
         )?;
         for l in &self.layers {
             writeln!(
                 f,
-                "{:>6} {:>9.4} {:>9.4} {:>5} {:>8} {:>10} {:>8} {:>8} {:>6} {:>8}",
+                "{:>6} {:>9.4} {:>9.4} {:>5} {:>8} {:>10} {:>8} {:>8} {:>6} {:>8} {:>8.3}",
                 l.index,
                 l.z,
                 l.slice_z,
@@ -202,17 +216,20 @@ impl std::fmt::Display for VerifyReport {
                 o(l.flow_max, 1.0, 4),
                 l.g5,
                 o(l.firmware_deviation_um, 1.0, 1),
+                l.uncovered_mm,
             )?;
         }
         writeln!(
             f,
             "outer wall deviation max {} um; executed (firmware) {} um; flow {}..{} of nominal; \
-             G5 speed ratio max {}; longest sent line {} (line {})",
+             G5 speed ratio max {}; section without its wall max {:.3} mm; longest sent line {} \
+             (line {})",
             o(self.wall_deviation_um, 1.0, 3),
             o(self.firmware_deviation_um, 1.0, 1),
             o(self.flow_min, 1.0, 4),
             o(self.flow_max, 1.0, 4),
             o(self.g5_ratio_max, 1.0, 4),
+            self.uncovered_mm,
             self.max_sent_line,
             self.max_sent_line_at
         )?;
@@ -449,7 +466,17 @@ pub fn verify(
         };
         planes.push((li, z, h));
     }
-    let frame = Frame { placement, fil };
+    // The coverage check needs a wall width on layers that printed no outer wall.
+    let wall_width = program
+        .moves
+        .iter()
+        .find(|m| m.is_extrusion() && m.feature == Feature::WallOuter)
+        .and_then(|m| m.width.or(opts.line_width));
+    let frame = Frame {
+        placement,
+        fil,
+        wall_width,
+    };
     let checked: Vec<LayerCheck> = planes
         .par_iter()
         .map(|&(li, z, h)| check_layer(program, li, z, h, &frame, reference, opts))
@@ -476,6 +503,7 @@ pub fn verify(
         if let Some(x) = lr.g5_ratio_max {
             rep.g5_ratio_max = opt_max(rep.g5_ratio_max, x);
         }
+        rep.uncovered_mm = rep.uncovered_mm.max(lr.uncovered_mm);
         rep.layers.push(lr);
     }
     if no_width {
@@ -491,10 +519,12 @@ pub fn verify(
     rep
 }
 
-/// Where the program lies on the model, and its filament.
+/// Where the program lies on the model, its filament, and its outer walls' width (None: the
+/// program prints no outer wall, and coverage is not checked).
 struct Frame {
     placement: [f64; 3],
     fil: f64,
+    wall_width: Option<f64>,
 }
 
 /// One layer's numbers, its broken limits, and whether some extrusion had no width.
@@ -536,15 +566,19 @@ fn check_layer(
     let has_walls = moves
         .iter()
         .any(|m| m.is_extrusion() && m.feature == Feature::WallOuter);
-    let index = if has_walls {
-        let regions = reference(slice_z);
+    // A layer without outer walls is still checked for coverage where the program has them.
+    let mut regions = Vec::new();
+    let index = if has_walls || frame.wall_width.is_some() {
+        regions = reference(slice_z);
         let segs: Vec<Segment> = regions
             .iter()
             .flat_map(|r| r.contours())
             .flat_map(|c| c.segments.iter().map(|s| s.translated(d)))
             .collect();
         lr.contours = regions.iter().map(|r| 1 + r.holes.len()).sum();
-        if segs.is_empty() {
+        if segs.is_empty() && !has_walls {
+            None
+        } else if segs.is_empty() {
             violate(
                 &mut violations,
                 layer.line,
@@ -559,6 +593,8 @@ fn check_layer(
         None
     };
     let li_opt = Some(layer.index);
+    let mut wall_paths = Vec::new();
+    let mut wall_width: Option<f64> = None;
     for (mi, m) in moves.iter().enumerate() {
         let Some(path) = m.path else { continue };
         if m.kind == MoveKind::Bezier
@@ -623,6 +659,8 @@ fn check_layer(
         if m.feature != Feature::WallOuter {
             continue;
         }
+        wall_paths.push(path);
+        wall_width = opt_max(wall_width, w);
         let Some(idx) = &index else { continue };
         lr.outer_moves += 1;
         let (dev, n) = sample_deviation(&|t| path.eval(t), len, idx, w, opts);
@@ -673,9 +711,81 @@ fn check_layer(
             }
         }
     }
+    // Coverage.
+    if let (Some(idx), Some(w)) = (&index, wall_width.or(frame.wall_width)) {
+        let walls = SegIndex::new(wall_paths);
+        let (len, at) = uncovered(&regions, d, idx, &walls, w, opts.cover_step);
+        lr.uncovered_mm = len;
+        if len > w
+            && let Some(p) = at
+        {
+            violate(
+                &mut violations,
+                layer.line,
+                li_opt,
+                format!(
+                    "{len:.3} mm of the section has no outer wall where its exact wall runs \
+                     (first at X{:.3} Y{:.3})",
+                    p.x, p.y
+                ),
+            );
+        }
+    }
     LayerCheck {
         report: lr,
         violations,
         no_width,
     }
+}
+
+/// Slack (mm) on the disk that must fit for the coverage check to apply at a point.
+const COVER_EPS: f64 = 1e-4;
+
+/// The length (mm) of the section `regions` (shifted by `d` to machine coordinates, indexed in
+/// `section`) where the exact outer wall of width `w` exists and `walls` does not pass near it,
+/// and the first such point. Sampled at most `step` apart. At a sample p with inward unit normal
+/// n, the wall exists if a disk of radius w/2 + w/8 fits in the material touching p (its centre
+/// p + (w/2 + w/8) n at least that far from the section; strips under 1.25 w, where the wall
+/// may collapse, are not checked); then p + n w/2 lies on the exact wall, and the printed one
+/// must pass within w/4 of it (its accuracy is the deviation check's: this finds walls lost).
+fn uncovered(
+    regions: &[Region],
+    d: Vec2,
+    section: &SegIndex,
+    walls: &SegIndex,
+    w: f64,
+    step: f64,
+) -> (f64, Option<Point>) {
+    let inner = 0.5 * w + 0.125 * w;
+    let mut len = 0.0;
+    let mut first = None;
+    for r in regions {
+        for (ci, c) in r.contours().enumerate() {
+            // The material is left of a counter-clockwise outer and of a clockwise hole.
+            let side = if c.is_ccw() == (ci == 0) { 1.0 } else { -1.0 };
+            for s in &c.segments {
+                let l = s.length();
+                if l.is_nan() || l <= 0.0 {
+                    continue;
+                }
+                let n = (l / step).ceil().clamp(1.0, 1e6) as usize;
+                for k in 0..n {
+                    let t = (k as f64 + 0.5) / n as f64;
+                    let p = s.eval(t) + d;
+                    let tg = s.tangent(t);
+                    let normal = Vec2::new(-tg.y, tg.x) * side;
+                    // (NaN, a segment without a tangent, is no room either.)
+                    let room = section.distance(p + normal * inner);
+                    if room.is_nan() || room < inner - COVER_EPS {
+                        continue;
+                    }
+                    if walls.distance(p + normal * (0.5 * w)) > 0.25 * w {
+                        len += l / n as f64;
+                        first.get_or_insert(p);
+                    }
+                }
+            }
+        }
+    }
+    (len, first)
 }
