@@ -48,7 +48,7 @@ const ON_EPS: f64 = 1e-7;
 /// and where an end of one lies on the other (within [`ON_EPS`]): two parts touching along a
 /// face have boundaries that agree only to the kernel's precision, so an end that stops on the
 /// other boundary is a cut even when the crossing test misses it by a nanometre.
-fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
+pub(super) fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
     // Lines and arcs are exact: where two solids share a face they agree to ~1e-9 and an end
     // within ON_EPS of the other is on it. Fitted cubics agree only to the tolerance; their
     // ends are cut where they cross or coincide (below).
@@ -128,6 +128,21 @@ fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
         coincident(a, b, out);
         return;
     }
+    match (a, b) {
+        (Segment::Arc(p), Segment::Cubic(_)) => {
+            for (t, u) in arc_cubic_crossings(a, p, b) {
+                out.push((t, u));
+            }
+            return;
+        }
+        (Segment::Cubic(_), Segment::Arc(q)) => {
+            for (u, t) in arc_cubic_crossings(b, q, a) {
+                out.push((t, u));
+            }
+            return;
+        }
+        _ => {}
+    }
     let mut stack = vec![(0.0, 1.0, 0.0, 1.0, 0u32)];
     let mut found: Vec<(f64, f64)> = Vec::new();
     let mut budget = 4_000usize;
@@ -181,6 +196,54 @@ fn crossings(a: &Segment, b: &Segment, out: &mut Vec<(f64, f64)>) {
         stack.push((tm, t1, um, u1, depth + 1));
     }
     out.extend(found);
+}
+
+/// Samples of a cubic on which the arc crossings are bracketed.
+const ARC_CUBIC_SAMPLES: usize = 128;
+
+/// Parameters (t on the arc `seg` = `arc`, u on the cubic) where they cross: the roots in
+/// [0, 1] of |B(u) - centre|^2 - r^2, a polynomial of degree 6, bracketed between samples and
+/// bisected to the last bit, whose points lie on the arc's sweep (within 1e-7 mm). Subdivision
+/// of both ran out of its budget where a cubic crosses a whole circle at 10 degrees (an OCCT
+/// thread on a shaft, z = 154.575), and the union kept the two parts apart: their walls 50 um
+/// from each other's boundary. Tangent contacts (no sign change) are not crossings.
+fn arc_cubic_crossings(seg: &Segment, arc: &super::Arc, cubic: &Segment) -> Vec<(f64, f64)> {
+    let f = |u: f64| (cubic.eval(u) - arc.center).hypot2() - arc.radius * arc.radius;
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    let mut u0 = 0.0;
+    let mut f0 = f(0.0);
+    for k in 1..=ARC_CUBIC_SAMPLES {
+        let u1 = k as f64 / ARC_CUBIC_SAMPLES as f64;
+        let f1 = f(u1);
+        if f0 == 0.0 || (f1 != 0.0 && f0.signum() != f1.signum()) {
+            let (mut lo, mut hi, mut flo) = (u0, u1, f0);
+            while flo != 0.0 {
+                let m = 0.5 * (lo + hi);
+                if m <= lo || m >= hi {
+                    break;
+                }
+                let fm = f(m);
+                if fm == 0.0 || fm.signum() != flo.signum() {
+                    hi = m;
+                    if fm == 0.0 {
+                        lo = m;
+                        break;
+                    }
+                } else {
+                    lo = m;
+                    flo = fm;
+                }
+            }
+            let u = if flo == 0.0 { lo } else { 0.5 * (lo + hi) };
+            let (t, d) = seg.nearest(cubic.eval(u));
+            if d < 1e-7 && !out.iter().any(|&(_, v)| (v - u).abs() < 1e-9) {
+                out.push((t, u));
+            }
+        }
+        u0 = u1;
+        f0 = f1;
+    }
+    out
 }
 
 /// A box around a segment: its control points for a cubic (convex hull), exact otherwise.

@@ -1,6 +1,8 @@
-//! Splitting a contour that touches itself at a point into the two loops it is made of.
+//! A contour that meets itself: split where it touches itself at a point into the two loops it
+//! is made of, cut where it crosses itself into a lobe turned inside out, and cut where it
+//! retraces a lens.
 
-use super::{Contour, Segment};
+use super::{BBox, Contour, Segment};
 
 /// The contour split into its lobes where it is a figure of eight: where it passes a point
 /// twice (two segment starts within `eps`), and the loops before and after are side by side
@@ -111,4 +113,100 @@ pub fn drop_retraced_lenses(c: &Contour, eps: f64) -> Contour {
     } else {
         Contour::new(segs)
     }
+}
+
+/// Parameters within this of a segment's ends are not inside it (a crossing there is a vertex).
+const INSIDE_EPS: f64 = 1e-9;
+
+/// The contour without the small lobes it twists into where it crosses itself: where two of its
+/// segments cross inside both, it is cut there into the two loops it is made of, and a loop that
+/// runs against the contour and is no longer than `max_len` is dropped. The material (positive
+/// winding) changes by at most its area, within `max_len` / 2 of where it was, and the offsets
+/// get a simple loop. Crossings that twist off a longer loop are left as they are: a lens 11 um
+/// wide and 3.6 mm long stitched as a notch of an outline crosses itself nanometres from its
+/// tip, and it is a notch the walls go round.
+///
+/// A SolidWorks 2024 shell (engicad part58) has an edge whose B-spline ends 0.27 mm from its
+/// vertex; the face loop closed across the gap crosses the neighbouring face's section in a lobe
+/// 6 um across, and cavalier_contours' offset of the 493 mm hole it is part of came out empty:
+/// the hole's wall was lost on that layer.
+pub fn drop_twisted_lobes(c: &Contour, max_len: f64) -> Contour {
+    let mut segs = c.segments.clone();
+    let whole = c.signed_area();
+    if whole == 0.0 {
+        return c.clone();
+    }
+    let narrow_against = |l: &Contour| {
+        let a = l.signed_area();
+        a.signum() != whole.signum() && l.length() <= max_len
+    };
+    let mut cut = false;
+    // Each cut removes a lobe; a contour with more crossings than this is left as it is then.
+    for _ in 0..64 {
+        let Some(keep) = crossing_cuts(&segs).into_iter().find_map(|(i, t, j, u)| {
+            let (rest, lobe) = lobes(&segs, i, t, j, u);
+            if narrow_against(&lobe) {
+                Some(rest)
+            } else if narrow_against(&rest) {
+                Some(lobe)
+            } else {
+                None
+            }
+        }) else {
+            break;
+        };
+        segs = keep.segments;
+        cut = true;
+    }
+    if cut { Contour::new(segs) } else { c.clone() }
+}
+
+/// Crossings (i, t, j, u), i < j, of non-adjacent segments of a closed chain inside both
+/// (segment i at t, segment j at u).
+fn crossing_cuts(segs: &[Segment]) -> Vec<(usize, f64, usize, f64)> {
+    let n = segs.len();
+    let mut out = Vec::new();
+    if n < 4 {
+        return out;
+    }
+    let boxes: Vec<BBox> = segs.iter().map(|s| s.bbox()).collect();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| boxes[a].min.x.total_cmp(&boxes[b].min.x));
+    let inside = |t: f64| t > INSIDE_EPS && t < 1.0 - INSIDE_EPS;
+    let mut hits = Vec::new();
+    for (k, &a) in order.iter().enumerate() {
+        for &b in &order[k + 1..] {
+            if boxes[b].min.x > boxes[a].max.x {
+                break;
+            }
+            let (i, j) = (a.min(b), a.max(b));
+            if j - i < 2 || (i == 0 && j == n - 1) {
+                continue;
+            }
+            if boxes[b].min.y > boxes[a].max.y || boxes[a].min.y > boxes[b].max.y {
+                continue;
+            }
+            hits.clear();
+            super::boolean::crossings(&segs[i], &segs[j], &mut hits);
+            out.extend(
+                hits.iter()
+                    .filter(|(t, u)| inside(*t) && inside(*u))
+                    .map(|&(t, u)| (i, t, j, u)),
+            );
+        }
+    }
+    out
+}
+
+/// The chain cut where segment i at t crosses segment j at u (i < j): the loop through the rest
+/// of it, and the loop from the crossing along segments i..=j back to it.
+fn lobes(segs: &[Segment], i: usize, t: f64, j: usize, u: f64) -> (Contour, Contour) {
+    let mut rest: Vec<Segment> = segs[..i].to_vec();
+    rest.push(segs[i].subsegment(0.0, t));
+    rest.push(segs[j].subsegment(u, 1.0));
+    rest.extend_from_slice(&segs[j + 1..]);
+    let mut lobe = vec![segs[i].subsegment(t, 1.0)];
+    lobe.extend_from_slice(&segs[i + 1..j]);
+    lobe.push(segs[j].subsegment(0.0, u));
+    (Contour::new(rest), Contour::new(lobe))
 }

@@ -257,6 +257,61 @@ fn edges_run_both_ways_are_cut_and_their_contours_spliced() {
     assert_eq!(cancel_reversed(tail.clone(), 1e-6), tail);
 }
 
+/// Shoelace area of a polygon.
+fn shoelace(pts: &[(f64, f64)]) -> f64 {
+    let n = pts.len();
+    0.5 * (0..n)
+        .map(|i| {
+            let (a, b) = (pts[i], pts[(i + 1) % n]);
+            a.0 * b.1 - b.0 * a.1
+        })
+        .sum::<f64>()
+}
+
+#[test]
+fn a_small_lobe_twisted_off_where_a_contour_crosses_itself_is_cut_out() {
+    // A 10 mm square whose bottom side runs on past x = 5, down 10 um and back up across
+    // itself at x = 4.995: a clockwise triangle 10 um tall (26 um round) hangs off the
+    // counter-clockwise loop.
+    let twisted = |depth: f64| {
+        poly(&[
+            (0.0, 0.0),
+            (5.0, 0.0),
+            (5.0, -depth),
+            (5.0 - depth, depth),
+            (10.0, depth),
+            (10.0, 10.0),
+            (0.0, 10.0),
+        ])
+    };
+    let c = twisted(0.01);
+    let out = drop_twisted_lobes(&c, 0.04);
+    // The crossing (4.995, 0) becomes a corner of the loop, the triangle is gone.
+    let expect = [
+        (0.0, 0.0),
+        (4.995, 0.0),
+        (4.99, 0.01),
+        (10.0, 0.01),
+        (10.0, 10.0),
+        (0.0, 10.0),
+    ];
+    assert_eq!(out.segments.len(), expect.len());
+    for (g, e) in out.segments.iter().zip(&expect) {
+        assert!((g.start() - p(e.0, e.1)).hypot() < 1e-12, "{g:?}");
+    }
+    assert!(out.is_closed());
+    assert!((out.signed_area() - shoelace(&expect)).abs() < 1e-12);
+    // So does a hole's (the same, clockwise, with a counter-clockwise lobe).
+    let hole = drop_twisted_lobes(&c.reversed(), 0.04);
+    assert!((hole.signed_area() + shoelace(&expect)).abs() < 1e-12);
+    // A lobe longer than the limit stays (a triangle 1 mm tall: it may be material, or a notch
+    // the walls go round), and so does a contour that does not cross itself.
+    let wide = twisted(1.0);
+    assert_eq!(drop_twisted_lobes(&wide, 0.04), wide);
+    let sq = square(0.0, 0.0, 3.0);
+    assert_eq!(drop_twisted_lobes(&sq, 0.04), sq);
+}
+
 #[test]
 fn figures_of_eight_are_split_and_folds_stay_whole() {
     // Two squares meeting at a corner, traced as one contour through it: two squares.
@@ -342,4 +397,78 @@ fn lenses_traced_twice_are_cut() {
         Segment::line(p(1.0, 1.0), p(0.0, 1.0)),
     ]);
     assert_eq!(drop_retraced_lenses(&other, 1e-9), other);
+}
+
+/// An OCCT thread on a shaft at z = 154.575: the thread's section (a cubic leaves the root
+/// circle r = 17.325 at 10 degrees to it) crosses the shaft's whole circle r = 17.5. Subdivision
+/// ran out of its budget there, the crossing was missed and the union kept the parts apart.
+#[test]
+fn a_cubic_crossing_a_whole_circle_at_a_shallow_angle_is_cut_there() {
+    let cu = |q: [(f64, f64); 4]| {
+        Segment::Cubic(Cubic::new(
+            p(q[0].0, q[0].1),
+            p(q[1].0, q[1].1),
+            p(q[2].0, q[2].1),
+            p(q[3].0, q[3].1),
+        ))
+    };
+    let o = p(0.0, 0.0);
+    let root = cu([
+        (10.839191042147107, 14.00666162125579),
+        (11.120567784932476, 13.660855962851372),
+        (11.37911829150087, 13.288843085909791),
+        (11.577404872214913, 12.888728464236275),
+    ]);
+    let thread = Contour::new(vec![
+        cu([
+            (7.730013182237599, 16.66995864429282),
+            (8.49994937671633, 16.18067083396698),
+            (9.2358845020888, 15.627391631149935),
+            (9.901904703644796, 15.003231734890907),
+        ]),
+        cu([
+            (9.901904703644796, 15.003231734890907),
+            (10.234609753693581, 14.691437664623736),
+            (10.551302600856715, 14.360470009973202),
+            (10.839191042147107, 14.00666162125579),
+        ]),
+        root,
+        Segment::Arc(Arc::new(o, 17.325, 0.8389444290696899, 0.5433563378707862)),
+        Segment::line(
+            p(3.2463812860728227, 17.018126616799986),
+            p(3.4431316670434615, 18.049528229940044),
+        ),
+        Segment::Arc(Arc::new(
+            o,
+            18.375,
+            -4.900884540238918,
+            -0.24570027235805725,
+        )),
+    ])
+    .reversed();
+    assert!(thread.is_closed() && thread.is_ccw());
+    let shaft = Segment::Arc(Arc::circle(o, 17.5, TAU, true));
+    // One crossing with the root's cubic, on the circle to the last bits.
+    let mut xs = Vec::new();
+    boolean::crossings(&shaft, &root, &mut xs);
+    assert_eq!(xs.len(), 1, "{xs:?}");
+    let (t, u) = xs[0];
+    assert!(((root.eval(u) - o).hypot() - 17.5).abs() < 1e-12);
+    assert!((shaft.eval(t) - root.eval(u)).hypot() < 1e-9);
+    // The shaft (a ring 16.1..17.5) and the thread are one region, the thread's part inside the
+    // ring counted once.
+    let ring = Region {
+        outer: Contour::new(vec![shaft]),
+        holes: vec![circle(0.0, 0.0, 16.1).reversed()],
+    };
+    let t_region = Region {
+        outer: thread.clone(),
+        holes: vec![],
+    };
+    let u = union_regions(vec![ring.clone(), t_region], 1e-3);
+    assert_eq!(u.len(), 1);
+    assert_eq!(u[0].holes.len(), 1);
+    assert!(u[0].area() > ring.area() + 0.5 * thread.area());
+    assert!(u[0].area() < ring.area() + thread.area());
+    assert!((u[0].outer.bbox().max.y - 18.049528229940044).abs() < 1e-9);
 }

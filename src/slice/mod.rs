@@ -1172,14 +1172,16 @@ fn is_sliver(c: &Contour, tol: f64) -> bool {
 /// two contours run along both ways are cut out and the contours spliced there (within 1e-6
 /// `tol`, [`crate::geom2d::cancel_reversed`]), lenses traced twice are cut (within 1e-6 `tol`,
 /// [`crate::geom2d::drop_retraced_lenses`]), contours that are figures of eight are split
-/// into their lobes (within 0.1 `tol`, [`crate::geom2d::split_figure_eights`]), spikes are
-/// cut out ([`Contour::despiked`]) and contours no wider than `tol` on average ([`is_sliver`])
+/// into their lobes (within 0.1 `tol`, [`crate::geom2d::split_figure_eights`]), lobes twisted
+/// off where a contour crosses itself are cut out (up to 2 [`SPIKE_TOLS`] `tol` long,
+/// [`crate::geom2d::drop_twisted_lobes`]), spikes are cut out ([`Contour::despiked`]) and contours no wider than `tol` on average ([`is_sliver`])
 /// are left out.
 fn boundaries(contours: &[Contour], tol: f64) -> Vec<Contour> {
     crate::geom2d::cancel_reversed(contours.to_vec(), 1e-6 * tol)
         .iter()
         .map(|c| crate::geom2d::drop_retraced_lenses(c, 1e-6 * tol))
         .flat_map(|c| crate::geom2d::split_figure_eights(&c, 0.1 * tol))
+        .map(|c| crate::geom2d::drop_twisted_lobes(&c, 2.0 * SPIKE_TOLS * tol))
         .map(|c| c.despiked(SPIKE_TOLS * tol))
         .filter(|c| !is_sliver(c, tol))
         .collect()
@@ -1716,5 +1718,107 @@ mod tests {
         assert!((kept[0].signed_area() - whole).abs() < 1e-12);
         let area = wall_area(vec![outer, lens], 0.225);
         assert!((area - 25.75673).abs() < 1e-3, "{area}");
+    }
+
+    /// Part of a SolidWorks 2024 shell's hole (engicad part58 at z = -25.6828, walldev DUMPV),
+    /// as bulge vertices, closed above by two lines: where an edge's B-spline ends 0.27 mm from
+    /// its vertex, the loop crosses itself in a lobe 6 um across.
+    const TWISTED_HOLE: [(f64, f64, f64); 54] = [
+        (21.2944037136549, 9.003642660180326, 0.00073434421743954),
+        (21.118429084683726, 6.957893664722469, 0.00082074650929782),
+        (20.948818144678057, 4.9116096503075894, 0.00099350492043409),
+        (20.78663335190106, 2.864724957433919, -0.02892101749233073),
+        (20.75922862036199, 2.662789242026058, -0.02852760250393231),
+        (20.708857700155676, 2.46531626297595, -0.02765374543857316),
+        (20.637696244634384, 2.2774486051091225, -0.02649920885763771),
+        (20.54663768641737, 2.0983490716052624, -0.02590624372080095),
+        (20.437084658541732, 1.9293536371805897, -0.02468513323771762),
+        (20.31100950837669, 1.772266388617425, -0.02439240768479372),
+        (20.168648410685446, 1.626752825891202, -0.02351181679014151),
+        (20.013009363724173, 1.495511219308001, -0.04457072161118154),
+        (19.671357083386027, 1.27918333557139, -0.0410380411922484),
+        (19.29763229205343, 1.1240970631245166, -0.03956890463780721),
+        (18.903806132107984, 1.030961809854713, -0.03830003442098881),
+        (18.500222878256135, 1.0000018899425793, 0.0),
+        (15.927859053124479, 1.0000018899425793, 0.00027532503150213),
+        (15.914952197450923, 1.0045061977067267, 0.00027442503648617),
+        (15.902040397080263, 1.0089963116663352, 0.0),
+        (15.900148645856332, 1.0035505552588984, 0.0),
+        (15.914730362240405, 1.0296703455431586, 0.0),
+        (15.914648120038708, 1.0297161949742162, 0.0),
+        (15.914565874443587, 1.0297620448988756, 0.0),
+        (15.914401380604994, 1.0298537420311118, 0.0),
+        (15.914072382335167, 1.0300371254267373, 0.0),
+        (15.913414343431855, 1.0304038487384282, 0.0),
+        (15.912098096225819, 1.0311371214102345, 0.0),
+        (15.909464924657689, 1.0326029706809103, 0.0),
+        (15.904195876431778, 1.0355318827988862, 0.00020730677176825),
+        (15.898922643744026, 1.0384573995371502, 0.0002071411316687),
+        (15.893646987918839, 1.0413785443109012, 0.00020715014002205),
+        (15.888366583498453, 1.0442966043703583, 0.00020698616280471),
+        (15.883083763939721, 1.0472102898155005, 0.0),
+        (15.877796796396602, 1.0501205569502696, 0.0),
+        (15.875151977281561, 1.0515742869973885, 0.0),
+        (15.87382923433139, 1.0523008008767554, 0.0),
+        (15.873167779563557, 1.0526639699973983, 0.0),
+        (15.872837031363366, 1.0528455325988357, 0.0),
+        (15.872671652060074, 1.052936308409319, 0.0),
+        (15.872588961107738, 1.0529816949419373, 0.0),
+        (15.872506271811453, 1.0530270791744034, 0.0),
+        (15.84632131859149, 1.0281912453320086, 0.00936213271053086),
+        (15.375654701824214, 1.1793196763192402, 0.00849266519566676),
+        (14.899877912470581, 1.3135526392731247, 0.00806917972936919),
+        (14.419358706115787, 1.4320933905853934, 0.00722111806084459),
+        (13.935427196888275, 1.5358894276754356, 0.00681078065377048),
+        (13.448528535752715, 1.6261110839388593, 0.00600791661702263),
+        (12.959467045618922, 1.7038234191468788, 0.0056090691081885),
+        (12.469624238326537, 1.7700325141776645, 0.00485593209221391),
+        (11.978495332436855, 1.8259764222953798, 0.0046164669149231),
+        (11.484596734816993, 1.8727769581641844, 0.00411403595842562),
+        (10.989951948745274, 1.9109472220162047, 0.0),
+        (10.989951948745274, 9.0, 0.0),
+        (21.2944037136549, 9.0, 0.0),
+    ];
+
+    #[test]
+    fn a_hole_that_crosses_itself_in_a_lobe_keeps_its_wall() {
+        let hole = Contour::from_bulge_polyline(&TWISTED_HOLE);
+        assert!(!hole.is_ccw());
+        let c = [(5.0, -5.0), (30.0, -5.0), (30.0, 15.0), (5.0, 15.0)];
+        let pt = |i: usize| crate::geom2d::Point::new(c[i % 4].0, c[i % 4].1);
+        let outer = Contour::new(
+            (0..4)
+                .map(|i| crate::geom2d::Segment::line(pt(i), pt(i + 1)))
+                .collect(),
+        );
+        let section = SolidSection {
+            instance: 0,
+            solid: 0,
+            contours: vec![outer, hole.clone()],
+        };
+        let regions = material(&[section], 1e-3, 0.0);
+        assert_eq!(regions.len(), 1);
+        assert_eq!(regions[0].holes.len(), 1);
+        let h = &regions[0].holes[0];
+        // The lobe is cut out: the hole is its loop less 1e-5 mm2 and a segment.
+        assert!((h.area() - hole.area()).abs() < 1e-5, "{}", h.area());
+        assert!(h.segments.len() < hole.segments.len());
+        // The wall keeps the hole: two loops, the hole's 0.225 mm from it to 1 um all round (its
+        // offset by cavalier_contours was empty with the lobe).
+        let s = crate::config::Settings::default();
+        let walls = crate::toolpath::walls(&regions[0], &s).unwrap();
+        assert_eq!(walls[0].len(), 2);
+        let ring = walls[0].iter().find(|c| !c.is_ccw()).unwrap();
+        assert!(ring.area() > hole.area());
+        for g in &ring.segments {
+            for k in 0..=20 {
+                let d = h.distance(g.eval(k as f64 / 20.0));
+                assert!(
+                    (d - 0.225).abs() < 1e-3,
+                    "{d} at {:?}",
+                    g.eval(k as f64 / 20.0)
+                );
+            }
+        }
     }
 }
