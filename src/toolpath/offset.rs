@@ -46,6 +46,8 @@ const FINE_POS_EPS: f64 = 1e-8;
 /// An offset that stays unsound is cut again with the corners of short line pieces that lie
 /// within this many tolerances of the line past them dropped ([`merge_short_lines`]).
 const MERGE_DEV: f64 = 0.25;
+/// Where an offset stays unsound with that, corners within this many tolerances are dropped.
+const MERGE_DEV_COARSE: f64 = 4.0;
 /// Line pieces shorter than this many tolerances may lose a corner ([`merge_short_lines`]).
 const MERGE_SHORT_TOLS: f64 = 20.0;
 /// The biarcs of cubics are fitted within BIARC_FRACTION less this fraction of the tolerance.
@@ -343,6 +345,17 @@ impl Source {
         {
             return Ok((c, 0.0));
         }
+        // Last of all, the corners of short line pieces up to MERGE_DEV_COARSE tolerances off
+        // the line past them are dropped: an Onshape trackball's boss has a spike 20 um long
+        // beside a step 2.6 um back at its rim (two faces that miss each other by 21 um), and
+        // every cut of it was empty. The wall may then be that far off the exact offset there
+        // (which verify reports), but it is not lost.
+        let coarse = Source::build(&self.region(), self.tol, MERGE_DEV_COARSE * self.tol, true);
+        if coarse.pieces.len() < merged.pieces.len()
+            && let Ok(c) = coarse.offset_at(d, refit, None)
+        {
+            keep(&mut best, c);
+        }
         Ok(best)
     }
 
@@ -408,6 +421,30 @@ impl Source {
         // z = -25.68: every cut either lost the 493 mm hole's wall or drew 100 mm of chords).
         if d > 4.0 * self.tol {
             bad += LOST_WEIGHT * lost_length(&self.contours, &out, self.tol, false);
+        }
+        // Loops whose material an inward offset cannot have (none, or more than the region's)
+        // are the offset of nothing: as unsound as a chord all round the region. cavalier_contours
+        // cut an Onshape trackball's round boss (48 mm2, a 2 um step at its rim) into one
+        // clockwise loop of 0.0015 mm2 that traced to the input; as sound, it lost the walls.
+        // So is none at all where the region has more area than the band within d of its
+        // boundary can hold (at most its length times d): cavalier_contours returned nothing for
+        // the next boss (33 mm2, 21 mm round; a 6 um step at its rim).
+        // (Holes alone are the offset of nothing too, and are dropped: judged without them.)
+        if d > 0.0 {
+            let whole: f64 = self.contours.iter().map(|c| c.signed_area()).sum();
+            let length: f64 = self.contours.iter().map(|c| c.length()).sum();
+            let mut area: f64 = out.iter().map(|c| c.signed_area()).sum();
+            let mut empty = out.is_empty();
+            if !empty && area <= 0.0 {
+                let mut kept = out.clone();
+                drop_orphan_holes(&mut kept, self.tol);
+                area = kept.iter().map(|c| c.signed_area()).sum();
+                empty = kept.is_empty();
+            }
+            let lost_all = empty && d > 4.0 * self.tol && whole > length * d;
+            if lost_all || (!empty && (area <= 0.0 || area >= whole)) {
+                bad += length;
+            }
         }
         Ok((out, bad))
     }
@@ -2401,5 +2438,125 @@ mod tests {
             out.iter().any(|c| c.is_ccw()) && out.iter().any(|c| !c.is_ccw()),
             "{out:?}"
         );
+    }
+
+    /// An Onshape trackball base's round boss at z = 0.375 (48 mm2): at its rim a 17 um step and
+    /// a 2 um one back (two faces that miss each other). cavalier_contours cut it into chords,
+    /// and, from the straightened input, into one clockwise loop of 0.0015 mm2 that traced to
+    /// the input: taken as sound, the boss lost its walls. Only its finer comparisons cut it.
+    #[test]
+    fn a_boss_cut_into_a_loop_of_nothing_keeps_its_wall() {
+        let v = [
+            (-33.44935461501643, -30.91607505181061, 0.00102556949892369),
+            (-33.46295660337008, -30.905264345628893, 0.00102472466115877),
+            (-33.47660280752946, -30.894509506278514, 0.00254178007811786),
+            (-33.51065885447309, -30.868060885568546, 0.00254120406192646),
+            (-33.54498201247591, -30.841959837364, 0.00510672726738501),
+            (-33.61488627397977, -30.7904694245085, 0.0050009932318876),
+            (-33.68581722579078, -30.740402462432996, 0.01013570126363871),
+            (-33.83472836495869, -30.641907399999198, 0.00990979685571193),
+            (-33.98746881525149, -30.54945883633807, 0.01023511921330774),
+            (-34.149394612725544, -30.46015680069434, 0.01037513165703539),
+            (-34.31486182012906, -30.377603629760145, 0.00478806906562626),
+            (-34.39143749587391, -30.34225715399235, 0.0048779322167952),
+            (
+                -34.468681999200506,
+                -30.308397599118834,
+                0.00242200258666131,
+            ),
+            (-34.50695862184697, -30.29228134232256, 0.00245070176669794),
+            (-34.54539047285599, -30.276538869913736, 0.00110750566645918),
+            (-34.56272919352904, -30.269580251525785, 0.00111398008133522),
+            (-34.58009865939844, -30.26269873717375, 0.00053342809748188),
+            (
+                -34.588408416650154,
+                -30.259438174998362,
+                0.00053497568520783,
+            ),
+            (-34.59672512209138, -30.25619537661443, 0.00026214353016367),
+            (-34.60079846985363, -30.254614598560096, 0.0002625223282467),
+            (-34.60487347413189, -30.2530380956688, 0.0),
+            (-34.608908295224005, -30.25148198436277, 0.0),
+            (-34.61091608600669, -30.25070943529339, 0.0),
+            (-34.61191760300606, -30.25032452216342, 0.0),
+            (-34.61241777017677, -30.250132404072964, 0.0),
+            (-34.61266770633545, -30.25003642941353, 0.0),
+            (-34.612792637608635, -30.24998846315128, 0.0),
+            (-34.61285509404998, -30.249964485283392, 0.0),
+            (-34.61291748337993, -30.249940534333707, 0.0),
+            (-34.63006734053101, -30.24568702623771, 0.0),
+            (-34.62933322440251, -30.24375342271709, 1.1814856271479661),
+            (-36.3267601707991, -38.75516989160091, 0.0),
+            (-32.450219006540365, -32.04080363747248, 0.08300295691262985),
+            (-33.40696453749463, -30.95010559305624, 0.0),
+            (-33.40777343839467, -30.951095514348715, 0.0),
+            (-33.42372563052564, -30.93669415244752, 0.0),
+            (-33.42374989496219, -30.936674475391808, 0.0),
+            (-33.423822838744385, -30.936615323990182, 0.0),
+            (-33.423920115849405, -30.93653644444716, 0.0),
+            (-33.4241147343146, -30.93637864759721, 0.0),
+            (-33.424504228581604, -30.93606290266315, 0.0),
+            (-33.42528424899873, -30.93543080642601, 0.0),
+            (-33.42684843779253, -30.934164176941497, 0.0),
+            (-33.42999357281411, -30.931621076446113, 0.00024140634085159),
+            (-33.433171665726945, -30.92905637417039, 0.00024133279629627),
+            (-33.43635223332267, -30.92649474146895, 0.00049221296554239),
+            (-33.44284829686378, -30.921278498450192, 0.00049194356383112),
+        ];
+        let (input, out) = wall_of(&v, 0.225);
+        assert_eq!(out.len(), 1);
+        // Its area lies within a perimeter's band of the exact one: A - L d + pi d^2.
+        let exact = input.area() - input.length() * 0.225 + std::f64::consts::PI * 0.225 * 0.225;
+        assert!(
+            (out[0].area() - exact).abs() < 0.05,
+            "{} vs {exact}",
+            out[0].area()
+        );
+        assert_offset_within(&out, &input, 0.225, 1e-3);
+    }
+
+    /// The next boss at z = 1.275 (33 mm2): a spike 20 um long beside a step 2.6 um back at its
+    /// rim. Every cut of it, at any nudge or comparison, was empty. With corners up to 4 tol off
+    /// the line past them dropped it has its wall, within those 4 um of the exact offset.
+    #[test]
+    fn a_boss_whose_every_cut_is_empty_keeps_its_wall() {
+        let v = [
+            (24.903240551077175, -47.90305377876435, 0.00304537019357497),
+            (24.909085337758903, -47.88722763189254, 0.0029151084858598),
+            (24.914741060137132, -47.87133291124347, 0.00561685001777953),
+            (24.92545500136579, -47.83951378681476, 0.00516762209907043),
+            (24.935480302688386, -47.80747068468249, 0.00974045527027783),
+            (24.953643602945256, -47.74270082078797, 0.00834978560565902),
+            (24.96945298380795, -47.67731305740268, 0.01491044656958921),
+            (24.994859576842437, -47.545709896905336, 0.01136988321107906),
+            (25.013320977756756, -47.41292905841142, 0.00992223341023742),
+            (25.026198977660503, -47.27858785321212, 0.00804641001428014),
+            (25.034242519984424, -47.14386161414845, 0.00712560384467633),
+            (25.03819508210136, -47.008948153203846, 0.00532244487734602),
+            (25.038788020382917, -46.87397204867397, 0.0),
+            (25.27150795316414, -46.72051572408429, -0.00244887861927277),
+            (25.263378872371973, -46.67569811697018, 0.0),
+            (24.441451190836197, -42.01431459963596, 0.6347600633125252),
+            (20.57306096116176, -48.974816499269295, 0.03724614481224975),
+            (20.78154001092726, -49.221721605241385, 0.03479905527049538),
+            (21.023384113417332, -49.43622275474871, 0.03419705724912946),
+            (21.292416009476753, -49.6154267488307, 0.03452732911107458),
+            (21.58344367581351, -49.75608819873757, 0.01746681796303158),
+            (21.735617761048957, -49.81099248935341, 0.01821349712817065),
+            (21.891310601026433, -49.85490585932689, 0.01870960815464325),
+            (22.04981419522044, -49.88721307360282, 0.01988124857179097),
+            (22.210322263421116, -49.9072024054478, 0.02014646219893283),
+            (22.371774798728705, -49.91428748272144, 0.02396306594506023),
+            (22.533169463872554, -49.907125057484365, 0.02658900968509516),
+            (22.69294114627898, -49.8837239792974, 0.03309013010747028),
+            (22.848670270823348, -49.84150305734259, 0.21650273900925698),
+            (24.88378319339243, -47.924139832819684, 0.0),
+            (24.88136855203578, -47.923150790465364, 0.0),
+            (24.887769604580928, -47.94227703154645, 0.0),
+        ];
+        let (input, out) = wall_of(&v, 0.225);
+        assert_eq!(out.len(), 1);
+        assert!(out[0].area() > 0.8 * input.area());
+        assert_offset_within(&out, &input, 0.225, 4e-3);
     }
 }
