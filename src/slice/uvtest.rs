@@ -442,37 +442,52 @@ impl UvBoundary {
         if self.whole {
             return out;
         }
+        let size = (self.bbox.2 - self.bbox.0).max(self.bbox.3 - self.bbox.1);
+        if !size.is_finite() {
+            return out;
+        }
         for l in 0..self.loops.len() {
             let n = self.loops[l].len();
-            // The middle of the longest run of seam segments.
-            let (mut run, mut best) = (0usize, (0usize, 0usize));
-            for i in 0..2 * n {
-                if self.seam[l][i % n] {
-                    run += 1;
-                    if run > best.0 && run <= n {
-                        best = (run, i % n);
-                    }
-                } else {
-                    run = 0;
+            let seam = &self.seam[l];
+            // Every run of seam segments votes at its middle: both sides outside (turned), or
+            // not. One vote against keeps the loop: a Fusion 360 cylinder face runs down its
+            // seam, down and back up a slit along it and round a lobe, and the slit's run alone
+            // (both sides outside) turned the face into its complement.
+            let Some(first) = (0..n).find(|&i| !seam[i]) else {
+                continue;
+            };
+            let (mut turned, mut kept) = (0, 0);
+            let mut k = 0;
+            while k < n {
+                let i = (first + k) % n;
+                if !seam[i] {
+                    k += 1;
+                    continue;
+                }
+                let mut len = 0;
+                while k + len < n && seam[(first + k + len) % n] {
+                    len += 1;
+                }
+                let mid = (first + k + len / 2) % n;
+                k += len;
+                let (a, b) = (self.loops[l][mid], self.loops[l][(mid + 1) % n]);
+                let (du, dv) = (b.0 - a.0, b.1 - a.1);
+                let step = (du * du + dv * dv).sqrt();
+                if step == 0.0 || step > 0.5 * size {
+                    continue;
+                }
+                let (mu, mv) = (0.5 * (a.0 + b.0), 0.5 * (a.1 + b.1));
+                let eps = 1e-5 * size.max(1e-9);
+                let (nu, nv) = (-dv / step * eps, du / step * eps);
+                let left = self.cast_all(mu + nu, mv + nv, true);
+                let right = self.cast_all(mu - nu, mv - nv, true);
+                match (left, right) {
+                    (Some(false), Some(false)) => turned += 1,
+                    (None, _) | (_, None) => {}
+                    _ => kept += 1,
                 }
             }
-            if best.0 == 0 || best.0 == n {
-                continue;
-            }
-            let i = (best.1 + n - best.0 / 2) % n;
-            let (a, b) = (self.loops[l][i], self.loops[l][(i + 1) % n]);
-            let (du, dv) = (b.0 - a.0, b.1 - a.1);
-            let len = (du * du + dv * dv).sqrt();
-            let size = (self.bbox.2 - self.bbox.0).max(self.bbox.3 - self.bbox.1);
-            if len == 0.0 || !size.is_finite() || len > 0.5 * size {
-                continue;
-            }
-            let (mu, mv) = (0.5 * (a.0 + b.0), 0.5 * (a.1 + b.1));
-            let eps = 1e-5 * size.max(1e-9);
-            let (nu, nv) = (-dv / len * eps, du / len * eps);
-            let left = self.cast_all(mu + nu, mv + nv, true);
-            let right = self.cast_all(mu - nu, mv - nv, true);
-            if left == Some(false) && right == Some(false) {
+            if turned > 0 && kept == 0 {
                 out.push(self.src[l]);
             }
         }
