@@ -739,4 +739,51 @@ mod tests {
         // Inside: the patch's middle (u, v) = (0.5, 0.2) is in the face.
         assert_eq!(uvb.contains(0.5, 0.2), Some(true));
     }
+
+    /// A band once round a tube (u periodic, period 1), its loop up the seam at u = 1, along the
+    /// top, down the seam at u = 0 and on down a slit below the band and back (seam segments
+    /// too, the longest run's middle). The slit has both sides outside, the seam at u = 1 has
+    /// the band on both: the loop is not turned (a Fusion 360 cylinder face whose slit alone
+    /// decided turned it into its complement). Written the other way round it is turned.
+    #[test]
+    fn a_seam_loop_is_turned_only_if_every_seam_run_has_both_sides_outside() {
+        // Sides from corner to corner in steps of 0.1, each flagged seam or not.
+        let band = |corners: &[(f64, f64, bool)]| {
+            let (mut poly, mut seam) = (Vec::new(), Vec::new());
+            for w in corners.windows(2) {
+                let ((u0, v0, on), (u1, v1, _)) = (w[0], w[1]);
+                let n = (((u1 - u0).abs() + (v1 - v0).abs()) / 0.1).round() as usize;
+                for k in 0..n {
+                    let t = k as f64 / n as f64;
+                    poly.push((u0 + (u1 - u0) * t, v0 + (v1 - v0) * t));
+                    seam.push(on);
+                }
+            }
+            let mut b = boundary(poly);
+            b.seam = vec![seam];
+            b.u_period = Some(1.0);
+            b.domain = ((0.0, 1.0), (-1.0, 1.0));
+            b.closed_area = b.closed_loops_area();
+            b
+        };
+        let slit = [
+            (0.0, 0.0, false),
+            (1.0, 0.0, true),
+            (1.0, 1.0, false),
+            (0.0, 1.0, true),
+            (0.0, 0.0, true),
+            (0.0, -1.5, true),
+            (0.0, 0.0, false),
+        ];
+        assert!(band(&slit).inverted_seam_loops().is_empty());
+        // The band without its slit, turned: both seams have it on neither side.
+        let turned = [
+            (0.0, 1.0, false),
+            (1.0, 1.0, true),
+            (1.0, 0.0, false),
+            (0.0, 0.0, true),
+            (0.0, 1.0, false),
+        ];
+        assert_eq!(band(&turned).inverted_seam_loops(), vec![0]);
+    }
 }
