@@ -449,14 +449,17 @@ impl UvBoundary {
         for l in 0..self.loops.len() {
             let n = self.loops[l].len();
             let seam = &self.seam[l];
-            // Every run of seam segments votes at its middle: both sides outside (turned), or
-            // not. One vote against keeps the loop: a Fusion 360 cylinder face runs down its
-            // seam, down and back up a slit along it and round a lobe, and the slit's run alone
-            // (both sides outside) turned the face into its complement.
+            // The longest run of seam segments decides at its middle (both sides outside:
+            // turned), and any other run with the face on a side vetoes: a Fusion 360 cylinder
+            // face runs down its seam, down and back up a slit along it and round a lobe, and
+            // the slit's run alone (both sides outside) turned the face into its complement.
             let Some(first) = (0..n).find(|&i| !seam[i]) else {
                 continue;
             };
-            let (mut turned, mut kept) = (0, 0);
+            // (run length, its vote) of the longest run, which must say turned; any run with
+            // the face beside it keeps the loop.
+            let mut longest = (0usize, false);
+            let mut kept = false;
             let mut k = 0;
             while k < n {
                 let i = (first + k) % n;
@@ -468,12 +471,15 @@ impl UvBoundary {
                 while k + len < n && seam[(first + k + len) % n] {
                     len += 1;
                 }
-                let mid = (first + k + len / 2) % n;
+                let mid = (first + k + len - 1 - len / 2) % n;
                 k += len;
                 let (a, b) = (self.loops[l][mid], self.loops[l][(mid + 1) % n]);
                 let (du, dv) = (b.0 - a.0, b.1 - a.1);
                 let step = (du * du + dv * dv).sqrt();
                 if step == 0.0 || step > 0.5 * size {
+                    if len > longest.0 {
+                        longest = (len, false);
+                    }
                     continue;
                 }
                 let (mu, mv) = (0.5 * (a.0 + b.0), 0.5 * (a.1 + b.1));
@@ -481,13 +487,13 @@ impl UvBoundary {
                 let (nu, nv) = (-dv / step * eps, du / step * eps);
                 let left = self.cast_all(mu + nu, mv + nv, true);
                 let right = self.cast_all(mu - nu, mv - nv, true);
-                match (left, right) {
-                    (Some(false), Some(false)) => turned += 1,
-                    (None, _) | (_, None) => {}
-                    _ => kept += 1,
+                let turned = left == Some(false) && right == Some(false);
+                kept |= left.is_some() && right.is_some() && !turned;
+                if len > longest.0 {
+                    longest = (len, turned);
                 }
             }
-            if turned > 0 && kept == 0 {
+            if longest.1 && !kept {
                 out.push(self.src[l]);
             }
         }
