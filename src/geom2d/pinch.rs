@@ -131,43 +131,99 @@ const INSIDE_EPS: f64 = 1e-9;
 /// 6 um across, and cavalier_contours' offset of the 493 mm hole it is part of came out empty:
 /// the hole's wall was lost on that layer.
 pub fn drop_twisted_lobes(c: &Contour, max_len: f64) -> Contour {
-    let mut segs = c.segments.clone();
     let whole = c.signed_area();
     if whole == 0.0 {
         return c.clone();
     }
-    let narrow_against = |l: &Contour| {
-        let a = l.signed_area();
-        a.signum() != whole.signum() && l.length() <= max_len
-    };
+    let mut segs = c.segments.clone();
     let mut cut = false;
-    // Each cut removes a lobe; a contour with more crossings than this is left as it is then.
-    for _ in 0..64 {
-        let Some(keep) = crossing_cuts(&segs).into_iter().find_map(|(i, t, j, u)| {
-            let (rest, lobe) = lobes(&segs, i, t, j, u);
-            if narrow_against(&lobe) {
-                Some(rest)
-            } else if narrow_against(&rest) {
-                Some(lobe)
-            } else {
-                None
-            }
-        }) else {
+    // Lobes that share a segment wait for the next pass. A contour that crosses itself more
+    // than MAX_CROSSINGS times runs along itself (two fits of one face, a SolidWorks endcap's
+    // 125 segments crossing 736 times): no lobe of it is a stray, and it is left as it is.
+    for _ in 0..4 {
+        let n = segs.len();
+        let Some(cuts) = crossing_cuts(&segs, MAX_CROSSINGS) else {
             break;
         };
-        segs = keep.segments;
+        if cuts.is_empty() {
+            break;
+        }
+        let lens: Vec<f64> = segs.iter().map(|g| g.length()).collect();
+        let mut before = vec![0.0; n + 1];
+        for k in 0..n {
+            before[k + 1] = before[k] + lens[k];
+        }
+        // A short loop across the contour's start (the rest of a crossing's lobe): the lobe is
+        // the contour then.
+        let total = before[n];
+        let across = cuts.iter().find_map(|&(i, t, j, u)| {
+            let inner = before[j] - before[i] - t * lens[i] + u * lens[j];
+            if total - inner > 2.0 * max_len {
+                return None;
+            }
+            let mut rest: Vec<Segment> = segs[..i].to_vec();
+            rest.push(segs[i].subsegment(0.0, t));
+            rest.push(segs[j].subsegment(u, 1.0));
+            rest.extend_from_slice(&segs[j + 1..]);
+            let rest = Contour::new(rest);
+            (rest.signed_area().signum() != whole.signum() && rest.length() <= max_len)
+                .then(|| lobe(&segs, i, t, j, u))
+        });
+        if let Some(l) = across {
+            segs = l.segments;
+            cut = true;
+            continue;
+        }
+        // Short lobes against the contour, shortest first (the parameter share of a segment's
+        // length is exact for lines and arcs, near for cubics: the lobe's own length decides).
+        let mut short: Vec<(f64, usize, f64, usize, f64)> = cuts
+            .into_iter()
+            .filter(|&(i, t, j, u)| {
+                before[j] - before[i] - t * lens[i] + u * lens[j] <= 2.0 * max_len
+            })
+            .filter_map(|(i, t, j, u)| {
+                let lobe = lobe(&segs, i, t, j, u);
+                let a = lobe.signed_area();
+                let l = lobe.length();
+                (a.signum() != whole.signum() && l <= max_len).then_some((l, i, t, j, u))
+            })
+            .collect();
+        if short.is_empty() {
+            break;
+        }
+        short.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut taken: Vec<(usize, f64, usize, f64)> = Vec::new();
+        for &(_, i, t, j, u) in &short {
+            if taken.iter().all(|&(a, _, b, _)| j < a || i > b) {
+                taken.push((i, t, j, u));
+            }
+        }
+        taken.sort_by_key(|x| x.0);
+        let mut out = Vec::with_capacity(n);
+        let mut next = 0;
+        for &(i, t, j, u) in &taken {
+            out.extend_from_slice(&segs[next..i]);
+            out.push(segs[i].subsegment(0.0, t));
+            out.push(segs[j].subsegment(u, 1.0));
+            next = j + 1;
+        }
+        out.extend_from_slice(&segs[next..]);
+        segs = out;
         cut = true;
     }
     if cut { Contour::new(segs) } else { c.clone() }
 }
 
+/// Most self-crossings of a contour whose lobes are cut ([`drop_twisted_lobes`]).
+const MAX_CROSSINGS: usize = 8;
+
 /// Crossings (i, t, j, u), i < j, of non-adjacent segments of a closed chain inside both
-/// (segment i at t, segment j at u).
-fn crossing_cuts(segs: &[Segment]) -> Vec<(usize, f64, usize, f64)> {
+/// (segment i at t, segment j at u); None where there are more than `max`.
+fn crossing_cuts(segs: &[Segment], max: usize) -> Option<Vec<(usize, f64, usize, f64)>> {
     let n = segs.len();
     let mut out = Vec::new();
     if n < 4 {
-        return out;
+        return Some(out);
     }
     let boxes: Vec<BBox> = segs.iter().map(|s| s.bbox()).collect();
     let mut order: Vec<usize> = (0..n).collect();
@@ -193,20 +249,19 @@ fn crossing_cuts(segs: &[Segment]) -> Vec<(usize, f64, usize, f64)> {
                     .filter(|(t, u)| inside(*t) && inside(*u))
                     .map(|&(t, u)| (i, t, j, u)),
             );
+            if out.len() > max {
+                return None;
+            }
         }
     }
-    out
+    Some(out)
 }
 
-/// The chain cut where segment i at t crosses segment j at u (i < j): the loop through the rest
-/// of it, and the loop from the crossing along segments i..=j back to it.
-fn lobes(segs: &[Segment], i: usize, t: f64, j: usize, u: f64) -> (Contour, Contour) {
-    let mut rest: Vec<Segment> = segs[..i].to_vec();
-    rest.push(segs[i].subsegment(0.0, t));
-    rest.push(segs[j].subsegment(u, 1.0));
-    rest.extend_from_slice(&segs[j + 1..]);
+/// The loop from where segment i at t crosses segment j at u (i < j) along segments i..=j back
+/// to the crossing.
+fn lobe(segs: &[Segment], i: usize, t: f64, j: usize, u: f64) -> Contour {
     let mut lobe = vec![segs[i].subsegment(t, 1.0)];
     lobe.extend_from_slice(&segs[i + 1..j]);
     lobe.push(segs[j].subsegment(0.0, u));
-    (Contour::new(rest), Contour::new(lobe))
+    Contour::new(lobe)
 }
