@@ -83,6 +83,9 @@ pub(crate) struct Source {
     tol: f64,
     /// Some pieces are nearly straight arcs ([`flat`]) kept as arcs.
     has_flat: bool,
+    /// The region's net area (mm2) and the length of its boundary (mm), for judging results.
+    area: f64,
+    length: f64,
 }
 
 /// What went wrong offsetting a region.
@@ -224,6 +227,8 @@ impl Source {
             let pl = plines.clone();
             std::panic::catch_unwind(move || Shape::from_plines(pl)).ok()
         };
+        let area = contours.iter().map(|c| c.signed_area()).sum();
+        let length = contours.iter().map(|c| c.length()).sum();
         Source {
             contours,
             pieces,
@@ -232,6 +237,8 @@ impl Source {
             first_piece,
             tol,
             has_flat: has_flat && !straighten,
+            area,
+            length,
         }
     }
 
@@ -308,7 +315,7 @@ impl Source {
         // Finer comparisons are no better in general (on 139 models they lose whole walls and
         // add crumbs more often than the default): they are tried only for a result whose area
         // an inward offset cannot have.
-        let whole: f64 = self.contours.iter().map(|c| c.signed_area()).sum();
+        let whole = self.area;
         let plausible = |c: &[Contour]| {
             let area: f64 = c.iter().map(|c| c.signed_area()).sum();
             d <= 0.0 || (area > 0.0 && area < whole)
@@ -431,8 +438,7 @@ impl Source {
         // the next boss (33 mm2, 21 mm round; a 6 um step at its rim).
         // (Holes alone are the offset of nothing too, and are dropped: judged without them.)
         if d > 0.0 {
-            let whole: f64 = self.contours.iter().map(|c| c.signed_area()).sum();
-            let length: f64 = self.contours.iter().map(|c| c.length()).sum();
+            let (whole, length) = (self.area, self.length);
             let mut area: f64 = out.iter().map(|c| c.signed_area()).sum();
             let mut empty = out.is_empty();
             if !empty && area <= 0.0 {
