@@ -61,23 +61,25 @@ fn correct(
         if f.abs() < 1e-13 * (1.0 + h.abs()) {
             return Some((u, v, p, su, sv));
         }
-        let (mut gu, mut gv) = (su.z, sv.z);
-        // Held sides: at the box edge with the Newton step pointing out of it.
-        let held = |x: f64, b: (f64, f64), g: f64| {
-            (x <= b.0 && -f * g < 0.0) || (x >= b.1 && -f * g > 0.0)
+        let (gu, gv) = (su.z, sv.z);
+        let (mut wu, mut wv) = metric_gradient(su, sv);
+        // Held sides: at the box edge with the Newton step pointing out of it. Along the other
+        // parameter alone, the step is the plain one.
+        let held = |x: f64, b: (f64, f64), w: f64| {
+            (x <= b.0 && -f * w < 0.0) || (x >= b.1 && -f * w > 0.0)
         };
-        if held(u, bu, gu) {
-            gu = 0.0;
+        if held(u, bu, wu) {
+            (wu, wv) = (0.0, gv);
         }
-        if held(v, bv, gv) {
-            gv = 0.0;
+        if held(v, bv, wv) {
+            (wu, wv) = (if held(u, bu, gu) { 0.0 } else { gu }, 0.0);
         }
-        let g2 = gu * gu + gv * gv;
-        if g2 < 1e-300 {
+        let gw = gu * wu + gv * wv;
+        if gw.is_nan() || gw.abs() < 1e-300 {
             return None;
         }
-        u = (u - f * gu / g2).clamp(bu.0, bu.1);
-        v = (v - f * gv / g2).clamp(bv.0, bv.1);
+        u = (u - f * wu / gw).clamp(bu.0, bu.1);
+        v = (v - f * wv / gw).clamp(bv.0, bv.1);
         if !(u.is_finite() && v.is_finite()) {
             return None;
         }
@@ -92,6 +94,24 @@ fn correct(
     } else {
         None
     }
+}
+
+/// The (u, v) direction of steepest ascent of z on the surface (G^-1 grad z, G the surface's
+/// metric), as a multiple: a Newton step along it reaches the level set by the shortest way over
+/// the surface, across the section curve. The plain (u, v) gradient moves along the curve where
+/// the parameters' speeds differ: a SolidWorks chamfer band runs 1000 mm per unit of u and
+/// 0.6 mm per unit of v, and corrections slid 80 um along its section and back, so the fitting
+/// source between two trace points 1.6 mm apart ran back and forth (690 segments over 2 mm, no
+/// outer wall on that layer). Where the metric is degenerate (a pole), the plain gradient.
+fn metric_gradient(su: Vector3, sv: Vector3) -> (f64, f64) {
+    let (a11, a12, a22) = (su.dot(su), su.dot(sv), sv.dot(sv));
+    let det = a11 * a22 - a12 * a12;
+    let (gu, gv) = (su.z, sv.z);
+    let regular = det > 1e-10 * a11 * a22 && det > 1e-300;
+    if !regular {
+        return (gu, gv);
+    }
+    ((a22 * gu - a12 * gv) / det, (a11 * gv - a12 * gu) / det)
 }
 
 /// Unit direction of travel at a surface point and the (u, v) rate giving unit speed along it.
@@ -1669,6 +1689,47 @@ mod tests {
             worst = worst.max((p.z - h).abs());
         }
         assert!(worst < 1e-8, "{worst:e}");
+    }
+
+    /// A chamfer band parametrised as a SolidWorks 2016 endcap's is: 1000 mm per unit of u along
+    /// its length (rising 5 mm per unit), 0.6 mm per unit of v across it. A point off the level
+    /// corrects onto it by the shortest way over the surface, across the level line: the plain
+    /// (u, v) gradient put nearly all of the step into u, 150 times as far along the line (the
+    /// fitting source between two trace points ran back and forth, 690 segments over 2 mm).
+    #[test]
+    fn a_point_corrects_onto_the_level_across_it_on_a_surface_of_unequal_speeds() {
+        let s = Surface::patch(
+            1,
+            (0.0, 0.002),
+            (0.0, 1.0),
+            vec![
+                [0.0, 0.0, 0.0, 1.0],
+                [0.0, -0.4, -0.467, 1.0],
+                [2.0, 0.0, 0.01, 1.0],
+                [2.0, -0.4, -0.457, 1.0],
+            ],
+        );
+        // The plane z = 0.005 x + 1.1675 y; z's gradient within it is sqrt(1 - nz^2) long.
+        let n = Vector3::new(0.005, 1.1675, -1.0).normalize();
+        let slope = (1.0 - n.z * n.z).sqrt();
+        let h = -0.2;
+        let mut worst: f64 = 0.0;
+        for i in 0..20 {
+            for j in 0..20 {
+                let u = 0.0005 + 0.001 * i as f64 / 19.0;
+                let v = 0.25 + 0.4 * j as f64 / 19.0;
+                let q = s.eval(u, v);
+                let (_, _, p, _, _) = correct(&s, h, u, v).expect("on the patch");
+                assert!((p.z - h).abs() < 1e-12);
+                // The nearest point of the level line is |z - h| / slope away.
+                let want = (q.z - h).abs() / slope;
+                worst = worst.max((p - q).magnitude() - want);
+            }
+        }
+        assert!(
+            worst < 1e-9,
+            "moved {worst:e} mm farther than the level line is"
+        );
     }
 
     /// A face on the plane z = 0.05 x (slope 0.05, as flat as nist_ctc_02's face #13788) and a
