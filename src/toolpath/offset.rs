@@ -318,7 +318,7 @@ impl Source {
         let whole = self.area;
         let plausible = |c: &[Contour]| {
             let area: f64 = c.iter().map(|c| c.signed_area()).sum();
-            d <= 0.0 || (area > 0.0 && area < whole)
+            d <= 0.0 || (area > 0.0 && area < whole && !self.too_little(area, d))
         };
         if !plausible(&best.0)
             && let Ok((c, b)) = self.offset_at(d, refit, Some(FINE_POS_EPS))
@@ -433,9 +433,10 @@ impl Source {
         // are the offset of nothing: as unsound as a chord all round the region. cavalier_contours
         // cut an Onshape trackball's round boss (48 mm2, a 2 um step at its rim) into one
         // clockwise loop of 0.0015 mm2 that traced to the input; as sound, it lost the walls.
-        // So is none at all where the region has more area than the band within d of its
-        // boundary can hold (at most its length times d): cavalier_contours returned nothing for
-        // the next boss (33 mm2, 21 mm round; a 6 um step at its rim).
+        // So is less material than the region keeps past the band within d of its boundary
+        // (see `too_little`): cavalier_contours returned nothing for the next boss (33 mm2, 21 mm
+        // round; a 6 um step at its rim), and for a SolidWorks shell 1 mm wide (463 mm2, 1140 mm
+        // round) with positions compared finer, one loop of 6e-13 mm2.
         // (Holes alone are the offset of nothing too, and are dropped: judged without them.)
         if d > 0.0 {
             let (whole, length) = (self.area, self.length);
@@ -447,12 +448,23 @@ impl Source {
                 area = kept.iter().map(|c| c.signed_area()).sum();
                 empty = kept.is_empty();
             }
-            let lost_all = empty && d > 4.0 * self.tol && whole > length * d;
-            if lost_all || (!empty && (area <= 0.0 || area >= whole)) {
+            let little = self.too_little(if empty { 0.0 } else { area }, d);
+            if little || (!empty && (area <= 0.0 || area >= whole)) {
                 bad += length;
             }
         }
         Ok((out, bad))
+    }
+
+    /// Whether an inward offset by `d` with material `area` lost some: the points within d of
+    /// the boundary cover at most its length times d, plus a disc of radius d for each hole
+    /// (the band widens by that round a hole, and narrows by it inside the outline; where it
+    /// overlaps itself it covers less), so the offset keeps at least the rest; the tolerance along the boundary is the slack. Not
+    /// judged for offsets within a few tolerances, which the input's steps can undo.
+    fn too_little(&self, area: f64, d: f64) -> bool {
+        let holes = self.contours.len().saturating_sub(1) as f64;
+        let least = self.area - self.length * (d + self.tol) - holes * std::f64::consts::PI * d * d;
+        d > 4.0 * self.tol && area < least
     }
 
     fn contour_of_pline(&self, i: usize) -> usize {
@@ -2564,5 +2576,45 @@ mod tests {
         assert_eq!(out.len(), 1);
         assert!(out[0].area() > 0.8 * input.area());
         assert_offset_within(&out, &input, 0.225, 4e-3);
+    }
+
+    /// An inward offset keeps at least the region's area less its boundary's length times d
+    /// (and a disc of d per hole): the true offsets of a strip, a ring 0.5 mm wide and a plate
+    /// with nine holes 0.4 mm apart are above the bound (the ring's by 14 %), and the loop of
+    /// 6e-13 mm2 that cavalier_contours cut a SolidWorks shell 1 mm wide into (463 mm2, 1140 mm
+    /// round), taken as sound, lost that layer's whole outer wall: it is below it.
+    #[test]
+    fn an_offset_that_keeps_less_material_than_the_band_leaves_lost_some() {
+        use crate::toolpath::fixtures::rounded_rect;
+        let d = 0.225;
+        let strip = vec![rounded_rect(0.0, 0.0, 20.0, 1.0, 0.2)];
+        let ring = vec![
+            rounded_rect(0.0, 0.0, 10.0, 10.0, 1.0),
+            rounded_rect(0.5, 0.5, 9.0, 9.0, 0.5).reversed(),
+        ];
+        let mut plate = vec![rounded_rect(0.0, 0.0, 10.0, 10.0, 0.5)];
+        for i in 0..3 {
+            for j in 0..3 {
+                let (x, y) = (3.0 + 1.6 * i as f64, 3.0 + 1.6 * j as f64);
+                plate.push(rounded_rect(x, y, 1.2, 1.2, 0.6).reversed());
+            }
+        }
+        for (name, cs) in [("strip", strip), ("ring", ring), ("plate", plate)] {
+            let region = nest_contours(cs, 1e-3).remove(0);
+            let src = Source::new(&region, 1e-3);
+            let out = src.offset(d, false).unwrap();
+            let area: f64 = out.iter().map(|c| c.signed_area()).sum();
+            assert!(area > 0.0, "{name}: {area}");
+            assert!(
+                !src.too_little(area, d),
+                "{name}: the true offset ({area} mm2) judged lost"
+            );
+            assert!(src.too_little(6e-13, d), "{name}");
+            // Within a few tolerances the input's own steps may undo it: not judged.
+            assert!(!src.too_little(0.0, 4e-3));
+        }
+        // Offset past half the strip's width, nothing is left and nothing is owed.
+        let region = nest_contours(vec![rounded_rect(0.0, 0.0, 20.0, 1.0, 0.2)], 1e-3).remove(0);
+        assert!(!Source::new(&region, 1e-3).too_little(0.0, 0.55));
     }
 }
