@@ -40,9 +40,10 @@ NOTES_HEADING = "## Notes (hand-written; kept when the script regenerates this f
 LONG_RUN_S = 20.0  # a side whose first run takes longer is run once
 # The 2-thread speedup is measured on at least this much 1-thread slicing: below it thread wake-up,
 # the timer and the shared machine's noise are of the order of the work itself (a 2 ms run of 30 cheap
-# layers measured anything from 1.0x to 2.0x). Layer heights are divided by up to SPEEDUP_MAX_DIV to get it.
+# layers measured anything from 1.0x to 2.0x). Layer heights are divided by up to SPEEDUP_MAX_DIV to get it
+# (at 64 the sphere's 4 us layers and nist_ftc_11, a plate 3 mm thick, still made jobs of only 10-20 ms).
 SPEEDUP_MIN_S = 0.25
-SPEEDUP_MAX_DIV = 64
+SPEEDUP_MAX_DIV = 1024
 SPEEDUP_RUNS = 5
 
 
