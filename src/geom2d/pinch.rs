@@ -115,6 +115,68 @@ pub fn drop_retraced_lenses(c: &Contour, eps: f64) -> Contour {
     }
 }
 
+/// The contour without hairpins: where it turns back at a vertex (the tangents at least 134
+/// degrees apart) and the shorter of the two segments there lies within `eps` of the other
+/// (9 points), the shorter is cut out and the longer ends where the shorter did, a line of at
+/// most `eps` closing the gap; repeated until none is left. The material changes by at most
+/// `eps` across the hairpin's length. [`Contour::despiked`] cuts spikes of short segments; a
+/// hairpin can be any length.
+///
+/// A CimatronE chair (Spatial InterOp) has a tube face whose edge stops 0.117 mm short of the
+/// bar it meets (OCCT's section has the gap too): the stitched contour runs 0.115 mm along the
+/// tube's circle past the bar's edge and back in a line, and cavalier_contours' inward offset
+/// of the whole 800 mm frame came out empty at every distance (its raw offset's segment there
+/// runs backwards): five layers printed no outer wall.
+pub fn cut_hairpins(c: &Contour, eps: f64) -> Contour {
+    let along =
+        |s: &Segment, on: &Segment| (0..=8).all(|q| on.distance(s.eval(q as f64 / 8.0)) <= eps);
+    let mut segs = c.segments.clone();
+    let mut cut = false;
+    let mut k = 0;
+    let mut budget = 4 * segs.len() + 8;
+    while segs.len() >= 3 && k < segs.len() && budget > 0 {
+        budget -= 1;
+        let n = segs.len();
+        let (i, j) = (k, (k + 1) % n);
+        let (a, b) = (segs[i], segs[j]);
+        let (ta, tb) = (a.tangent(1.0), b.tangent(0.0));
+        if ta.dot(tb) >= -0.7 * ta.hypot() * tb.hypot() {
+            k += 1;
+            continue;
+        }
+        // The pair (i, j) becomes `keep` plus, where it does not meet the next one, a closing
+        // line: the longer segment trimmed to where the shorter one ends.
+        let replacement = if b.length() <= a.length() && along(&b, &a) {
+            let (t, _) = a.nearest(b.end());
+            let kept = (t > 1e-9).then(|| a.subsegment(0.0, t));
+            let from = kept.map_or(a.start(), |g| g.end());
+            let close = ((b.end() - from).hypot() > 1e-12).then(|| Segment::line(from, b.end()));
+            kept.into_iter().chain(close).collect::<Vec<_>>()
+        } else if a.length() < b.length() && along(&a, &b) {
+            let (t, _) = b.nearest(a.start());
+            let kept = (t < 1.0 - 1e-9).then(|| b.subsegment(t, 1.0));
+            let to = kept.map_or(b.end(), |g| g.start());
+            let close = ((to - a.start()).hypot() > 1e-12).then(|| Segment::line(a.start(), to));
+            close.into_iter().chain(kept).collect::<Vec<_>>()
+        } else {
+            k += 1;
+            continue;
+        };
+        cut = true;
+        if j == 0 {
+            // The pair wraps round the contour's start: put it at the end.
+            segs.rotate_left(1);
+            let m = segs.len();
+            segs.splice(m - 2..m, replacement);
+        } else {
+            segs.splice(i..=j, replacement);
+        }
+        // The segment before may now turn back onto what is left.
+        k = k.saturating_sub(1);
+    }
+    if cut { Contour::new(segs) } else { c.clone() }
+}
+
 /// Parameters within this of a segment's ends are not inside it (a crossing there is a vertex).
 const INSIDE_EPS: f64 = 1e-9;
 

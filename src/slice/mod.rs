@@ -1174,14 +1174,16 @@ fn is_sliver(c: &Contour, tol: f64) -> bool {
 /// [`crate::geom2d::drop_retraced_lenses`]), contours that are figures of eight are split
 /// into their lobes (within 0.1 `tol`, [`crate::geom2d::split_figure_eights`]), lobes twisted
 /// off where a contour crosses itself are cut out (up to 2 [`SPIKE_TOLS`] `tol` long,
-/// [`crate::geom2d::drop_twisted_lobes`]), spikes are cut out ([`Contour::despiked`]) and contours no wider than `tol` on average ([`is_sliver`])
-/// are left out.
+/// [`crate::geom2d::drop_twisted_lobes`]), hairpins within `tol` are cut out
+/// ([`crate::geom2d::cut_hairpins`]), spikes are cut out ([`Contour::despiked`]) and contours
+/// no wider than `tol` on average ([`is_sliver`]) are left out.
 fn boundaries(contours: &[Contour], tol: f64) -> Vec<Contour> {
     crate::geom2d::cancel_reversed(contours.to_vec(), 1e-6 * tol)
         .iter()
         .map(|c| crate::geom2d::drop_retraced_lenses(c, 1e-6 * tol))
         .flat_map(|c| crate::geom2d::split_figure_eights(&c, 0.1 * tol))
         .map(|c| crate::geom2d::drop_twisted_lobes(&c, 2.0 * SPIKE_TOLS * tol))
+        .map(|c| crate::geom2d::cut_hairpins(&c, tol))
         .map(|c| c.despiked(SPIKE_TOLS * tol))
         .filter(|c| !is_sliver(c, tol))
         .collect()
@@ -1818,6 +1820,72 @@ mod tests {
                     "{d} at {:?}",
                     g.eval(k as f64 / 20.0)
                 );
+            }
+        }
+    }
+
+    /// A tube of radius 20 with a bar 3.56 mm thick running from it, as a CimatronE chair's
+    /// frame is cut: the tube's section arc runs 0.115 mm past the bar's lower edge (the file's
+    /// edge stops short of the bar; OCCT's section has the same gap), and the stitched contour
+    /// comes back to the bar in a line. The hairpin is cut: the contour turns back nowhere, the
+    /// material keeps its area (to 1e-4 mm2), and the outer wall runs round the whole frame,
+    /// 0.225 mm from its boundary everywhere (cavalier_contours' offset of the frame with the hairpin was
+    /// empty at every distance).
+    #[test]
+    fn a_hairpin_where_a_face_stops_short_of_its_neighbour_is_cut_and_the_wall_kept() {
+        use crate::geom2d::{Arc, Point, Segment};
+        let (r, h, x1): (f64, f64, f64) = (20.0, 1.78, 300.0);
+        let a0 = (h / r).asin();
+        let xj = (r * r - h * h).sqrt();
+        let over = 0.115 / r;
+        let arc = Arc::new(
+            Point::new(0.0, 0.0),
+            r,
+            a0,
+            2.0 * std::f64::consts::PI - 2.0 * a0 + over,
+        );
+        let frame = Contour::new(vec![
+            Segment::line(Point::new(x1, -h), Point::new(x1, h)),
+            Segment::line(Point::new(x1, h), Point::new(xj, h)),
+            Segment::Arc(arc),
+            Segment::line(Segment::Arc(arc).end(), Point::new(xj, -h)),
+            Segment::line(Point::new(xj, -h), Point::new(x1, -h)),
+        ]);
+        assert!(frame.is_ccw());
+        let section = SolidSection {
+            instance: 0,
+            solid: 0,
+            contours: vec![frame.clone()],
+        };
+        let regions = material(&[section], 1e-3, 0.0);
+        assert_eq!(regions.len(), 1);
+        let outer = &regions[0].outer;
+        assert!(
+            (outer.area() - frame.area()).abs() < 1e-4,
+            "{} {}",
+            outer.area(),
+            frame.area()
+        );
+        let n = outer.segments.len();
+        for k in 0..n {
+            let (a, b) = (&outer.segments[k], &outer.segments[(k + 1) % n]);
+            assert!(
+                a.tangent(1.0).dot(b.tangent(0.0)) > -0.7,
+                "turns back at {:?}",
+                a.end()
+            );
+        }
+        let s = crate::config::Settings::default();
+        let walls = crate::toolpath::walls(&regions[0], &s).unwrap();
+        assert_eq!(walls[0].len(), 1);
+        let wall = &walls[0][0];
+        let want = 2.0 * (x1 - xj) + 2.0 * std::f64::consts::PI * r;
+        assert!(wall.length() > 0.9 * want, "{} of {want}", wall.length());
+        for g in &wall.segments {
+            for k in 0..=20 {
+                let p = g.eval(k as f64 / 20.0);
+                let d = outer.distance(p);
+                assert!((d - 0.225).abs() < 1e-3, "{d} at {p:?}");
             }
         }
     }
