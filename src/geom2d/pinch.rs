@@ -186,7 +186,9 @@ const INSIDE_EPS: f64 = 1e-9;
 /// winding) changes by at most its area, within `max_len` / 2 of where it was, and the offsets
 /// get a simple loop. Crossings that twist off a longer loop are left as they are: a lens 11 um
 /// wide and 3.6 mm long stitched as a notch of an outline crosses itself nanometres from its
-/// tip, and it is a notch the walls go round.
+/// tip, and it is a notch the walls go round. A loop that runs with the contour is dropped where
+/// it lies inside the rest of it and is at most [`NESTED_LOBE`] `max_len` long: the points it
+/// bounds are covered twice, and the material is the same without it.
 ///
 /// A SolidWorks 2024 shell (engicad part58) has an edge whose B-spline ends 0.27 mm from its
 /// vertex; the face loop closed across the gap crosses the neighbouring face's section in a lobe
@@ -223,11 +225,7 @@ pub fn drop_twisted_lobes(c: &Contour, max_len: f64) -> Contour {
             if total - inner > 2.0 * max_len {
                 return None;
             }
-            let mut rest: Vec<Segment> = segs[..i].to_vec();
-            rest.push(segs[i].subsegment(0.0, t));
-            rest.push(segs[j].subsegment(u, 1.0));
-            rest.extend_from_slice(&segs[j + 1..]);
-            let rest = Contour::new(rest);
+            let rest = rest(&segs, i, t, j, u);
             (rest.signed_area().signum() != whole.signum() && rest.length() <= max_len)
                 .then(|| lobe(&segs, i, t, j, u))
         });
@@ -236,18 +234,27 @@ pub fn drop_twisted_lobes(c: &Contour, max_len: f64) -> Contour {
             cut = true;
             continue;
         }
-        // Short lobes against the contour, shortest first (the parameter share of a segment's
-        // length is exact for lines and arcs, near for cubics: the lobe's own length decides).
+        // Short lobes against the contour, and lobes with it that lie in the rest of it (the
+        // points between are covered twice: the material is the same without the lobe), up to
+        // NESTED_LOBE times as long; shortest first (the parameter share of a segment's length
+        // is exact for lines and arcs, near for cubics: the lobe's own length decides).
         let mut short: Vec<(f64, usize, f64, usize, f64)> = cuts
             .into_iter()
             .filter(|&(i, t, j, u)| {
-                before[j] - before[i] - t * lens[i] + u * lens[j] <= 2.0 * max_len
+                before[j] - before[i] - t * lens[i] + u * lens[j] <= 2.0 * NESTED_LOBE * max_len
             })
             .filter_map(|(i, t, j, u)| {
                 let lobe = lobe(&segs, i, t, j, u);
                 let a = lobe.signed_area();
                 let l = lobe.length();
-                (a.signum() != whole.signum() && l <= max_len).then_some((l, i, t, j, u))
+                let against = a.signum() != whole.signum() && l <= max_len;
+                let nested = || {
+                    let rest = rest(&segs, i, t, j, u);
+                    let mid = lobe.segments[lobe.segments.len() / 2].eval(0.5);
+                    super::contour::winding_number(&rest.polygon(1e-3 * max_len), mid) != 0
+                };
+                let within = a.signum() == whole.signum() && l <= NESTED_LOBE * max_len && nested();
+                (against || within).then_some((l, i, t, j, u))
             })
             .collect();
         if short.is_empty() {
@@ -274,6 +281,22 @@ pub fn drop_twisted_lobes(c: &Contour, max_len: f64) -> Contour {
         cut = true;
     }
     if cut { Contour::new(segs) } else { c.clone() }
+}
+
+/// How many times `max_len` a lobe that runs with its contour and lies inside the rest of it may
+/// be and still be cut ([`drop_twisted_lobes`]). A CimatronE chair's tube face stops 0.085 mm
+/// short of the leg it meets: the stitched contour runs along the tube's circle, 0.085 mm into
+/// it and out across its end in the leg's curve, a lobe 0.4 mm round that cavalier_contours'
+/// offset of the frame came out empty with.
+const NESTED_LOBE: f64 = 50.0;
+
+/// The contour without the lobe of [`lobe`]: segments up to i and from j, joined at the crossing.
+fn rest(segs: &[Segment], i: usize, t: f64, j: usize, u: f64) -> Contour {
+    let mut rest: Vec<Segment> = segs[..i].to_vec();
+    rest.push(segs[i].subsegment(0.0, t));
+    rest.push(segs[j].subsegment(u, 1.0));
+    rest.extend_from_slice(&segs[j + 1..]);
+    Contour::new(rest)
 }
 
 /// Most self-crossings of a contour whose lobes are cut ([`drop_twisted_lobes`]).

@@ -1889,4 +1889,61 @@ mod tests {
             }
         }
     }
+
+    /// A tube of radius 20 and a leg leaving it, as a CimatronE chair's frame is cut: the tube's
+    /// arc stops, the stitched contour runs 0.085 mm into the tube to where the leg's section
+    /// starts, and the leg crosses the tube's arc on its way out. The lobe between (0.2 mm
+    /// round) runs with the contour inside the rest of it: it is cut out, the material keeps
+    /// its area to 1e-2 mm2 of 1.3e3, and the outer wall runs round tube and leg 0.225 mm
+    /// from the boundary everywhere (cavalier_contours' offset with the lobe was empty).
+    #[test]
+    fn a_lobe_where_a_face_starts_inside_its_neighbour_is_cut_and_the_wall_kept() {
+        use crate::geom2d::{Arc, Point, Segment};
+        use std::f64::consts::PI;
+        let r: f64 = 20.0;
+        let o = Point::new(0.0, 0.0);
+        let (ts, te) = (1.49, 1.3107);
+        let a1 = Segment::Arc(Arc::new(o, r, ts, PI - ts));
+        let a2 = Segment::Arc(Arc::new(o, r, PI, PI));
+        let a3 = Segment::Arc(Arc::new(o, r, 0.0, te));
+        let p0 = Point::new((r - 0.085) * te.cos(), (r - 0.085) * te.sin());
+        let f1 = Point::new(30.0, 40.0);
+        let frame = Contour::new(vec![
+            a1,
+            a2,
+            a3,
+            Segment::line(a3.end(), p0),
+            Segment::line(p0, f1),
+            Segment::line(f1, a1.start()),
+        ]);
+        assert!(frame.is_ccw());
+        let section = SolidSection {
+            instance: 0,
+            solid: 0,
+            contours: vec![frame.clone()],
+        };
+        let regions = material(&[section], 1e-3, 0.0);
+        assert_eq!(regions.len(), 1);
+        let outer = &regions[0].outer;
+        // The lobe is a sliver of about 0.085 x 0.1 / 2 mm2.
+        assert!(
+            (outer.area() - frame.area()).abs() < 1e-2,
+            "{} {}",
+            outer.area(),
+            frame.area()
+        );
+        assert!(outer.segments.len() < frame.segments.len() + 2);
+        let s = crate::config::Settings::default();
+        let walls = crate::toolpath::walls(&regions[0], &s).unwrap();
+        assert_eq!(walls[0].len(), 1);
+        let wall = &walls[0][0];
+        assert!(wall.length() > 0.9 * 2.0 * PI * r, "{}", wall.length());
+        for g in &wall.segments {
+            for k in 0..=20 {
+                let p = g.eval(k as f64 / 20.0);
+                let d = outer.distance(p);
+                assert!((d - 0.225).abs() < 1e-3, "{d} at {p:?}");
+            }
+        }
+    }
 }
