@@ -1824,13 +1824,38 @@ mod tests {
         }
     }
 
+    /// One solid's `frame` as material (one region) and its outer wall (one loop, 0.225 mm from
+    /// the material's boundary within 1 um at 21 points per segment).
+    fn one_wall_of(frame: &Contour) -> (Contour, Contour) {
+        assert!(frame.is_ccw());
+        let section = SolidSection {
+            instance: 0,
+            solid: 0,
+            contours: vec![frame.clone()],
+        };
+        let mut regions = material(&[section], 1e-3, 0.0);
+        assert_eq!(regions.len(), 1);
+        let s = crate::config::Settings::default();
+        let mut walls = crate::toolpath::walls(&regions[0], &s).unwrap();
+        assert_eq!(walls[0].len(), 1);
+        let (outer, wall) = (regions.remove(0).outer, walls.remove(0).remove(0));
+        for g in &wall.segments {
+            for k in 0..=20 {
+                let p = g.eval(k as f64 / 20.0);
+                let d = outer.distance(p);
+                assert!((d - 0.225).abs() < 1e-3, "{d} at {p:?}");
+            }
+        }
+        (outer, wall)
+    }
+
     /// A tube of radius 20 with a bar 3.56 mm thick running from it, as a CimatronE chair's
     /// frame is cut: the tube's section arc runs 0.115 mm past the bar's lower edge (the file's
     /// edge stops short of the bar; OCCT's section has the same gap), and the stitched contour
     /// comes back to the bar in a line. The hairpin is cut: the contour turns back nowhere, the
     /// material keeps its area (to 1e-4 mm2), and the outer wall runs round the whole frame,
-    /// 0.225 mm from its boundary everywhere (cavalier_contours' offset of the frame with the hairpin was
-    /// empty at every distance).
+    /// 0.225 mm from its boundary everywhere (cavalier_contours' offset of the frame with the
+    /// hairpin was empty at every distance).
     #[test]
     fn a_hairpin_where_a_face_stops_short_of_its_neighbour_is_cut_and_the_wall_kept() {
         use crate::geom2d::{Arc, Point, Segment};
@@ -1851,15 +1876,7 @@ mod tests {
             Segment::line(Segment::Arc(arc).end(), Point::new(xj, -h)),
             Segment::line(Point::new(xj, -h), Point::new(x1, -h)),
         ]);
-        assert!(frame.is_ccw());
-        let section = SolidSection {
-            instance: 0,
-            solid: 0,
-            contours: vec![frame.clone()],
-        };
-        let regions = material(&[section], 1e-3, 0.0);
-        assert_eq!(regions.len(), 1);
-        let outer = &regions[0].outer;
+        let (outer, wall) = one_wall_of(&frame);
         assert!(
             (outer.area() - frame.area()).abs() < 1e-4,
             "{} {}",
@@ -1875,19 +1892,8 @@ mod tests {
                 a.end()
             );
         }
-        let s = crate::config::Settings::default();
-        let walls = crate::toolpath::walls(&regions[0], &s).unwrap();
-        assert_eq!(walls[0].len(), 1);
-        let wall = &walls[0][0];
         let want = 2.0 * (x1 - xj) + 2.0 * std::f64::consts::PI * r;
         assert!(wall.length() > 0.9 * want, "{} of {want}", wall.length());
-        for g in &wall.segments {
-            for k in 0..=20 {
-                let p = g.eval(k as f64 / 20.0);
-                let d = outer.distance(p);
-                assert!((d - 0.225).abs() < 1e-3, "{d} at {p:?}");
-            }
-        }
     }
 
     /// A tube of radius 20 and a leg leaving it, as a CimatronE chair's frame is cut: the tube's
@@ -1916,15 +1922,7 @@ mod tests {
             Segment::line(p0, f1),
             Segment::line(f1, a1.start()),
         ]);
-        assert!(frame.is_ccw());
-        let section = SolidSection {
-            instance: 0,
-            solid: 0,
-            contours: vec![frame.clone()],
-        };
-        let regions = material(&[section], 1e-3, 0.0);
-        assert_eq!(regions.len(), 1);
-        let outer = &regions[0].outer;
+        let (outer, wall) = one_wall_of(&frame);
         // The lobe is a sliver of about 0.085 x 0.1 / 2 mm2.
         assert!(
             (outer.area() - frame.area()).abs() < 1e-2,
@@ -1933,17 +1931,6 @@ mod tests {
             frame.area()
         );
         assert!(outer.segments.len() < frame.segments.len() + 2);
-        let s = crate::config::Settings::default();
-        let walls = crate::toolpath::walls(&regions[0], &s).unwrap();
-        assert_eq!(walls[0].len(), 1);
-        let wall = &walls[0][0];
         assert!(wall.length() > 0.9 * 2.0 * PI * r, "{}", wall.length());
-        for g in &wall.segments {
-            for k in 0..=20 {
-                let p = g.eval(k as f64 / 20.0);
-                let d = outer.distance(p);
-                assert!((d - 0.225).abs() < 1e-3, "{d} at {p:?}");
-            }
-        }
     }
 }
