@@ -459,8 +459,9 @@ impl Source {
     /// Whether an inward offset by `d` with material `area` lost some: the points within d of
     /// the boundary cover at most its length times d, plus a disc of radius d for each hole
     /// (the band widens by that round a hole, and narrows by it inside the outline; where it
-    /// overlaps itself it covers less), so the offset keeps at least the rest; the tolerance along the boundary is the slack. Not
-    /// judged for offsets within a few tolerances, which the input's steps can undo.
+    /// overlaps itself it covers less), so the offset keeps at least the rest; the tolerance
+    /// along the boundary is the slack. Not judged for offsets within a few tolerances, which
+    /// the input's steps can undo.
     fn too_little(&self, area: f64, d: f64) -> bool {
         let holes = self.contours.len().saturating_sub(1) as f64;
         let least = self.area - self.length * (d + self.tol) - holes * std::f64::consts::PI * d * d;
