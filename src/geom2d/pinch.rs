@@ -119,15 +119,16 @@ pub fn drop_retraced_lenses(c: &Contour, eps: f64) -> Contour {
 /// degrees apart) and the shorter of the two segments there lies within `eps` of the other
 /// (9 points), the shorter is cut out and the longer ends where the shorter did, a line of at
 /// most `eps` closing the gap; repeated until none is left. The material changes by at most
-/// `eps` across the hairpin's length. [`Contour::despiked`] cuts spikes of short segments; a
-/// hairpin can be any length.
+/// `eps` across the hairpin's length. A pair whose shorter segment is under `shortest` is left
+/// alone: spikes of short segments are [`Contour::despiked`]'s (cut here first, the
+/// nanometre steps of a NIST part's fillets were left as crumbs the offset ran 3.7 um off on).
 ///
 /// A CimatronE chair (Spatial InterOp) has a tube face whose edge stops 0.117 mm short of the
 /// bar it meets (OCCT's section has the gap too): the stitched contour runs 0.115 mm along the
 /// tube's circle past the bar's edge and back in a line, and cavalier_contours' inward offset
 /// of the whole 800 mm frame came out empty at every distance (its raw offset's segment there
 /// runs backwards): five layers printed no outer wall.
-pub fn cut_hairpins(c: &Contour, eps: f64) -> Contour {
+pub fn cut_hairpins(c: &Contour, eps: f64, shortest: f64) -> Contour {
     let along =
         |s: &Segment, on: &Segment| (0..=8).all(|q| on.distance(s.eval(q as f64 / 8.0)) <= eps);
     let mut segs = c.segments.clone();
@@ -140,7 +141,7 @@ pub fn cut_hairpins(c: &Contour, eps: f64) -> Contour {
         let (i, j) = (k, (k + 1) % n);
         let (a, b) = (segs[i], segs[j]);
         let (ta, tb) = (a.tangent(1.0), b.tangent(0.0));
-        if ta.dot(tb) >= -0.7 * ta.hypot() * tb.hypot() {
+        if ta.dot(tb) >= -0.7 * ta.hypot() * tb.hypot() || a.length().min(b.length()) < shortest {
             k += 1;
             continue;
         }

@@ -1174,8 +1174,8 @@ fn is_sliver(c: &Contour, tol: f64) -> bool {
 /// [`crate::geom2d::drop_retraced_lenses`]), contours that are figures of eight are split
 /// into their lobes (within 0.1 `tol`, [`crate::geom2d::split_figure_eights`]), lobes twisted
 /// off where a contour crosses itself are cut out (up to 2 [`SPIKE_TOLS`] `tol` long,
-/// [`crate::geom2d::drop_twisted_lobes`]), hairpins within `tol` are cut out
-/// ([`crate::geom2d::cut_hairpins`]), spikes are cut out ([`Contour::despiked`]) and contours
+/// [`crate::geom2d::drop_twisted_lobes`]), spikes are cut out ([`Contour::despiked`]), then
+/// hairpins of longer segments within `tol` ([`crate::geom2d::cut_hairpins`]), and contours
 /// no wider than `tol` on average ([`is_sliver`]) are left out.
 fn boundaries(contours: &[Contour], tol: f64) -> Vec<Contour> {
     crate::geom2d::cancel_reversed(contours.to_vec(), 1e-6 * tol)
@@ -1183,8 +1183,8 @@ fn boundaries(contours: &[Contour], tol: f64) -> Vec<Contour> {
         .map(|c| crate::geom2d::drop_retraced_lenses(c, 1e-6 * tol))
         .flat_map(|c| crate::geom2d::split_figure_eights(&c, 0.1 * tol))
         .map(|c| crate::geom2d::drop_twisted_lobes(&c, 2.0 * SPIKE_TOLS * tol))
-        .map(|c| crate::geom2d::cut_hairpins(&c, tol))
         .map(|c| c.despiked(SPIKE_TOLS * tol))
+        .map(|c| crate::geom2d::cut_hairpins(&c, tol, SPIKE_TOLS * tol))
         .filter(|c| !is_sliver(c, tol))
         .collect()
 }
