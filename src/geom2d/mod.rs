@@ -33,7 +33,10 @@ pub use intersect::{LineHit, line_hits, segment_meets};
 pub use kurbo::{Point, Vec2};
 pub use line::Line;
 pub use merge::{close_thin_holes, gap_fills};
-pub use pinch::{cut_hairpins, drop_retraced_lenses, drop_twisted_lobes, split_figure_eights};
+pub use pinch::{
+    cut_hairpins, cut_material_spikes, drop_retraced_lenses, drop_twisted_lobes,
+    split_figure_eights,
+};
 pub use region::{Region, nest_contours};
 pub use segment::Segment;
 

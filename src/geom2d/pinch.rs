@@ -129,8 +129,27 @@ pub fn drop_retraced_lenses(c: &Contour, eps: f64) -> Contour {
 /// of the whole 800 mm frame came out empty at every distance (its raw offset's segment there
 /// runs backwards): five layers printed no outer wall.
 pub fn cut_hairpins(c: &Contour, eps: f64, shortest: f64) -> Contour {
-    let along =
-        |s: &Segment, on: &Segment| (0..=8).all(|q| on.distance(s.eval(q as f64 / 8.0)) <= eps);
+    hairpins_cut(c, eps, shortest, false)
+}
+
+/// [`cut_hairpins`], of the hairpins whose shorter segment lies on the material side of the
+/// longer (its left: the contour is oriented with the material on its left) only: spikes of
+/// material, never cracks into it, so the material only loses points within `eps` of where it
+/// ends. Where a fold is a spike next to a crack (a zigzag), the spike's cut takes the crack
+/// away too.
+pub fn cut_material_spikes(c: &Contour, eps: f64, shortest: f64) -> Contour {
+    hairpins_cut(c, eps, shortest, true)
+}
+
+fn hairpins_cut(c: &Contour, eps: f64, shortest: f64, spikes_only: bool) -> Contour {
+    let along = |s: &Segment, on: &Segment| {
+        (0..=8).all(|q| on.distance(s.eval(q as f64 / 8.0)) <= eps)
+            && (!spikes_only || {
+                let m = s.eval(0.5);
+                let (t, _) = on.nearest(m);
+                crate::geom2d::cross(on.tangent(t), m - on.eval(t)) > 0.0
+            })
+    };
     let mut segs = c.segments.clone();
     let mut cut = false;
     let mut k = 0;

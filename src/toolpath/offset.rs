@@ -16,7 +16,8 @@
 use super::grid::Grid;
 use super::refit::refit_run;
 use crate::geom2d::{
-    Arc, BBox, Contour, Point, Region, Segment, cross, cubic_to_arcs, winding_number,
+    Arc, BBox, Contour, Point, Region, Segment, cross, cubic_to_arcs, cut_material_spikes,
+    winding_number,
 };
 use cavalier_contours::polyline::{PlineCreation, PlineSource, PlineSourceMut, Polyline};
 use cavalier_contours::shape_algorithms::{Shape, ShapeOffsetOptions};
@@ -360,8 +361,39 @@ impl Source {
         let coarse = Source::build(&self.region(), self.tol, MERGE_DEV_COARSE * self.tol, true);
         if coarse.pieces.len() < merged.pieces.len()
             && let Ok(c) = coarse.offset_at(d, refit, None)
+            && keep(&mut best, c)
         {
-            keep(&mut best, c);
+            return Ok(best);
+        }
+        // Then spikes of material up to MERGE_DEV_COARSE tolerances wide are cut
+        // ([`cut_material_spikes`]: hairpins whose short side lies in the material), and where
+        // that is not enough, up to d / 2 wide: the material of a fold that narrow lies in the
+        // band an inward offset takes away, and cutting it moves the wall by at most its width
+        // (verify reports how far). A Shapr3D mouse (HOOPS Exchange) has a pocket whose corner
+        // fillet runs past the floor it meets and a face whose section runs back under it to
+        // the floor, tangent to it (OCCT's section has the zigzag too): at z = 56.425 the fold
+        // is 1.5 um wide and 47 um long, at z = 56.575 83 um wide and 0.42 mm long. Its cusps
+        // made cavalier_contours' raw offset of that 153 mm hole run backwards at every cut
+        // (it drops such a loop whole): two layers lost its wall.
+        let region = self.region();
+        // (Every stage above returned once the best was sound: it is not, here.)
+        for eps in [MERGE_DEV_COARSE * self.tol, 0.5 * d.abs()] {
+            if eps < MERGE_DEV_COARSE * self.tol {
+                continue;
+            }
+            let cut = |c: &Contour| cut_material_spikes(c, eps, MERGE_SHORT_TOLS * self.tol);
+            let pinned = Region {
+                outer: cut(&region.outer),
+                holes: region.holes.iter().map(cut).collect(),
+            };
+            if pinned != region {
+                let s = Source::build(&pinned, self.tol, 0.0, false);
+                if let Ok(c) = s.offset_at(d, refit, None)
+                    && keep(&mut best, c)
+                {
+                    return Ok(best);
+                }
+            }
         }
         Ok(best)
     }
@@ -2617,5 +2649,324 @@ mod tests {
         // Offset past half the strip's width, nothing is left and nothing is owed.
         let region = nest_contours(vec![rounded_rect(0.0, 0.0, 20.0, 1.0, 0.2)], 1e-3).remove(0);
         assert!(!Source::new(&region, 1e-3).too_little(0.0, 0.55));
+    }
+
+    /// The pocket hole of a Shapr3D mouse (HOOPS Exchange 2024, adb_mouse) at z = 56.425 and
+    /// z = 56.575, its exact section pieces as the slicer stitched them (OCCT's section has the
+    /// same pieces): at each bottom corner the fillet's arc runs past the floor line and a face
+    /// between them runs back under it to the floor (at z = 56.425 a fold 1.5 um wide and 47 um
+    /// long, at z = 56.575 one 83 um wide and 0.42 mm long, tangent to the floor at its end).
+    fn mouse_pocket(z_56_575: bool) -> Contour {
+        let p = Point::new;
+        let l = |x0, y0, x1, y1| Segment::line(p(x0, y0), p(x1, y1));
+        let a = |cx, cy, r, a0, sweep| Segment::Arc(Arc::new(p(cx, cy), r, a0, sweep));
+        let c = |q: [f64; 8]| {
+            Segment::Cubic(crate::geom2d::Cubic {
+                p: [p(q[0], q[1]), p(q[2], q[3]), p(q[4], q[5]), p(q[6], q[7])],
+            })
+        };
+        let segs = if z_56_575 {
+            vec![
+                c([
+                    22.99280821894462,
+                    4.147289934560523,
+                    23.08320082217173,
+                    4.062724012162662,
+                    23.223186801607486,
+                    4.014942419558394,
+                    23.380547483025744,
+                    4.014942423146029,
+                ]),
+                l(
+                    23.380547483025744,
+                    4.014942423146029,
+                    -23.380547484826025,
+                    4.014942423146029,
+                ),
+                c([
+                    -23.380547484826025,
+                    4.014942423146029,
+                    -23.22318680187378,
+                    4.014942419536081,
+                    -23.08320082083175,
+                    4.062724011900614,
+                    -22.992808217700908,
+                    4.147289935724068,
+                ]),
+                a(
+                    -23.212266685,
+                    4.381869297,
+                    0.32123121829282303,
+                    -0.8186890183574546,
+                    -2.2626066337818296,
+                ),
+                c([
+                    -23.53291412546737,
+                    4.362511752537605,
+                    -23.642985176784524,
+                    6.185780230727468,
+                    -23.74780505277988,
+                    8.407205576994892,
+                    -23.835295567827448,
+                    10.77081745166006,
+                ]),
+                c([
+                    -23.835295567827448,
+                    10.77081745166006,
+                    -23.845744509199,
+                    10.770818377218193,
+                    -23.85619345057157,
+                    10.770819293575139,
+                    -23.866642391945135,
+                    10.770820200653812,
+                ]),
+                l(
+                    -23.866642391945135,
+                    10.770820200653812,
+                    -23.86664239194514,
+                    14.270821111694612,
+                ),
+                l(
+                    -23.86664239194514,
+                    14.270821111694612,
+                    -8.541732078000003,
+                    14.27082111169461,
+                ),
+                l(
+                    -8.541732078000003,
+                    14.27082111169461,
+                    -8.541732078,
+                    4.913380034000001,
+                ),
+                l(-8.541732078, 4.913380034, -7.041732078, 4.913380034),
+                l(-7.041732078, 4.913380034, -7.041732078, 14.270821111694612),
+                l(
+                    -7.041732078,
+                    14.270821111694612,
+                    6.708267922,
+                    14.27082111169461,
+                ),
+                l(
+                    6.708267922000001,
+                    14.27082111169461,
+                    6.708267922,
+                    4.913380034000001,
+                ),
+                l(6.708267922, 4.913380034, 8.208267922, 4.913380034),
+                l(8.208267922, 4.913380034, 8.208267922, 14.270821111694612),
+                l(
+                    8.208267922,
+                    14.270821111694612,
+                    23.533178234945137,
+                    14.27082111169461,
+                ),
+                l(
+                    23.533178234945137,
+                    14.27082111169461,
+                    23.533178234945133,
+                    10.34929899795364,
+                ),
+                l(
+                    23.533178234945133,
+                    10.34929899795364,
+                    23.819452061488263,
+                    10.34929899795364,
+                ),
+                c([
+                    23.819452061488263,
+                    10.34929899795364,
+                    23.735277699580113,
+                    8.143529718276111,
+                    23.63641751889072,
+                    6.076990464184235,
+                    23.532914125467588,
+                    4.362511752541157,
+                ]),
+                a(
+                    23.212266685,
+                    4.381869297,
+                    0.32123121829282303,
+                    -0.06029700143943067,
+                    -2.2626066284910205,
+                ),
+            ]
+        } else {
+            vec![
+                c([
+                    23.187620498559852,
+                    3.980304382888449,
+                    23.202992969581,
+                    3.979360892536604,
+                    23.21851476110291,
+                    3.9788885657456454,
+                    23.23414771626421,
+                    3.9788885661020585,
+                ]),
+                l(
+                    23.23414771626421,
+                    3.9788885661020585,
+                    -23.23414771806449,
+                    3.9788885661020585,
+                ),
+                c([
+                    -23.23414771806449,
+                    3.9788885661020585,
+                    -23.218514762290077,
+                    3.978888565743429,
+                    -23.202992970095583,
+                    3.979360892469645,
+                    -23.187620498483486,
+                    3.980304382893136,
+                ]),
+                a(
+                    -23.212266685,
+                    4.381869297,
+                    0.40232053732249323,
+                    -1.5094978702781703,
+                    -1.589791944975796,
+                ),
+                c([
+                    -23.61422729364058,
+                    4.364855071988179,
+                    -23.660000195435465,
+                    5.446238640827899,
+                    -23.702178562113737,
+                    6.566299272564995,
+                    -23.73964107762291,
+                    7.695259331576988,
+                ]),
+                l(
+                    -23.73964107762291,
+                    7.695259331576988,
+                    -23.842574038809236,
+                    10.797218800652821,
+                ),
+                c([
+                    -23.842574038809236,
+                    10.797218800652821,
+                    -23.852856681799583,
+                    10.797219747150367,
+                    -23.86313932479099,
+                    10.797220684470181,
+                    -23.873421967783425,
+                    10.797221612539811,
+                ]),
+                l(
+                    -23.873421967783425,
+                    10.797221612539811,
+                    -23.87342196781514,
+                    14.297223748876831,
+                ),
+                l(
+                    -23.87342196781514,
+                    14.297223748876831,
+                    -8.541732078000003,
+                    14.29722374887683,
+                ),
+                l(
+                    -8.541732078000003,
+                    14.29722374887683,
+                    -8.541732078,
+                    4.913380034000001,
+                ),
+                l(-8.541732078, 4.913380034, -7.041732078, 4.913380034),
+                l(-7.041732078, 4.913380034, -7.041732078, 14.297223748876831),
+                l(
+                    -7.041732078,
+                    14.297223748876831,
+                    6.708267922,
+                    14.29722374887683,
+                ),
+                l(
+                    6.708267922000001,
+                    14.29722374887683,
+                    6.708267922,
+                    4.913380034000001,
+                ),
+                l(6.708267922, 4.913380034, 8.208267922, 4.913380034),
+                l(8.208267922, 4.913380034, 8.208267922, 14.297223748876831),
+                l(
+                    8.208267922,
+                    14.297223748876831,
+                    23.539957801424926,
+                    14.29722374887683,
+                ),
+                l(
+                    23.539957801424926,
+                    14.29722374887683,
+                    23.539957801424922,
+                    10.375701635135863,
+                ),
+                l(
+                    23.539957801424922,
+                    10.375701635135863,
+                    23.828586747721115,
+                    10.375701635135863,
+                ),
+                l(
+                    23.828586747721115,
+                    10.375701635135863,
+                    23.739641076974525,
+                    7.695259312037363,
+                ),
+                c([
+                    23.739641076974525,
+                    7.695259312037363,
+                    23.702178561580524,
+                    6.566299260039724,
+                    23.66000019519311,
+                    5.4462386337115065,
+                    23.61422729364084,
+                    4.364855071994328,
+                ]),
+                a(
+                    23.212266685,
+                    4.381869297,
+                    0.40232053732249323,
+                    -0.042302838320529224,
+                    -1.5897919448009212,
+                ),
+            ]
+        };
+        Contour::new(segs)
+    }
+
+    /// cavalier_contours' raw offset of such a fold's hole runs backwards at its cusps, and it
+    /// drops the loop whole: at every cut (nudged, straightened, positions compared finer,
+    /// corners merged) the offset by 0.225 lost the 153 mm hole's wall, two layers running. The
+    /// folds are cut (up to 4 tol wide, then up to d / 2), and the hole's wall is kept: as long
+    /// as GEOS's buffer of the section's polygon (shapely 2.2, 0.01 rad arc steps) says (153.702
+    /// and 153.421 mm), and never nearer the exact hole than d less the tolerance nor farther
+    /// than d plus the fold's width.
+    #[test]
+    fn a_hole_whose_corner_folds_back_under_its_fillet_keeps_its_wall() {
+        use crate::toolpath::fixtures::rounded_rect;
+        let d = 0.225;
+        for (later, want, width) in [(false, 153.702, 1.5e-3), (true, 153.421, 0.083)] {
+            let z = if later { 56.575 } else { 56.425 };
+            let hole = mouse_pocket(later);
+            let region = Region {
+                outer: rounded_rect(-27.0, 1.0, 54.0, 17.0, 1.0),
+                holes: vec![hole.clone()],
+            };
+            let out = Source::new(&region, 1e-3).offset(d, false).unwrap();
+            assert_eq!(out.len(), 2, "z {z}: {} loops", out.len());
+            let wall = out.iter().find(|c| !c.is_ccw()).expect("the hole's wall");
+            assert!(
+                (wall.length() - want).abs() < 0.01,
+                "z {z}: {} mm",
+                wall.length()
+            );
+            for s in &wall.segments {
+                for k in 0..8 {
+                    let q = hole.distance(s.eval(k as f64 / 8.0));
+                    assert!(
+                        q > d - 1e-3 && q < d + width,
+                        "z {z}: {q} at {:?}",
+                        s.eval(k as f64 / 8.0)
+                    );
+                }
+            }
+        }
     }
 }
