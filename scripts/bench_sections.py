@@ -100,6 +100,19 @@ def ours(binary: Path, model: Path, h: float, runs: int) -> tuple[dict, dict, li
     return out[0], out[1], pair_speedups
 
 
+def run_pair(binary: Path, model: Path, h: float) -> float:
+    """Two 1-thread runs of the same job started together: the slower one's slice time. Two processes
+    that share nothing are the most a 2-core machine can give two threads of this work right now (the
+    cores' shared caches, memory bus and, on a shared host, its other tenants included)."""
+    cmd = [str(binary), "sections", str(model), "--layer-height", f"{h}", "--json", "--threads", "1"]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [pr.communicate() for pr in procs]
+    for pr, (_, err) in zip(procs, outs):
+        if pr.returncode != 0:
+            raise RuntimeError(f"nurbslice sections exit {pr.returncode}: {err.strip()[-300:]}")
+    return max(json.loads(o)["timing"]["slice_s"] for o, _ in outs)
+
+
 def speedup_job(binary: Path, model: Path, h: float, runs: int, o1: dict, o2: dict) -> dict:
     """The 2-thread speedup on a job of at least SPEEDUP_MIN_S of 1-thread slicing: at the bench's layer
     height H when its run is that long already, else at H / k with k the smallest integer (at most
@@ -117,8 +130,18 @@ def speedup_job(binary: Path, model: Path, h: float, runs: int, o1: dict, o2: di
         s1 += j1["slice_runs_s"]
         s2 += j2["slice_runs_s"]
         layers = j1["layers"]
+    # The machine's ceiling for this job, measured between the same kind of runs: 2 x (fastest 1-thread
+    # run) / (fastest pair of 1-thread processes run side by side).
+    sp = []
+    for _ in range(SPEEDUP_RUNS):
+        sp.append(run_pair(binary, model, h / k))
+        j1, _, _ = ours(binary, model, h / k, 1)
+        s1 += j1["slice_runs_s"]
+    ceiling = 2 * min(s1) / min(sp) if min(sp) > 0 else None
+    speedup = min(s1) / min(s2) if min(s2) > 0 else None
     return {"layer_height": h / k, "layers": layers, "slice_1t_s": min(s1), "slice_2t_s": min(s2),
-            "runs_1t_s": s1, "runs_2t_s": s2, "speedup": min(s1) / min(s2) if min(s2) > 0 else None}
+            "runs_1t_s": s1, "runs_2t_s": s2, "pair_runs_s": sp, "speedup": speedup, "ceiling": ceiling,
+            "of_ceiling": speedup / ceiling if speedup and ceiling else None}
 
 
 def occt(model: Path, zs: list[float], runs: int) -> dict:
@@ -173,7 +196,7 @@ def row(res: dict) -> str:
     if "error" in res:
         msg = re.sub(r"\S+\.(?:step|stp|STEP|STP): ", "", res["error"])
         msg = msg.replace("RuntimeError: ", "").replace("nurbslice: error: ", "")
-        return f"| {name} | FAILED: {msg[:160].replace('|', '/')} | | | | | | | |"
+        return f"| {name} | FAILED: {msg[:160].replace('|', '/')} | | | | | | | | | |"
     o1, o2, oc_res = res["ours_1t"], res["ours_2t"], res["occt_1t"]
     ratio, speedup = res["ratio_1t"], res["speedup_2t"]
     job = res.get("job") or {}
@@ -181,7 +204,8 @@ def row(res: dict) -> str:
     return (
         f"| {name} | {o1['layers']} | {fmt(o1['ms_per_layer'])} | {fmt(o2['ms_per_layer'])} | "
         f"{fmt(oc_res['ms_per_layer'])} | {'-' if ratio is None else f'{ratio:.2g}'} | {fmt(speedup, 2)} | "
-        f"{job_txt} | {fmt(1000 * o1['prepare_s'], 1)} |"
+        f"{job_txt} | {fmt(job.get('ceiling'), 2)} | {fmt(job.get('of_ceiling'), 2)} | "
+        f"{fmt(1000 * o1['prepare_s'], 1)} |"
     )
 
 
@@ -256,6 +280,9 @@ def write(results: list, meta: dict, args) -> None:
     job_speed = lambda x: (x.get("job") or {}).get("speedup")  # noqa: E731
     met_speed = [Path(x["model"]).stem for x in ok if job_speed(x) is not None and job_speed(x) >= 1.8]
     miss_speed = [f"{Path(x['model']).stem} {job_speed(x):.2f}" for x in ok if job_speed(x) is not None and job_speed(x) < 1.8]
+    ceil = lambda x: (x.get("job") or {}).get("ceiling")  # noqa: E731
+    of_ceil = [(x["job"]["of_ceiling"]) for x in ok if (x.get("job") or {}).get("of_ceiling")]
+    low_ceil = [f"{Path(x['model']).stem} {ceil(x):.2f}" for x in ok if ceil(x) is not None and ceil(x) < 1.8]
     jobs_1t = [x["job"]["slice_1t_s"] for x in ok if x.get("job")]
     jobs_2t = [x["job"]["slice_2t_s"] for x in ok if x.get("job")]
     head = [
@@ -274,12 +301,15 @@ def write(results: list, meta: dict, args) -> None:
         "run pairs (1 thread, then 2, back to back) of 1-thread time / 2-thread time, at H; and on a job of at "
         f"least {SPEEDUP_MIN_S} s of 1-thread slicing (H divided by an integer up to {SPEEDUP_MAX_DIV} where the "
         f"run at H is shorter; layer count and height given), fastest of {SPEEDUP_RUNS} interleaved 1-thread runs "
-        "over fastest 2-thread run. The target is judged on the job.",
+        "over fastest 2-thread run. The target is judged on the job. Machine ceiling: on the same job, two "
+        "1-thread processes started together, 2 x fastest 1-thread run / fastest such pair (the most two cores "
+        "of this machine gave that work at the time: a job of two independent processes shares nothing but "
+        "the hardware); 'of ceiling' is our 2-thread speedup over it.",
         "Targets: ours(1t) <= 0.5 x OCCT per layer; 2 threads >= 1.8x faster than 1.",
         "",
         "| model | layers | ours 1t ms/layer | ours 2t ms/layer | OCCT 1t ms/layer | ours/OCCT | 2t speedup at H "
-        "| 2t speedup, job | prepare ms |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| 2t speedup, job | machine ceiling | of ceiling | prepare ms |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     foot = [
         "",
@@ -292,6 +322,10 @@ def write(results: list, meta: dict, args) -> None:
         f"{', '.join(miss_speed) or 'none'}. Over all the jobs: 1 thread {sum(jobs_1t):.2f} s, 2 threads "
         f"{sum(jobs_2t):.2f} s, total speedup {fmt(sum(jobs_1t) / sum(jobs_2t) if jobs_2t else None, 2)}; geometric "
         f"mean speedup {fmt(geo([job_speed(x) for x in ok if job_speed(x)]), 2)}.",
+        f"Machine ceiling below 1.8 (two independent processes could not get 1.8x either) on {len(low_ceil)} "
+        f"of {len(ok)} jobs: {', '.join(low_ceil) or 'none'}. Our speedup over the ceiling: geometric mean "
+        f"{fmt(geo(of_ceil), 2)}, lowest {fmt(min(of_ceil, default=None), 2)}; at least 0.9 of it on "
+        f"{sum(1 for v in of_ceil if v >= 0.9)} of {len(of_ceil)}.",
     ]
     text = "\n".join(head + [row(x) for x in results] + foot) + "\n"
     keep = ""
