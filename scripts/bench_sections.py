@@ -283,6 +283,9 @@ def write(results: list, meta: dict, args) -> None:
     ceil = lambda x: (x.get("job") or {}).get("ceiling")  # noqa: E731
     of_ceil = [(x["job"]["of_ceiling"]) for x in ok if (x.get("job") or {}).get("of_ceiling")]
     low_ceil = [f"{Path(x['model']).stem} {ceil(x):.2f}" for x in ok if ceil(x) is not None and ceil(x) < 1.8]
+    # Missed although two independent processes got 1.8x on the same job.
+    ceil_ok_miss = [f"{Path(x['model']).stem} {job_speed(x):.2f} of {ceil(x):.2f}" for x in ok
+                    if ceil(x) is not None and ceil(x) >= 1.8 and job_speed(x) is not None and job_speed(x) < 1.8]
     jobs_1t = [x["job"]["slice_1t_s"] for x in ok if x.get("job")]
     jobs_2t = [x["job"]["slice_2t_s"] for x in ok if x.get("job")]
     head = [
@@ -325,7 +328,8 @@ def write(results: list, meta: dict, args) -> None:
         f"Machine ceiling below 1.8 (two independent processes could not get 1.8x either) on {len(low_ceil)} "
         f"of {len(ok)} jobs: {', '.join(low_ceil) or 'none'}. Our speedup over the ceiling: geometric mean "
         f"{fmt(geo(of_ceil), 2)}, lowest {fmt(min(of_ceil, default=None), 2)}; at least 0.9 of it on "
-        f"{sum(1 for v in of_ceil if v >= 0.9)} of {len(of_ceil)}.",
+        f"{sum(1 for v in of_ceil if v >= 0.9)} of {len(of_ceil)}. Missed where the ceiling was 1.8 or more: "
+        f"{len(ceil_ok_miss)} ({', '.join(ceil_ok_miss) or 'none'}).",
     ]
     text = "\n".join(head + [row(x) for x in results] + foot) + "\n"
     keep = ""
