@@ -472,3 +472,56 @@ fn a_cubic_crossing_a_whole_circle_at_a_shallow_angle_is_cut_there() {
     assert!(u[0].area() < ring.area() + thread.area());
     assert!((u[0].outer.bbox().max.y - 18.049528229940044).abs() < 1e-9);
 }
+
+/// A 10 mm square (counter-clockwise: material inside) whose bottom edge has, at x = 5, a fold
+/// 1 mm long and 0.5 um wide: pointing out of the square (`out`, a spike of material) or into it
+/// (a crack).
+fn square_with_fold(out: bool) -> Contour {
+    let tip = if out { -1.0 } else { 1.0 };
+    poly(&[
+        (0.0, 0.0),
+        (5.0, 0.0),
+        (5.0, tip),
+        (5.0005, 0.0),
+        (10.0, 0.0),
+        (10.0, 10.0),
+        (0.0, 10.0),
+    ])
+}
+
+#[test]
+fn material_spikes_are_cut_and_cracks_are_kept() {
+    let (eps, shortest) = (1e-3, 0.02);
+    // The fold encloses 0.00025 mm^2: counter-clockwise (material) out of the square,
+    // clockwise (a crack) into it.
+    let spike = square_with_fold(true);
+    let crack = square_with_fold(false);
+    assert!((spike.signed_area() - 100.00025).abs() < 1e-9);
+    assert!((crack.signed_area() - 99.99975).abs() < 1e-9);
+
+    let cut = cut_material_spikes(&spike, eps, shortest);
+    assert_ne!(cut, spike);
+    assert!(
+        (cut.signed_area() - 100.0).abs() < 1e-6,
+        "{}",
+        cut.signed_area()
+    );
+    // What is left is the square's boundary, within the fold's width.
+    let whole = square(0.0, 0.0, 10.0);
+    for s in &cut.segments {
+        for k in 0..=8 {
+            let q = s.eval(k as f64 / 8.0);
+            assert!(whole.distance(q) <= 5e-4 + 1e-12, "{q:?}");
+        }
+    }
+
+    // A crack into the material is kept by the spike cut; the two-sided cut takes it.
+    assert_eq!(cut_material_spikes(&crack, eps, shortest), crack);
+    let both = cut_hairpins(&crack, eps, shortest);
+    assert_ne!(both, crack);
+    assert!(
+        (both.signed_area() - 100.0).abs() < 1e-6,
+        "{}",
+        both.signed_area()
+    );
+}

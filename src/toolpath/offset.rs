@@ -332,7 +332,8 @@ impl Source {
         // long) can make cavalier_contours drop a stretch of the offset: an Onshape trackball
         // base's wall cut a corner 1.5 mm deep, every nudge alike. Without the corners that lie
         // within MERGE_DEV tolerances of the line past them, the input is the same within that.
-        let merged = Source::build(&self.region(), self.tol, MERGE_DEV * self.tol, true);
+        let region = self.region();
+        let merged = Source::build(&region, self.tol, MERGE_DEV * self.tol, true);
         if merged.pieces.len() < self.pieces.len()
             && let Ok(c) = merged.offset_at(d, refit, None)
             && keep(&mut best, c)
@@ -358,7 +359,7 @@ impl Source {
         // beside a step 2.6 um back at its rim (two faces that miss each other by 21 um), and
         // every cut of it was empty. The wall may then be that far off the exact offset there
         // (which verify reports), but it is not lost.
-        let coarse = Source::build(&self.region(), self.tol, MERGE_DEV_COARSE * self.tol, true);
+        let coarse = Source::build(&region, self.tol, MERGE_DEV_COARSE * self.tol, true);
         if coarse.pieces.len() < merged.pieces.len()
             && let Ok(c) = coarse.offset_at(d, refit, None)
             && keep(&mut best, c)
@@ -375,7 +376,6 @@ impl Source {
         // is 1.5 um wide and 47 um long, at z = 56.575 83 um wide and 0.42 mm long. Its cusps
         // made cavalier_contours' raw offset of that 153 mm hole run backwards at every cut
         // (it drops such a loop whole): two layers lost its wall.
-        let region = self.region();
         // (Every stage above returned once the best was sound: it is not, here.)
         for eps in [MERGE_DEV_COARSE * self.tol, 0.5 * d.abs()] {
             if eps < MERGE_DEV_COARSE * self.tol {
