@@ -509,19 +509,76 @@ def ogive_tilted():
     return s, p
 
 
-def degenerate_torus_text(path: Path, R: float, r: float) -> None:
+def degenerate_torus_text(path: Path, R: float, r: float, entity: str = "DEGENERATE_TOROIDAL_SURFACE") -> None:
     """Rewrite the one SURFACE_OF_REVOLUTION of `path` (OCCT's form of a spindle torus) as the
     DEGENERATE_TOROIDAL_SURFACE with select_outer .F. of the same parametrization: axis from its AXIS1_PLACEMENT,
-    u = 0 along x (the revolved profile's half plane, at u = 0 the torus point lies across the axis)."""
+    u = 0 along x (the revolved profile's half plane, at u = 0 the torus point lies across the axis). With
+    entity TOROIDAL_SURFACE: the plain torus of major radius R < r instead, whose formula covers both sheets
+    (as EUCLID writes a screw's domed head)."""
 
     t = path.read_text()
     m = re.search(r"#(\d+) = SURFACE_OF_REVOLUTION\('',#\d+,#(\d+)\);", t)
     a = re.search(rf"#{m.group(2)} = AXIS1_PLACEMENT\('',#(\d+),#(\d+)\);", t)
     top = max(int(n) for n in re.findall(r"^#(\d+) =", t, re.M))
-    t = t.replace(m.group(0), f"#{m.group(1)} = DEGENERATE_TOROIDAL_SURFACE('',#{top + 1},{R:.1f},{r:.1f},.F.);")
+    tail = ",.F." if entity == "DEGENERATE_TOROIDAL_SURFACE" else ""
+    t = t.replace(m.group(0), f"#{m.group(1)} = {entity}('',#{top + 1},{float(R)!r},{float(r)!r}{tail});")
     t = t.replace("ENDSEC;\nEND-ISO", f"#{top + 1} = AXIS2_PLACEMENT_3D('',#{a.group(1)},#{a.group(2)},#{top + 2});\n"
                   f"#{top + 2} = DIRECTION('',(1.,0.,0.));\nENDSEC;\nEND-ISO")
     path.write_text(t)
+
+
+def _far_sheets_screw(R: float, r: float) -> cq.Shape:
+    """A screw blank about z whose countersink and domed head lie on the far sheets of their surfaces:
+    a shank (cylinder r 5, z 0-10), a 45 degree countersink (rho = z - 5, z 10-15) on the nappe beyond the
+    apex of a cone whose placement is at the origin pointing down with radius 5 there, a rim (cylinder r 10,
+    z 15-17) and a dome from the rim to a tip on the axis on the inner (lemon) sheet of a spindle torus of
+    major radius R < minor radius r. A bottom disc closes it."""
+    from OCP.gp import gp_Ax2, gp_Ax3, gp_Circ, gp_Cone, gp_Cylinder, gp_Dir, gp_Pln, gp_Pnt, gp_Torus
+    from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeWire,
+                                    BRepBuilderAPI_Sewing)
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepLib import BRepLib
+    from OCP.TopAbs import TopAbs_SHELL
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS, TopoDS_Solid
+
+    up = gp_Dir(0, 0, 1)
+
+    def ax(h, d=up):
+        return gp_Ax3(gp_Pnt(0, 0, h), d)
+
+    s45 = math.sin(math.pi / 4)
+    v_rim = math.pi - math.acos((10 + R) / r)  # the lemon point at rho = 10, above the torus centre
+    zc = 17 - r * math.sin(v_rim)
+    v_tip = math.acos(-R / r)
+    faces = [
+        BRepBuilderAPI_MakeFace(gp_Cylinder(ax(0), 5), 0, 2 * math.pi, 0, 10).Face(),
+        BRepBuilderAPI_MakeFace(gp_Cone(ax(0, gp_Dir(0, 0, -1)), math.pi / 4, 5), 0, 2 * math.pi,
+                                -15 / s45, -10 / s45).Face(),
+        BRepBuilderAPI_MakeFace(gp_Cylinder(ax(15), 10), 0, 2 * math.pi, 0, 2).Face(),
+        BRepBuilderAPI_MakeFace(gp_Torus(ax(zc), R, r), 0, 2 * math.pi, v_tip, v_rim).Face(),
+        BRepBuilderAPI_MakeFace(gp_Pln(gp_Pnt(0, 0, 0), gp_Dir(0, 0, -1)), BRepBuilderAPI_MakeWire(
+            BRepBuilderAPI_MakeEdge(gp_Circ(gp_Ax2(gp_Pnt(0, 0, 0), up), 5)).Edge()).Wire()).Face(),
+    ]
+    sew = BRepBuilderAPI_Sewing(1e-6)
+    for f in faces:
+        sew.Add(f)
+    sew.Perform()
+    shell = TopoDS.Shell_s(TopExp_Explorer(sew.SewedShape(), TopAbs_SHELL).Current())
+    solid = TopoDS_Solid()
+    BRep_Builder().MakeSolid(solid)
+    BRep_Builder().Add(solid, shell)
+    BRepLib.OrientClosedSolid_s(solid)
+    return cq.Shape.cast(solid)
+
+
+def far_sheets_screw():
+    p = dict(major_radius=8.25, minor_radius=54.87, shank=[5.0, 10.0], countersink_deg=45.0, rim=[10.0, 2.0],
+             note="as a EUCLID screw is written: the countersink's CONICAL_SURFACE (radius 5 at its placement, "
+                  "axis down) holds it beyond the apex, and the dome's surface, which OCCT writes as a "
+                  "SURFACE_OF_REVOLUTION, is rewritten to TOROIDAL_SURFACE(..,8.25,54.87): major below minor, the "
+                  "face on the inner sheet the torus formula also covers; the tip is at z = 19.5")
+    return _far_sheets_screw(p["major_radius"], p["minor_radius"]), p
 
 
 def placed_part():
@@ -592,6 +649,7 @@ FIXTURES = {
     "ogive": (ogive, "lemon"),
     "ogive_tilted": (ogive_tilted, "part"),
     "placed_part": (placed_part, "placed"),
+    "far_sheets_screw": (far_sheets_screw, "spindle"),
 }
 
 
@@ -611,6 +669,8 @@ def main(argv: list[str]) -> int:
             write_part(obj, path, name, desc, unit="INCH" if kind == "inch" else "MM")
             if kind == "lemon":
                 degenerate_torus_text(path, params["major_radius"], params["minor_radius"])
+            if kind == "spindle":
+                degenerate_torus_text(path, params["major_radius"], params["minor_radius"], "TOROIDAL_SURFACE")
             if kind == "placed":
                 pl = params["placement"]
                 placed_text(path, pl["origin"], pl["axis"], pl["ref_direction"])

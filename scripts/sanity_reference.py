@@ -126,6 +126,30 @@ def main(argv: list[str]) -> int:
             near(f"{m} z={lay['z']} area", ls[0]["area"], math.pi * c * c, rel=1e-7)
             near(f"{m} z={lay['z']} length", ls[0]["length"], 2 * math.pi * c, rel=1e-7)
 
+    m = "far_sheets_screw"
+    p = man[m]["params"]
+    R, rr = p["major_radius"], p["minor_radius"]
+    # the dome: rho = sqrt(r^2 - w^2) - R for w = z - zc from the rim (rho 10, z 17) to the tip (rho 0)
+    zc = 17 - math.sqrt(rr * rr - (10 + R) ** 2)
+    w1, w2 = 17 - zc, math.sqrt(rr * rr - R * R)
+    prim = lambda w: (rr * rr + R * R) * w - w ** 3 / 3 - R * (w * math.sqrt(rr * rr - w * w) + rr * rr * math.asin(w / rr))  # noqa: E731
+    near(f"{m} top", ref[m]["zmax"], zc + w2, abs_=1e-8)
+    near(f"{m} volume", ref[m]["solids"][0]["volume"],
+         pi * 25 * 10 + pi * 5 / 3 * (25 + 50 + 100) + pi * 100 * 2 + pi * (prim(w2) - prim(w1)), rel=1e-8)
+    for lay in grid(ref[m]):
+        z = lay["z"]
+        ls = loops(lay)
+        true(f"{m} z={z}: 1 loop", len(ls) == 1)
+        if not ls:
+            continue
+        if z < 17:
+            circle_loop(m, lay, ls[0], 5.0 if z < 10 else z - 5 if z < 15 else 10.0)
+        else:
+            # OCCT cuts the spindle torus into B-spline edges (as for the ogive): area and length
+            c = math.sqrt(rr * rr - (z - zc) ** 2) - R
+            near(f"{m} z={z} area", ls[0]["area"], math.pi * c * c, rel=1e-7)
+            near(f"{m} z={z} length", ls[0]["length"], 2 * math.pi * c, rel=1e-7)
+
     m = "box_holes"
     p = man[m]["params"]
     hh = p["horizontal_hole"]

@@ -6,7 +6,7 @@
 use super::curve::{Curve3, wrap_from};
 use super::frame::{Frame, Transform};
 use super::nurbs::NurbsSurf;
-use std::f64::consts::{FRAC_PI_2, TAU};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::sync::Arc;
 use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
 
@@ -337,7 +337,16 @@ impl Surface {
                 let rho = (l.x * l.x + l.y * l.y).sqrt();
                 // generator: (r + v tan, v); minimise (r + v tan - rho)^2 + (v - z)^2
                 let v = ((rho - r) * tan + l.z) / (1.0 + tan * tan);
-                (u, v)
+                // The far nappe, beyond the apex (r + v tan < 0), is the generator in the
+                // opposite half plane, u + pi, where the point's radius is -rho: a EUCLID
+                // screw's countersink lies there. The nearer of the two feet.
+                let v_far = ((-rho - r) * tan + l.z) / (1.0 + tan * tan);
+                let off = |rr: f64, v: f64| (rr - rho).hypot(v - l.z);
+                if off(-(r + v_far * tan), v_far) < off(r + v * tan, v) {
+                    (wrap_from(u + PI, 0.0), v_far)
+                } else {
+                    (u, v)
+                }
             }
             Surface::Sphere { f, .. } => {
                 let l = f.local(p);
@@ -645,6 +654,39 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A cone is both nappes of its formula: a point beyond the apex (r + v tan < 0, a EUCLID
+    /// screw's countersink) inverts to its own parameters, not to the foot on the near nappe
+    /// (which was 14 mm off); a point off the surface goes to the nearer nappe.
+    #[test]
+    fn inverse_reaches_the_far_nappe_of_a_cone() {
+        let f = tilted();
+        let cone = Surface::Cone {
+            f,
+            r: 5.0,
+            tan: 1.0,
+        };
+        for &(u, v) in &[
+            (0.3, -10.0),
+            (2.0, -15.0),
+            (4.5, -7.5),
+            (1.0, 3.0),
+            (5.9, -4.0),
+        ] {
+            let p = cone.eval(u, v);
+            let (iu, iv) = cone.inverse(p, None);
+            assert!(
+                (cone.eval(iu, iv) - p).magnitude() < 1e-9,
+                "v {v}: ({iu}, {iv})"
+            );
+            assert!((iv - v).abs() < 1e-9, "v {v}: ({iu}, {iv})");
+        }
+        // 0.2 off the far nappe along its normal, at radius -(5 - 12) = 7 across the axis.
+        let (u, v) = (1.0, -12.0);
+        let q = cone.eval(u, v) + cone.unit_normal(u, v) * 0.2;
+        let (iu, iv) = cone.inverse(q, None);
+        assert!(((cone.eval(iu, iv) - q).magnitude() - 0.2).abs() < 1e-9);
     }
 
     #[test]

@@ -204,7 +204,19 @@ impl<'g, 'a> TopoReader<'g, 'a> {
             }
         }
         self.turn_overlapping_arcs(&loops);
-        self.check_on_surface(&e, &surface, &loops)?;
+        let (surface, same_sense) = match self.off_surface(&surface, &loops) {
+            None => (surface, same_sense),
+            Some(off) => match inner_sheet(&surface) {
+                // Loader fix: a TOROIDAL_SURFACE whose major radius is below its minor one
+                // is a spindle torus, and the file's formula covers both its sheets. A face
+                // on the inner, lemon-shaped one (its boundary across the axis: a EUCLID
+                // screw's domed head) is held as that sheet alone, as the inner sheet of a
+                // DEGENERATE_TOROIDAL_SURFACE is: parameters u + pi, pi - v, whose Su x Sv is
+                // the reverse of the file's.
+                Some(lemon) if self.off_surface(&lemon, &loops).is_none() => (lemon, !same_sense),
+                _ => return Err(e.err(off)),
+            },
+        };
         Ok(Face {
             id,
             surface,
@@ -346,7 +358,8 @@ impl<'g, 'a> TopoReader<'g, 'a> {
     /// edge, and loop vertices, within MAX_VERTEX_GAP_MM. (The distance is exact there; for
     /// free-form surfaces it would need an iterative projection, and is not checked.) A face
     /// whose surface was moved off its boundary otherwise slices to nothing, silently.
-    fn check_on_surface(&self, e: &Ent, surface: &Surface, loops: &[Loop]) -> Result<()> {
+    /// Returns the first point off the surface, described, or None when all lie on it.
+    fn off_surface(&self, surface: &Surface, loops: &[Loop]) -> Option<String> {
         if !matches!(
             surface,
             Surface::Plane(_)
@@ -355,7 +368,7 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                 | Surface::Sphere { .. }
                 | Surface::Torus { .. }
         ) {
-            return Ok(());
+            return None;
         }
         let off = |p: Point3| {
             let (u, v) = surface.inverse(p, None);
@@ -376,20 +389,23 @@ impl<'g, 'a> TopoReader<'g, 'a> {
                         } else {
                             format!("#{}", edge.id)
                         };
-                        return Err(e.err(format!(
+                        return Some(format!(
                             "the {what} of edge {eid} lies {d:.3} mm off the face's surface (more than {MAX_VERTEX_GAP_MM} mm: the face and its boundary disagree)"
-                        )));
+                        ));
                     }
                 }
             }
             if let Some(v) = l.vertex {
                 let d = off(v);
                 if d.is_nan() || d > MAX_VERTEX_GAP_MM {
-                    return Err(e.err(format!("the vertex of loop #{} lies {d:.3} mm off the face's surface (more than {MAX_VERTEX_GAP_MM} mm)", l.id)));
+                    return Some(format!(
+                        "the vertex of loop #{} lies {d:.3} mm off the face's surface (more than {MAX_VERTEX_GAP_MM} mm)",
+                        l.id
+                    ));
                 }
             }
         }
-        Ok(())
+        None
     }
 
     fn loop_(&mut self, id: u64, bound: &Ent) -> Result<Loop> {
@@ -633,6 +649,21 @@ pub fn unmatched_edges(solid: &Solid) -> Vec<(usize, i32, i32)> {
 
 pub fn err_at(id: u64, msg: impl Into<String>) -> StepError {
     StepError::new(Some(id), None, msg)
+}
+
+/// The inner, lemon-shaped sheet of a spindle torus held as its outer sheet (major radius
+/// between 0 and the minor radius), or None for any other surface.
+fn inner_sheet(s: &Surface) -> Option<Surface> {
+    match s {
+        Surface::Torus { f, major, minor } if 0.0 < *major && major < minor => {
+            Some(Surface::Torus {
+                f: *f,
+                major: -major,
+                minor: *minor,
+            })
+        }
+        _ => None,
+    }
 }
 
 #[cfg(test)]
