@@ -309,8 +309,15 @@ impl PreparedFace {
                 }
             }
             Surface::Plane(_) | Surface::Cylinder { .. } | Surface::Cone { .. } => {
-                // Extremes of planes, cylinders and cones lie on the boundary, except the
-                // curved silhouettes of tilted cylinders/cones between boundary samples: pad.
+                // Extremes of planes, cylinders and cones lie on the boundary, except a cone's
+                // apex inside its face and the curved silhouettes of tilted cylinders/cones
+                // between boundary samples: pad.
+                if let Some(z) = apex_z(face, zmin, zmax, || {
+                    uv.get_or_init(|| UvBoundary::new(solid, face))
+                }) {
+                    zmin = zmin.min(z);
+                    zmax = zmax.max(z);
+                }
                 if !matches!(
                     kind,
                     FaceKind::VerticalRevolution { .. }
@@ -427,6 +434,35 @@ pub fn critical_heights(solid: &Solid) -> Vec<f64> {
     z.sort_by(f64::total_cmp);
     z.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
     z
+}
+
+/// The z of a cone's apex where its face reaches it beyond the boundary's z range
+/// [`lo`, `hi`], else None. An Inventor drill point is one face bounded by a single circle
+/// round a tilted cone's apex, with no vertex at the apex: a plane between the apex and the
+/// circle cuts a closed ellipse inside the face that no edge crosses.
+pub fn apex_z<'a>(
+    face: &Face,
+    lo: f64,
+    hi: f64,
+    uv: impl FnOnce() -> &'a UvBoundary,
+) -> Option<f64> {
+    let Surface::Cone { f, r, tan } = &face.surface else {
+        return None;
+    };
+    let va = -r / tan;
+    let z = (f.o + f.z * va).z;
+    if !z.is_finite() || (lo - 1e-12..=hi + 1e-12).contains(&z) {
+        return None;
+    }
+    let uvb = uv();
+    let dv = 1e-7 * (1.0 + va.abs());
+    let reaches = (0..8).any(|k| {
+        let u = std::f64::consts::TAU * (k as f64 + 0.5) / 8.0;
+        [va + dv, va - dv]
+            .iter()
+            .any(|&v| uvb.contains(u, v) == Some(true))
+    });
+    reaches.then_some(z)
 }
 
 #[cfg(test)]

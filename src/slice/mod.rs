@@ -967,10 +967,17 @@ fn interior_z_extremes(
     if !below && !above {
         return (lo, hi);
     }
-    // Planes, cones and non-horizontal cylinders have no interior z extremes (a cone's apex
-    // is a vertex of its face or outside it).
+    // Planes, cones and non-horizontal cylinders have no interior z extremes but a cone's
+    // apex inside its face.
     match (&f.surface, &pf.kind) {
-        (Surface::Plane(_), _) | (Surface::Cone { .. }, _) => return (lo, hi),
+        (Surface::Cone { .. }, _) => {
+            if let Some(z) = face::apex_z(f, elo, ehi, || pf.uv(solid, f)) {
+                lo = z;
+                hi = z;
+            }
+            return (lo, hi);
+        }
+        (Surface::Plane(_), _) => return (lo, hi),
         (Surface::Cylinder { .. }, k) if !matches!(k, FaceKind::HorizontalCylinder) => {
             return (lo, hi);
         }
@@ -1286,6 +1293,102 @@ mod tests {
         let secs = sl.section(z, &SliceOptions::default()).unwrap();
         let cs: Vec<&Contour> = secs.iter().flat_map(|x| &x.contours).collect();
         (cs.len(), cs.iter().map(|c| c.signed_area()).sum())
+    }
+
+    /// A drill point as Inventor writes it: a cone face bounded by one circle round its apex,
+    /// no vertex at the apex, here with the axis 10 degrees off vertical and a half angle of
+    /// 59 degrees, closed by a disc. A plane between the apex and the circle's lowest point
+    /// cuts a closed loop inside the cone face that no edge crosses; the face's z range from
+    /// its edges alone missed it (a fan duct lost two 1.9 mm holes a layer). The area is
+    /// checked against the section integrated in polar form about the axis point in the plane:
+    /// rays from it meet the cone where the angle to the axis is the half angle.
+    #[test]
+    fn a_plane_between_a_drill_points_apex_and_its_rim_cuts_the_cone() {
+        let (tilt, half) = (10f64.to_radians(), 59f64.to_radians());
+        let axis = Vector3::new(0.0, -tilt.sin(), tilt.cos());
+        let o = Point3::new(16.0, -15.0, -7.2);
+        let f = Frame::from_axis_ref(o, Some(axis), Some(Vector3::new(1.0, 0.0, 0.0))).unwrap();
+        let (r, tan) = (0.75, half.tan());
+        let v1 = 0.45;
+        let rim = Frame {
+            o: o + axis * v1,
+            ..f
+        };
+        let rr = r + v1 * tan;
+        let circle = Edge {
+            id: 7,
+            curve: Curve3::Circle { f: rim, r: rr },
+            t0: 0.0,
+            t1: std::f64::consts::TAU,
+            start: rim.o + rim.x * rr,
+            end: rim.o + rim.x * rr,
+            vertices: [rim.o + rim.x * rr; 2],
+        };
+        let lp = |forward| Loop {
+            id: 0,
+            edges: vec![OrientedEdge { edge: 0, forward }],
+            vertex: None,
+        };
+        let faces = vec![
+            Face {
+                id: 1,
+                surface: Surface::Cone { f, r, tan },
+                same_sense: true,
+                loops: vec![lp(false)],
+            },
+            Face {
+                id: 2,
+                surface: Surface::Plane(rim),
+                same_sense: true,
+                loops: vec![lp(true)],
+            },
+        ];
+        let sl = Slicer::from_solids(vec![(0, Solid::of_faces(faces, vec![circle]))]);
+        let apex = o + axis * (-r / tan);
+        let rim_low = rim.o.z - rr * tilt.sin();
+        assert!(apex.z < -7.5 && rim_low > -7.05, "{apex:?} {rim_low}");
+        let h = -7.1;
+        let (n, area) = count_area(&sl, h);
+        // The reference: the axis meets the plane at c; a point p = c + t (cos w, sin w, 0)
+        // is on the cone where (p - apex) . axis = |p - apex| cos(half).
+        let c = apex + axis * ((h - apex.z) / axis.z);
+        let cos2 = half.cos().powi(2);
+        let m = 20000;
+        let want: f64 = (0..m)
+            .map(|k| {
+                let w = std::f64::consts::TAU * (k as f64 + 0.5) / m as f64;
+                let d = Vector3::new(w.cos(), w.sin(), 0.0);
+                let q = c - apex;
+                // (q + t d) . a = |q + t d| cos: square it, a quadratic in t
+                let (qa, da) = (q.dot(axis), d.dot(axis));
+                let qa2 = qa * qa - cos2 * q.dot(q);
+                let b = 2.0 * (qa * da - cos2 * q.dot(d));
+                let a2 = da * da - cos2;
+                let t = (-b - (b * b - 4.0 * a2 * qa2).sqrt()) / (2.0 * a2);
+                0.5 * t * t * std::f64::consts::TAU / m as f64
+            })
+            .sum();
+        assert_eq!(n, 1);
+        // Within the default tolerance (1 um) all round: the area to its length times it,
+        // every sample of the loop on the cone.
+        let tol = SliceOptions::default().tolerance;
+        let secs = sl.section(h, &SliceOptions::default()).unwrap();
+        let loop_ = &secs[0].contours[0];
+        assert!(
+            (area.abs() - want).abs() < loop_.length() * tol,
+            "{area} against {want}"
+        );
+        let cone = Surface::Cone { f, r, tan };
+        for s in &loop_.segments {
+            for q in s.sample(16) {
+                let p = Point3::new(q.x, q.y, h);
+                let (u, v) = cone.inverse(p, None);
+                let off = (cone.eval(u, v) - p).magnitude();
+                assert!(off < tol, "{q:?} is {off} mm off the cone");
+            }
+        }
+        // Below the apex, nothing.
+        assert_eq!(count_area(&sl, apex.z - 0.01).0, 0);
     }
 
     /// The box's top edge along y = 0 rises 0.3 um above the top (Onshape's gear teeth at
