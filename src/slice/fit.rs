@@ -38,8 +38,44 @@ pub fn fit_cubics_within(src: &dyn Source, tol: f64, budget: usize, out: &mut Ve
     }
     let mut budget = budget.max(MAX_FITS);
     let mut worst = 0.0;
+    let first = out.len();
     fit_span(src, 0.0, 1.0, tol, MAX_DEPTH, &mut budget, &mut worst, out);
+    merge_lines(out, first, tol * 1e-3);
     worst
+}
+
+/// Runs of lines in `out[first..]` that are one line to within `eps` (every inner vertex that
+/// close to the run's chord, in order along it) become that line. Spans halved towards a kink
+/// at a trace's end are each straight: a Fusion 360 case's planar B-spline wall came out as 25
+/// lines of doubling length along one straight edge.
+fn merge_lines(out: &mut Vec<Segment>, first: usize, eps: f64) {
+    let mut merged: Vec<Segment> = Vec::with_capacity(out.len() - first);
+    // Inner vertices of the run that ends `merged`.
+    let mut inner: Vec<Point> = Vec::new();
+    for s in out.drain(first..) {
+        if let (Segment::Line(n), Some(Segment::Line(last))) = (&s, merged.last()) {
+            let chord = crate::geom2d::Line::new(last.from, n.to);
+            let d = n.to - last.from;
+            let along = |p: Point| (p - last.from).dot(d);
+            let on = |p: Point| chord.nearest(p).1 <= eps;
+            let ordered = inner
+                .iter()
+                .chain([&last.to])
+                .try_fold(0.0, |prev, &p| {
+                    let a = along(p);
+                    (a >= prev && on(p)).then_some(a)
+                })
+                .is_some_and(|a| a <= d.dot(d));
+            if d.hypot() > 0.0 && ordered {
+                inner.push(last.to);
+                *merged.last_mut().unwrap() = Segment::line(last.from, n.to);
+                continue;
+            }
+        }
+        inner.clear();
+        merged.push(s);
+    }
+    out.extend(merged);
 }
 
 /// Most spans fitted for one source. A source that no cubic fits (a trace that jumps because the
@@ -352,6 +388,37 @@ fn dist_to_source(src: &dyn Source, p: Point, t0: f64, t1: f64, q: &[(Point, Vec
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Lines of doubling length along one straight edge (as halving towards a kink leaves
+    /// them) become one line; the corner after them stays, and so do a fold back along the
+    /// same line and a vertex 1 um off it (eps 0.1 um).
+    #[test]
+    fn straight_runs_of_lines_are_one_line() {
+        let p = |x: f64, y: f64| Point::new(x, y);
+        let mut out = vec![Segment::line(p(-1.0, 0.0), p(0.0, 0.0))];
+        let mut y = -7.0;
+        for k in 0..25 {
+            let ny = -7.0 - 3.6e-8 * 2f64.powi(k);
+            out.push(Segment::line(p(3.0, y), p(3.0, ny)));
+            y = ny;
+        }
+        out.push(Segment::line(p(3.0, y), p(4.0, y)));
+        merge_lines(&mut out, 1, 1e-7);
+        assert_eq!(out.len(), 3, "{out:?}");
+        assert_eq!(out[1], Segment::line(p(3.0, -7.0), p(3.0, y)));
+        let mut fold = vec![
+            Segment::line(p(0.0, 0.0), p(2.0, 0.0)),
+            Segment::line(p(2.0, 0.0), p(1.0, 0.0)),
+        ];
+        merge_lines(&mut fold, 0, 1e-7);
+        assert_eq!(fold.len(), 2);
+        let mut bent = vec![
+            Segment::line(p(0.0, 0.0), p(1.0, 1e-6)),
+            Segment::line(p(1.0, 1e-6), p(2.0, 0.0)),
+        ];
+        merge_lines(&mut bent, 0, 1e-7);
+        assert_eq!(bent.len(), 2);
+    }
 
     struct Ellipse {
         a: f64,
