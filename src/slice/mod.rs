@@ -208,15 +208,21 @@ impl PreparedSolid {
         h < lo || h > hi
     }
 
-    /// The level (a vertex's or a horizontal face's height) nearest to `h` within `band`.
+    /// The level (a vertex's or a horizontal face's height) nearest to `h` within `band`, else
+    /// the nearest critical height there (an edge's own top: a Fusion 360 case's B-spline edge
+    /// peaks 1 um over a layer, and its face's level curve, within the writer's gap of the
+    /// edge, runs off the face's domain there and never reaches the edge's second crossing).
     fn level_within(&self, h: f64, band: f64) -> Option<f64> {
-        let i = self.levels.partition_point(|z| *z < h);
-        [i.checked_sub(1), Some(i)]
-            .into_iter()
-            .flatten()
-            .filter_map(|k| self.levels.get(k).copied())
-            .filter(|z| (z - h).abs() <= band)
-            .min_by(|a, b| (a - h).abs().total_cmp(&(b - h).abs()))
+        let nearest = |list: &[f64]| {
+            let i = list.partition_point(|z| *z < h);
+            [i.checked_sub(1), Some(i)]
+                .into_iter()
+                .flatten()
+                .filter_map(|k| list.get(k).copied())
+                .filter(|z| (z - h).abs() <= band)
+                .min_by(|a, b| (a - h).abs().total_cmp(&(b - h).abs()))
+        };
+        nearest(&self.levels).or_else(|| nearest(&self.critical))
     }
 
     fn near_critical(&self, h: f64) -> Option<f64> {
@@ -306,7 +312,22 @@ impl PreparedSolid {
                             let a: f64 = f.iter().map(|c| c.signed_area()).sum();
                             areas.iter().all(|o| (a - area).abs() <= (a - o).abs())
                         };
-                        Ok(match run(near).map(keep) {
+                        let f = run(near).map(keep);
+                        if debug_level() >= 1 {
+                            match &f {
+                                Ok(f) => eprintln!(
+                                    "z = {zc}: cut {h}; at {near}: same contours {}, this side {} ({} / {} contours, areas {:?} / {:?})",
+                                    same_contours(&c, f),
+                                    this_side(f),
+                                    c.len(),
+                                    f.len(),
+                                    c.iter().map(|c| c.signed_area()).collect::<Vec<_>>(),
+                                    f.iter().map(|c| c.signed_area()).collect::<Vec<_>>()
+                                ),
+                                Err(e) => eprintln!("z = {zc}: cut {h}; at {near}: {}", e.message),
+                            }
+                        }
+                        Ok(match f {
                             Ok(f) if same_contours(&c, &f) && this_side(&f) => f,
                             _ => c,
                         })
@@ -832,12 +853,10 @@ fn orient_voids(mut solid: Solid) -> Solid {
     solid
 }
 
-/// Exact z range of one edge: conics in closed form, lines at their ends, other curves from their
-/// z samples, which hold every interior extreme refined onto the curve.
 /// Do two cuts of one solid on one side of a degenerate height, 2 Z_EPS and Z_OFF off it, have
 /// the same contours: as many, the same net area within 1 % (a torus's tangent top: a ring
-/// whose width goes with the root of the distance), and paired by area each within 1 % of the
-/// other's area and 0.1 mm of its box (a fillet tangent there moves the section by
+/// whose width goes with the root of the distance), and paired each with one within 1 % of its
+/// area and 0.1 mm of its box (a fillet tangent there moves the section by
 /// sqrt(2 r 2 Z_EPS), 63 um for r = 1 m)?
 fn same_contours(a: &[Contour], b: &[Contour]) -> bool {
     let net = |c: &[Contour]| c.iter().map(|c| c.signed_area()).sum::<f64>();
@@ -845,23 +864,31 @@ fn same_contours(a: &[Contour], b: &[Contour]) -> bool {
     if a.len() != b.len() || (na - nb).abs() > 1e-2 * na.abs().max(nb.abs()) {
         return false;
     }
-    let sorted = |c: &[Contour]| {
-        let mut v: Vec<(f64, crate::geom2d::BBox)> =
-            c.iter().map(|c| (c.signed_area(), c.bbox())).collect();
-        v.sort_by(|x, y| x.0.total_cmp(&y.0));
-        v
-    };
-    sorted(a).iter().zip(sorted(b).iter()).all(|(x, y)| {
-        let d = [
-            x.1.min.x - y.1.min.x,
-            x.1.min.y - y.1.min.y,
-            x.1.max.x - y.1.max.x,
-            x.1.max.y - y.1.max.y,
-        ];
-        (x.0 - y.0).abs() <= 1e-2 * x.0.abs().max(y.0.abs()) && d.iter().all(|d| d.abs() <= 0.1)
+    // Each contour of `a` pairs with one of `b` of nearly its area and box. (Paired by box,
+    // not by the order of their areas: the four equal bosses of a symmetric bracket sort in
+    // another order 2 nm higher, and their boxes were compared across the part.)
+    let mut used = vec![false; b.len()];
+    a.iter().all(|x| {
+        let (xa, xb) = (x.signed_area(), x.bbox());
+        let hit = b.iter().enumerate().position(|(j, y)| {
+            let yb = y.bbox();
+            let d = [
+                xb.min.x - yb.min.x,
+                xb.min.y - yb.min.y,
+                xb.max.x - yb.max.x,
+                xb.max.y - yb.max.y,
+            ];
+            let ya = y.signed_area();
+            !used[j]
+                && (xa - ya).abs() <= 1e-2 * xa.abs().max(ya.abs())
+                && d.iter().all(|d| d.abs() <= 0.1)
+        });
+        hit.map(|j| used[j] = true).is_some()
     })
 }
 
+/// Exact z range of one edge: conics in closed form, lines at their ends, other curves from their
+/// z samples, which hold every interior extreme refined onto the curve.
 fn edge_z_range(e: &crate::brep::topology::Edge, prof: &ZProfile) -> (f64, f64) {
     use crate::brep::curve::Curve3;
     let (mut lo, mut hi) = (e.start.z.min(e.end.z), e.start.z.max(e.end.z));
@@ -1239,6 +1266,7 @@ mod tests {
     use crate::brep::frame::Frame;
     use crate::brep::surface::Surface;
     use crate::brep::topology::{Edge, Loop, OrientedEdge};
+    use crate::geom2d::{Point, Segment};
     use truck_base::cgmath64::Vector3;
 
     /// A 2 x 3 x 1 mm box of six planes, each loop counter-clockwise about its outward normal.
@@ -1417,6 +1445,39 @@ mod tests {
             assert!((area - 6.0).abs() < 1e-6, "z = {z}: {area}");
         }
         assert_eq!(count_area(&sl, 1.0 + 2e-2).0, 0);
+    }
+
+    /// Cuts 2 Z_EPS and Z_OFF off a face of a symmetric part are the same where the equal
+    /// bosses' areas sort in another order (an Onshape bracket's four bosses differ in the
+    /// 13th digit): contours pair by box, not by the order of their areas. A boss moved by
+    /// 1 mm is not the same.
+    #[test]
+    fn same_contours_pairs_equal_bosses_by_their_boxes() {
+        let sq = |x: f64, y: f64, grow: f64| {
+            let p = |a: f64, b: f64| Point::new(a, b);
+            let e = 1.0 + grow;
+            Contour::new(vec![
+                Segment::line(p(x, y), p(x + e, y)),
+                Segment::line(p(x + e, y), p(x + e, y + 1.0)),
+                Segment::line(p(x + e, y + 1.0), p(x, y + 1.0)),
+                Segment::line(p(x, y + 1.0), p(x, y)),
+            ])
+        };
+        let at = [(0.0, 0.0), (10.0, 0.0), (0.0, 10.0), (10.0, 10.0)];
+        let a: Vec<Contour> = at
+            .iter()
+            .enumerate()
+            .map(|(k, &(x, y))| sq(x, y, 1e-12 * k as f64))
+            .collect();
+        let b: Vec<Contour> = at
+            .iter()
+            .enumerate()
+            .map(|(k, &(x, y))| sq(x, y, 1e-12 * (3 - k) as f64))
+            .collect();
+        assert!(same_contours(&a, &b));
+        let mut c = b.clone();
+        c[1] = sq(11.0, 0.0, 0.0);
+        assert!(!same_contours(&a, &c));
     }
 
     /// The box's top edge along y = 0 split at a vertex 5 um above the top, in its middle (an
