@@ -1054,6 +1054,42 @@ fn a_tilted_lemon_torus_cuts_like_the_revolution_it_is() {
 /// wrote a set-screw hole's end so, and every layer through the hole had open section chains.
 /// The loader turns the arc the other way round, says so, and the cylinder cuts as OCCT cuts
 /// the fixture (read as written, its top cap's layers fail).
+/// The cylinder fixture with its top vertex (#23, used by the top circle and the seam line)
+/// written 1e-4 mm from the circle's centre towards where it belongs, 10 mm off both curves,
+/// as a Fusion 360 export wrote a circle's vertex. The curves' ends still meet round each loop,
+/// so the vertex is the slip: the part loads (it was an error) and cuts as OCCT cuts the
+/// fixture. Moved 2 mm up instead, the seam line's end leaves the circle's: an error naming
+/// the edge.
+#[test]
+fn a_vertex_far_off_curves_whose_ends_meet_is_the_writers_slip() {
+    let t0 = Instant::now();
+    let r = reference::load(&root().join("kernel-tests/reference/cylinder.json"));
+    let text = std::fs::read_to_string(root().join("models/fixtures/cylinder.step")).unwrap();
+    let from = "#23 = CARTESIAN_POINT('',(10.,-2.449293598295E-15,25.));";
+    assert!(text.contains(from));
+    let slipped = text.replace(from, "#23 = CARTESIAN_POINT('',(1.E-04,0.,25.));");
+    let model = nurbslice::step::load_str(&slipped, "cylinder (vertex at the centre)");
+    if let Ok(m) = &model {
+        assert!(
+            m.warnings.iter().any(|w| w.contains("off their curve")),
+            "{:?}",
+            m.warnings
+        );
+    }
+    let row = check_loaded(r, model, t0);
+    assert_like_occt(&row);
+    let lifted = text.replace(from, "#23 = CARTESIAN_POINT('',(10.,0.,27.));");
+    let err = nurbslice::step::load_str(&lifted, "cylinder (vertex lifted)")
+        .err()
+        .expect("a vertex whose curves' ends do not meet is an error")
+        .to_string();
+    assert!(
+        err.contains("the edge and its geometry disagree")
+            && (err.contains("#21") || err.contains("#55")),
+        "{err}"
+    );
+}
+
 #[test]
 fn an_arc_written_the_long_way_round_over_its_loop_is_turned() {
     let t0 = Instant::now();

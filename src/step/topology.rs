@@ -28,6 +28,9 @@ pub struct TopoReader<'g, 'a> {
     pub warnings: Vec<String>,
     /// EDGE_CURVEs whose vertices lie off their curve: (id, gap mm).
     off_curve: Vec<(u64, f64)>,
+    /// Edges whose vertices lie more than MAX_VERTEX_GAP_MM off their curve: index ->
+    /// (EDGE_CURVE id, gap mm). Kept only where the curve's ends meet their loop neighbours'.
+    far_vertices: HashMap<usize, (u64, f64)>,
     /// Face surfaces written as a TOROIDAL_SURFACE with a negative major radius.
     negative_tori: Vec<u64>,
     /// Edges already taken the other way round between their vertices (loader fixes).
@@ -43,6 +46,7 @@ impl<'g, 'a> TopoReader<'g, 'a> {
             poly_edge_of: HashMap::new(),
             warnings: Vec::new(),
             off_curve: Vec::new(),
+            far_vertices: HashMap::new(),
             negative_tori: Vec::new(),
             turned: Vec::new(),
         }
@@ -204,6 +208,7 @@ impl<'g, 'a> TopoReader<'g, 'a> {
             }
         }
         self.turn_overlapping_arcs(&loops);
+        self.check_far_vertices(&loops)?;
         let (surface, same_sense) = match self.off_surface(&surface, &loops) {
             None => (surface, same_sense),
             Some(off) => match inner_sheet(&surface) {
@@ -354,6 +359,45 @@ impl<'g, 'a> TopoReader<'g, 'a> {
         }
     }
 
+    /// An edge whose vertex lies more than MAX_VERTEX_GAP_MM off its curve is kept where, in
+    /// each of `loops`, its curve's ends meet the curve ends of the edges before and after it
+    /// (within MAX_VERTEX_GAP_MM / 1000): the loop closes on the geometry and the vertex is the
+    /// writer's slip. A Fusion 360 export put a vertex at the centre of the circle its two
+    /// half-circle edges run round (1.25 mm off both, and off the seam line ending there);
+    /// OCCT reads the part. Otherwise the edge and its geometry disagree: an error.
+    fn check_far_vertices(&self, loops: &[Loop]) -> Result<()> {
+        if self.far_vertices.is_empty() {
+            return Ok(());
+        }
+        let ends = |oe: &OrientedEdge| {
+            let e = &self.edges[oe.edge];
+            if oe.forward {
+                (e.start, e.end)
+            } else {
+                (e.end, e.start)
+            }
+        };
+        let meet = MAX_VERTEX_GAP_MM * 1e-3;
+        for l in loops {
+            let n = l.edges.len();
+            for (k, oe) in l.edges.iter().enumerate() {
+                let Some(&(id, gap)) = self.far_vertices.get(&oe.edge) else {
+                    continue;
+                };
+                let (s, t) = ends(oe);
+                let before = ends(&l.edges[(k + n - 1) % n]).1;
+                let after = ends(&l.edges[(k + 1) % n]).0;
+                if (s - before).magnitude() > meet || (t - after).magnitude() > meet {
+                    let e = self.g.acc.ent(id, None)?;
+                    return Err(e.err(format!(
+                        "its vertices lie up to {gap:.3} mm off its curve (more than {MAX_VERTEX_GAP_MM} mm: the edge and its geometry disagree)"
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The boundary of a face on an analytic surface must lie on it: ends and middle of every
     /// edge, and loop vertices, within MAX_VERTEX_GAP_MM. (The distance is exact there; for
     /// free-form surfaces it would need an iterative projection, and is not checked.) A face
@@ -499,9 +543,9 @@ impl<'g, 'a> TopoReader<'g, 'a> {
             return Err(e.err("edge parameters could not be found on its curve"));
         }
         if gap > MAX_VERTEX_GAP_MM {
-            return Err(e.err(format!(
-                "its vertices lie up to {gap:.3} mm off its curve (more than {MAX_VERTEX_GAP_MM} mm: the edge and its geometry disagree)"
-            )));
+            // Kept only if its curve's ends meet the neighbouring edges' in every loop (see
+            // `check_far_vertices`): then the vertex, not the geometry, is wrong.
+            self.far_vertices.insert(self.edges.len(), (id, gap));
         }
         if gap > 1e-3 {
             self.off_curve.push((id, gap));
