@@ -1079,10 +1079,10 @@ fn a_vertex_far_off_curves_whose_ends_meet_is_the_writers_slip() {
     let row = check_loaded(r, model, t0);
     assert_like_occt(&row);
     let lifted = text.replace(from, "#23 = CARTESIAN_POINT('',(10.,0.,27.));");
-    let err = nurbslice::step::load_str(&lifted, "cylinder (vertex lifted)")
-        .err()
-        .expect("a vertex whose curves' ends do not meet is an error")
-        .to_string();
+    let err = match nurbslice::step::load_str(&lifted, "cylinder (vertex lifted)") {
+        Ok(_) => panic!("a vertex whose curves' ends do not meet is an error"),
+        Err(e) => e.to_string(),
+    };
     assert!(
         err.contains("the edge and its geometry disagree")
             && (err.contains("#21") || err.contains("#55")),
