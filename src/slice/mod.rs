@@ -40,6 +40,12 @@ pub const Z_EPS: f64 = 1e-6;
 /// How close to a degenerate height (mm) a layer there is cut where the section is the same as
 /// 2 Z_EPS off it.
 pub const Z_OFF: f64 = 2e-9;
+/// Mean width (mm) by which two cuts' contours may differ and still be the same contours
+/// (see `same_contours`): the default tolerance.
+const SAME_WIDTH: f64 = 1e-3;
+/// Mean width (mm) within which a cut Z_OFF off a degenerate height is on the side of the cut
+/// 2 Z_EPS off it, whatever the other side's area (see `PreparedSolid::section`).
+const SIDE_WIDTH: f64 = 1e-4;
 /// How far outside a face's exact z range a plane is still checked against it (see
 /// `PreparedSolid::misses_face`); farther out, the face's bounding range and the inside test
 /// decide.
@@ -308,15 +314,26 @@ impl PreparedSolid {
                     Some((area, h, c)) => {
                         let c = keep(c);
                         let near = zc + (h - zc).signum() * Z_OFF;
+                        // Nearer this side than the other within a factor 2 (where the area
+                        // runs on smoothly through the height, the cut just off it lies midway
+                        // and the nearer side is a coin toss), or within a mean width of
+                        // SIDE_WIDTH of this side: a SolidWorks knob's chamfer cone starts at a
+                        // face's height over a cylinder below it; the cut just above it is
+                        // 4.9e-5 mm2 (1.2 nm over its 41 mm) from the cut 2 Z_EPS above and
+                        // 3e-7 mm2 from the one below, and the layer was cut 2 um off the face.
                         let this_side = |f: &[Contour]| {
                             let a: f64 = f.iter().map(|c| c.signed_area()).sum();
-                            areas.iter().all(|o| (a - area).abs() <= (a - o).abs())
+                            let len: f64 = f.iter().map(|c| c.length()).sum();
+                            (a - area).abs() <= len * SIDE_WIDTH
+                                || areas
+                                    .iter()
+                                    .all(|o| (a - area).abs() <= 2.0 * (a - o).abs())
                         };
                         let f = run(near).map(keep);
                         if debug_level() >= 1 {
                             match &f {
                                 Ok(f) => eprintln!(
-                                    "z = {zc}: cut {h}; at {near}: same contours {}, this side {} ({} / {} contours, areas {:?} / {:?})",
+                                    "z = {zc}: cut {h}; at {near}: same contours {}, this side {} ({} / {} contours, areas {:?} / {:?}; net areas both sides {areas:?})",
                                     same_contours(&c, f),
                                     this_side(f),
                                     c.len(),
@@ -860,8 +877,12 @@ fn orient_voids(mut solid: Solid) -> Solid {
 /// sqrt(2 r 2 Z_EPS), 63 um for r = 1 m)?
 fn same_contours(a: &[Contour], b: &[Contour]) -> bool {
     let net = |c: &[Contour]| c.iter().map(|c| c.signed_area()).sum::<f64>();
+    // Areas also agree within their length times SAME_WIDTH: a 0.04 mm wide pin of a Solid
+    // Edge switch, tangent to a face's height, is 0.5 um wider 2 Z_EPS off it, 1.2 % of its
+    // area.
+    let slack = |c: &[Contour]| c.iter().map(|c| c.length()).sum::<f64>() * SAME_WIDTH;
     let (na, nb) = (net(a), net(b));
-    if a.len() != b.len() || (na - nb).abs() > 1e-2 * na.abs().max(nb.abs()) {
+    if a.len() != b.len() || (na - nb).abs() > 1e-2 * na.abs().max(nb.abs()) + slack(a) {
         return false;
     }
     // Each contour of `a` pairs with one of `b` of nearly its area and box. (Paired by box,
@@ -880,7 +901,7 @@ fn same_contours(a: &[Contour], b: &[Contour]) -> bool {
             ];
             let ya = y.signed_area();
             !used[j]
-                && (xa - ya).abs() <= 1e-2 * xa.abs().max(ya.abs())
+                && (xa - ya).abs() <= 1e-2 * xa.abs().max(ya.abs()) + x.length() * SAME_WIDTH
                 && d.iter().all(|d| d.abs() <= 0.1)
         });
         hit.map(|j| used[j] = true).is_some()
@@ -1445,6 +1466,96 @@ mod tests {
             assert!((area - 6.0).abs() < 1e-6, "z = {z}: {area}");
         }
         assert_eq!(count_area(&sl, 1.0 + 2e-2).0, 0);
+    }
+
+    /// A cylinder (radius 4.015, z 0 to 1.5) under a 45 degree chamfer cone widening to the top
+    /// at z = 2, as a SolidWorks knob has it, every face bounded by whole circles. The layer
+    /// exactly at the joint is cut Z_OFF above it, not 2 Z_EPS (where the circle is 2 um
+    /// wider): that cut is far nearer the cylinder's side below than the 2 Z_EPS cut's area,
+    /// yet within a mean width of SIDE_WIDTH of it, so it is this side. A thin pin tangent to
+    /// such a height differs by 1.2 % of its area and is the same contours within SAME_WIDTH.
+    #[test]
+    fn a_layer_at_a_chamfers_foot_is_cut_at_the_foot() {
+        let (r, tau) = (4.015, std::f64::consts::TAU);
+        let frame = |z: f64, up: bool| {
+            let axis = Vector3::new(0.0, 0.0, if up { 1.0 } else { -1.0 });
+            Frame::from_axis_ref(
+                Point3::new(0.0, 0.0, z),
+                Some(axis),
+                Some(Vector3::new(1.0, 0.0, 0.0)),
+            )
+            .unwrap()
+        };
+        let circle = |z: f64, rr: f64| {
+            let f = frame(z, true);
+            let p = f.o + f.x * rr;
+            Edge {
+                id: 0,
+                curve: Curve3::Circle { f, r: rr },
+                t0: 0.0,
+                t1: tau,
+                start: p,
+                end: p,
+                vertices: [p, p],
+            }
+        };
+        let lp = |edge: usize, forward: bool| Loop {
+            id: 0,
+            edges: vec![OrientedEdge { edge, forward }],
+            vertex: None,
+        };
+        let face = |id: u64, surface: Surface, loops: Vec<Loop>| Face {
+            id,
+            surface,
+            same_sense: true,
+            loops,
+        };
+        let edges = vec![circle(0.0, r), circle(1.5, r), circle(2.0, r + 0.5)];
+        let faces = vec![
+            face(1, Surface::Plane(frame(0.0, false)), vec![lp(0, false)]),
+            face(
+                2,
+                Surface::Cylinder {
+                    f: frame(0.0, true),
+                    r,
+                },
+                vec![lp(0, true), lp(1, false)],
+            ),
+            face(
+                3,
+                Surface::Cone {
+                    f: frame(1.5, true),
+                    r,
+                    tan: 1.0,
+                },
+                vec![lp(1, true), lp(2, false)],
+            ),
+            face(4, Surface::Plane(frame(2.0, true)), vec![lp(2, true)]),
+        ];
+        let sl = Slicer::from_solids(vec![(0, Solid::of_faces(faces, edges))]);
+        let secs = sl.section(1.5, &SliceOptions::default()).unwrap();
+        let cs: Vec<&Contour> = secs.iter().flat_map(|x| &x.contours).collect();
+        assert_eq!(cs.len(), 1);
+        let Segment::Arc(a) = &cs[0].segments[0] else {
+            panic!("{:?}", cs[0].segments)
+        };
+        assert!((a.radius - r).abs() < 1e-8, "radius {}", a.radius);
+        // Inside either part, the part's circle.
+        assert!((count_area(&sl, 1.0).1 - std::f64::consts::PI * r * r).abs() < 1e-9);
+        // A 0.04 x 0.9 mm pin and the same pin 0.5 um wider all round: the same contours
+        // (1.2 % of its area, within its length times SAME_WIDTH); 10 um wider: not.
+        let rect = |w: f64, h: f64| {
+            let p = |a: f64, b: f64| Point::new(a, b);
+            Contour::new(vec![
+                Segment::line(p(0.0, 0.0), p(w, 0.0)),
+                Segment::line(p(w, 0.0), p(w, h)),
+                Segment::line(p(w, h), p(0.0, h)),
+                Segment::line(p(0.0, h), p(0.0, 0.0)),
+            ])
+        };
+        let pin = [rect(0.04, 0.9)];
+        assert!(same_contours(&pin, &[rect(0.0405, 0.9)]));
+        assert!(!same_contours(&pin, &[rect(0.05, 0.9)]));
     }
 
     /// Cuts 2 Z_EPS and Z_OFF off a face of a symmetric part are the same where the equal
