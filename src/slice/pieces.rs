@@ -17,7 +17,7 @@ use crate::brep::curve::Curve3;
 use crate::brep::surface::Surface;
 use crate::brep::topology::{Face, Solid};
 use crate::geom2d::{Arc, Point, Segment};
-use std::f64::consts::TAU;
+use std::f64::consts::{PI, TAU};
 use truck_base::cgmath64::{InnerSpace, Point3, Vector3};
 
 /// A boundary crossing as seen from one face.
@@ -252,6 +252,27 @@ fn angle_pieces(
         let mut sweep = tb - ta;
         if sweep <= 1e-12 {
             sweep += TAU;
+        }
+        // Nearly a whole turn between crossings a writer's gap apart, round the far side where
+        // the face is not: the crossings' order is the file's slip, the piece is the short way
+        // between them. An Inventor filter base's cylinder face spans 44 degrees; its sloped
+        // top edge starts 34 um off its vertex and crosses a layer 0.03 degrees outside the
+        // face, before the straight edge's crossing: the layer got a whole circle of radius 5
+        // as material.
+        let gap = (xy(ca.p) - xy(cb.p)).hypot();
+        if sweep > PI
+            && gap < super::corner::CORNER_GAP
+            && cx.inside(at(sgn * (ta + 0.5 * sweep)), None) == Some(false)
+        {
+            if gap > 0.0 {
+                out.push(Piece {
+                    segs: vec![Segment::line(xy(ca.p), xy(cb.p))],
+                    start: Some(ca.id),
+                    end: Some(cb.id),
+                    face: cx.face.id,
+                });
+            }
+            continue;
         }
         out.push(Piece {
             segs: segs(sgn * ta, sgn * sweep),
@@ -815,6 +836,55 @@ mod tests {
     /// A sector of a cone (radius 0.45 at its origin, 45 degrees, axis leaning 6.5 degrees, as an
     /// Alibre drill point) from its apex up: a plane 43 um below the apex cuts the other nappe
     /// in a closed ellipse, which is no part of the face; a plane above it cuts the face's own.
+    /// A cylinder face of radius 5 spanning 45 degrees (0 to pi/4) cut at half its height, with
+    /// one crossing on its edge at angle 0 and the other 0.0005 rad outside it (a writer's
+    /// sloped edge that starts 34 um off its vertex). Whichever way the crossings' flags say,
+    /// the piece between them is the short way, 2.5 um: the whole turn round the far side,
+    /// where the face is not, was a circle of material (an Inventor filter base).
+    #[test]
+    fn crossings_a_gap_apart_outside_a_cylinder_face_join_the_short_way() {
+        use crate::brep::frame::Frame;
+        use crate::brep::topology::{Edge, Loop};
+        let r = 5.0;
+        let on = |u: f64, z: f64| Point3::new(r * u.cos(), r * u.sin(), z);
+        let q = std::f64::consts::FRAC_PI_4;
+        let corners = [on(0.0, 0.0), on(q, 0.0), on(q, 1.0), on(0.0, 1.0)];
+        let edges: Vec<Edge> = (0..4)
+            .map(|k| {
+                let (a, b) = (corners[k], corners[(k + 1) % 4]);
+                Edge::line(a, b, a, b)
+            })
+            .collect();
+        let face = Face {
+            id: 1,
+            surface: Surface::Cylinder { f: Frame::WORLD, r },
+            same_sense: true,
+            loops: vec![Loop::of_edges(2, 4)],
+        };
+        let ranges: Vec<(f64, f64)> = edges
+            .iter()
+            .map(|e| (e.start.z.min(e.end.z), e.start.z.max(e.end.z)))
+            .collect();
+        let solid = Solid::of_face(face.clone(), edges);
+        let pf = PreparedFace::new(&solid, 0, &face, &ranges);
+        let cx = FaceCtx::lone(&solid, &pf, 0.5);
+        let crossing = |id: usize, u: f64, entering: bool| FaceCrossing {
+            id,
+            p: on(u, 0.5),
+            entering,
+            dir: Vector3::new(0.0, 0.0, 1.0),
+            gap: None,
+        };
+        for first in [true, false] {
+            let list = [crossing(0, 0.0, first), crossing(1, -5e-4, !first)];
+            let mut out = Vec::new();
+            circle_pieces(&cx, Point::new(0.0, 0.0), &[r], &list, &mut out);
+            assert_eq!(out.len(), 1);
+            let len: f64 = out[0].segs.iter().map(|s| s.length()).sum();
+            assert!(len < 3e-3, "entering first {first}: piece {len} mm long");
+        }
+    }
+
     #[test]
     fn a_plane_below_a_cone_sectors_apex_cuts_nothing_of_it() {
         use crate::brep::topology::{Edge, Loop};
