@@ -465,26 +465,18 @@ def twist():
     return cq.Workplane("XY").rect(12, 6).twistExtrude(15, 90).val(), p
 
 
-def _half_lemon(R: float, r: float) -> cq.Shape:
-    """The upper half of the inner (lemon) sheet of a spindle torus (major R < minor r) about z through the
-    origin, closed by the disc of radius r - R at z = 0: an ogive nose with its tip at z = sqrt(r^2 - R^2)."""
-    from OCP.gp import gp_Torus, gp_Ax2, gp_Ax3, gp_Circ, gp_Pln, gp_Pnt, gp_Dir
-    from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeWire,
-                                    BRepBuilderAPI_Sewing)
+def _sewn_solid(faces, tol: float) -> cq.Shape:
+    """The solid of the one closed shell that `faces` sew into within `tol`, oriented outward."""
     from OCP.BRep import BRep_Builder
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Sewing
     from OCP.BRepLib import BRepLib
     from OCP.TopAbs import TopAbs_SHELL
     from OCP.TopExp import TopExp_Explorer
     from OCP.TopoDS import TopoDS, TopoDS_Solid
 
-    c = gp_Pnt(0, 0, 0)
-    tip = math.acos(-R / r)  # where R + r cos v = 0: the lemon is v in (tip, 2 pi - tip)
-    side = BRepBuilderAPI_MakeFace(gp_Torus(gp_Ax3(c, gp_Dir(0, 0, 1)), R, r), 0, 2 * math.pi, tip, math.pi).Face()
-    rim = BRepBuilderAPI_MakeEdge(gp_Circ(gp_Ax2(c, gp_Dir(0, 0, 1)), r - R)).Edge()
-    base = BRepBuilderAPI_MakeFace(gp_Pln(c, gp_Dir(0, 0, -1)), BRepBuilderAPI_MakeWire(rim).Wire()).Face()
-    sew = BRepBuilderAPI_Sewing(1e-7)
-    sew.Add(side)
-    sew.Add(base)
+    sew = BRepBuilderAPI_Sewing(tol)
+    for f in faces:
+        sew.Add(f)
     sew.Perform()
     shell = TopoDS.Shell_s(TopExp_Explorer(sew.SewedShape(), TopAbs_SHELL).Current())
     solid = TopoDS_Solid()
@@ -492,6 +484,20 @@ def _half_lemon(R: float, r: float) -> cq.Shape:
     BRep_Builder().Add(solid, shell)
     BRepLib.OrientClosedSolid_s(solid)
     return cq.Shape.cast(solid)
+
+
+def _half_lemon(R: float, r: float) -> cq.Shape:
+    """The upper half of the inner (lemon) sheet of a spindle torus (major R < minor r) about z through the
+    origin, closed by the disc of radius r - R at z = 0: an ogive nose with its tip at z = sqrt(r^2 - R^2)."""
+    from OCP.gp import gp_Torus, gp_Ax2, gp_Ax3, gp_Circ, gp_Pln, gp_Pnt, gp_Dir
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeWire
+
+    c = gp_Pnt(0, 0, 0)
+    tip = math.acos(-R / r)  # where R + r cos v = 0: the lemon is v in (tip, 2 pi - tip)
+    side = BRepBuilderAPI_MakeFace(gp_Torus(gp_Ax3(c, gp_Dir(0, 0, 1)), R, r), 0, 2 * math.pi, tip, math.pi).Face()
+    rim = BRepBuilderAPI_MakeEdge(gp_Circ(gp_Ax2(c, gp_Dir(0, 0, 1)), r - R)).Edge()
+    base = BRepBuilderAPI_MakeFace(gp_Pln(c, gp_Dir(0, 0, -1)), BRepBuilderAPI_MakeWire(rim).Wire()).Face()
+    return _sewn_solid([side, base], 1e-7)
 
 
 def ogive():
@@ -534,13 +540,7 @@ def _far_sheets_screw(R: float, r: float) -> cq.Shape:
     z 15-17) and a dome from the rim to a tip on the axis on the inner (lemon) sheet of a spindle torus of
     major radius R < minor radius r. A bottom disc closes it."""
     from OCP.gp import gp_Ax2, gp_Ax3, gp_Circ, gp_Cone, gp_Cylinder, gp_Dir, gp_Pln, gp_Pnt, gp_Torus
-    from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeWire,
-                                    BRepBuilderAPI_Sewing)
-    from OCP.BRep import BRep_Builder
-    from OCP.BRepLib import BRepLib
-    from OCP.TopAbs import TopAbs_SHELL
-    from OCP.TopExp import TopExp_Explorer
-    from OCP.TopoDS import TopoDS, TopoDS_Solid
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeWire
 
     up = gp_Dir(0, 0, 1)
 
@@ -560,16 +560,7 @@ def _far_sheets_screw(R: float, r: float) -> cq.Shape:
         BRepBuilderAPI_MakeFace(gp_Pln(gp_Pnt(0, 0, 0), gp_Dir(0, 0, -1)), BRepBuilderAPI_MakeWire(
             BRepBuilderAPI_MakeEdge(gp_Circ(gp_Ax2(gp_Pnt(0, 0, 0), up), 5)).Edge()).Wire()).Face(),
     ]
-    sew = BRepBuilderAPI_Sewing(1e-6)
-    for f in faces:
-        sew.Add(f)
-    sew.Perform()
-    shell = TopoDS.Shell_s(TopExp_Explorer(sew.SewedShape(), TopAbs_SHELL).Current())
-    solid = TopoDS_Solid()
-    BRep_Builder().MakeSolid(solid)
-    BRep_Builder().Add(solid, shell)
-    BRepLib.OrientClosedSolid_s(solid)
-    return cq.Shape.cast(solid)
+    return _sewn_solid(faces, 1e-6)
 
 
 def far_sheets_screw():
