@@ -789,6 +789,27 @@ mod tests {
     use super::*;
     use crate::brep::frame::Frame;
 
+    /// A one-face solid of `surface` bounded by one loop of all `edges` (straight, so their
+    /// z ranges are their ends'), and the face prepared.
+    fn lone_face(
+        surface: Surface,
+        edges: Vec<crate::brep::topology::Edge>,
+    ) -> (Solid, PreparedFace) {
+        let face = Face {
+            id: 1,
+            surface,
+            same_sense: true,
+            loops: vec![crate::brep::topology::Loop::of_edges(2, edges.len())],
+        };
+        let ranges: Vec<(f64, f64)> = edges
+            .iter()
+            .map(|e| (e.start.z.min(e.end.z), e.start.z.max(e.end.z)))
+            .collect();
+        let solid = Solid::of_face(face.clone(), edges);
+        let pf = PreparedFace::new(&solid, 0, &face, &ranges);
+        (solid, pf)
+    }
+
     /// A cylinder of radius 5 tilted 60 degrees from vertical: its sections are ellipses with
     /// semi-axes 10 and 5 about the axis point at that height; the cubics stay within the bound
     /// (measured on the implicit form: (x/a)^2 + (y/b)^2 = 1 scaled by a), meet end to end,
@@ -844,7 +865,7 @@ mod tests {
     #[test]
     fn crossings_a_gap_apart_outside_a_cylinder_face_join_the_short_way() {
         use crate::brep::frame::Frame;
-        use crate::brep::topology::{Edge, Loop};
+        use crate::brep::topology::Edge;
         let r = 5.0;
         let on = |u: f64, z: f64| Point3::new(r * u.cos(), r * u.sin(), z);
         let q = std::f64::consts::FRAC_PI_4;
@@ -855,18 +876,7 @@ mod tests {
                 Edge::line(a, b, a, b)
             })
             .collect();
-        let face = Face {
-            id: 1,
-            surface: Surface::Cylinder { f: Frame::WORLD, r },
-            same_sense: true,
-            loops: vec![Loop::of_edges(2, 4)],
-        };
-        let ranges: Vec<(f64, f64)> = edges
-            .iter()
-            .map(|e| (e.start.z.min(e.end.z), e.start.z.max(e.end.z)))
-            .collect();
-        let solid = Solid::of_face(face.clone(), edges);
-        let pf = PreparedFace::new(&solid, 0, &face, &ranges);
+        let (solid, pf) = lone_face(Surface::Cylinder { f: Frame::WORLD, r }, edges);
         let cx = FaceCtx::lone(&solid, &pf, 0.5);
         let crossing = |id: usize, u: f64, entering: bool| FaceCrossing {
             id,
@@ -887,7 +897,7 @@ mod tests {
 
     #[test]
     fn a_plane_below_a_cone_sectors_apex_cuts_nothing_of_it() {
-        use crate::brep::topology::{Edge, Loop};
+        use crate::brep::topology::Edge;
         let z = Vector3::new(6.5f64.to_radians().sin(), 0.0, 6.5f64.to_radians().cos());
         let x = Vector3::new(z.z, 0.0, -z.x);
         let f = Frame {
@@ -903,18 +913,7 @@ mod tests {
         let (b, c) = (on(-0.5, 1.0), on(0.5, 1.0));
         let line = |p: Point3, q: Point3| Edge::line(p, q, p, q);
         let edges = vec![line(apex, b), line(b, c), line(c, apex)];
-        let face = Face {
-            id: 1,
-            surface: cone,
-            same_sense: true,
-            loops: vec![Loop::of_edges(2, 3)],
-        };
-        let ranges: Vec<(f64, f64)> = edges
-            .iter()
-            .map(|e| (e.start.z.min(e.end.z), e.start.z.max(e.end.z)))
-            .collect();
-        let solid = Solid::of_face(face.clone(), edges);
-        let pf = PreparedFace::new(&solid, 0, &face, &ranges);
+        let (solid, pf) = lone_face(cone, edges);
         assert_eq!(
             face_nappe(&FaceCtx::lone(&solid, &pf, 0.0), &f, r, tan),
             Some(1.0)
