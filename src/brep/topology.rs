@@ -36,6 +36,18 @@ pub struct OrientedEdge {
     pub forward: bool,
 }
 
+impl OrientedEdge {
+    /// The edge's curve ends (`Edge::start`, `Edge::end`) in the loop's direction.
+    pub fn ends(&self, edges: &[Edge]) -> (Point3, Point3) {
+        let e = &edges[self.edge];
+        if self.forward {
+            (e.start, e.end)
+        } else {
+            (e.end, e.start)
+        }
+    }
+}
+
 /// A boundary loop of a face, oriented so that the face lies to its left seen from the side the
 /// face's outward normal points to.
 #[derive(Clone, Debug)]

@@ -581,14 +581,7 @@ fn gap_reach(cx: &FaceCtx) -> f64 {
 /// writers leave a vertex off the curves that meet there (a SolidWorks 2025 battery
 /// compartment: a fillet corner's vertex 0.17 mm off both its edges).
 fn loop_gap(solid: &Solid, face: &Face) -> f64 {
-    let ends = |oe: &OrientedEdge| {
-        let e = &solid.edges[oe.edge];
-        if oe.forward {
-            (e.start, e.end)
-        } else {
-            (e.end, e.start)
-        }
-    };
+    let ends = |oe: &OrientedEdge| oe.ends(&solid.edges);
     let mut gap: f64 = 0.0;
     for l in &face.loops {
         let n = l.edges.len();

@@ -369,14 +369,7 @@ impl<'g, 'a> TopoReader<'g, 'a> {
         if self.far_vertices.is_empty() {
             return Ok(());
         }
-        let ends = |oe: &OrientedEdge| {
-            let e = &self.edges[oe.edge];
-            if oe.forward {
-                (e.start, e.end)
-            } else {
-                (e.end, e.start)
-            }
-        };
+        let ends = |oe: &OrientedEdge| oe.ends(&self.edges);
         let meet = MAX_VERTEX_GAP_MM * 1e-3;
         for l in loops {
             let n = l.edges.len();
